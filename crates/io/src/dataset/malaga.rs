@@ -1,0 +1,82 @@
+use std::path::{Path, PathBuf};
+
+use super::sequence::{first_frame_size, list_images};
+use super::{ImageSequence, Layout};
+use crate::camera::Intrinsics;
+use crate::{Camera, IoError};
+
+/// The published intrinsics of the rectified 800x600 Malaga extract (left camera), as the VAMR
+/// course distributes them: fx = fy = 621.18428, cx = 404.00760, cy = 309.05989.
+pub const MALAGA_INTRINSICS: Intrinsics = Intrinsics {
+    fx: 621.18428,
+    fy: 621.18428,
+    cx: 404.0076,
+    cy: 309.05989,
+};
+
+fn is_images_dir(p: &Path) -> bool {
+    p.is_dir()
+        && p.file_name()
+            .map(|n| {
+                let n = n.to_string_lossy();
+                n.starts_with("malaga-urban-dataset-extract") && n.ends_with("_Images")
+            })
+            .unwrap_or(false)
+}
+
+fn images_dir(root: &Path) -> Option<PathBuf> {
+    if is_images_dir(root) {
+        return Some(root.to_path_buf());
+    }
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(root)
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| is_images_dir(p))
+        .collect();
+    dirs.sort();
+    dirs.into_iter().next()
+}
+
+pub(super) fn looks_like_malaga(root: &Path) -> bool {
+    images_dir(root).is_some()
+}
+
+/// The timestamp in a Malaga file name, `img_CAMERA1_1261229981.580023_left.jpg`.
+fn timestamp_of(path: &Path) -> Option<f64> {
+    let stem = path.file_stem()?.to_string_lossy().to_string();
+    let mut parts = stem.rsplit('_');
+    parts.next()?; // "left"
+    parts.next()?.parse().ok()
+}
+
+/// Opens the Malaga extract (left images only) with [`MALAGA_INTRINSICS`]; it has no ground
+/// truth (the extract ships GPS only).
+pub fn open_malaga(root: &Path) -> Result<ImageSequence, IoError> {
+    let dir = images_dir(root)
+        .ok_or_else(|| IoError::layout(root, "no malaga-urban-dataset-extract-*_Images folder"))?;
+    let files = list_images(&dir, |name| {
+        name.ends_with("_left.jpg") || name.ends_with("_left.png")
+    })?;
+    let (w, h) = first_frame_size(&files)?;
+    let camera = Camera::pinhole(w, h, MALAGA_INTRINSICS)?;
+    let stamps: Option<Vec<f64>> = files.iter().map(|f| timestamp_of(f)).collect();
+    ImageSequence::new(
+        Layout::Malaga,
+        files,
+        camera,
+        stamps.map(|t| (dir.clone(), t)),
+        None,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn timestamps_come_from_file_names() {
+        let p = Path::new("img_CAMERA1_1261229981.580023_left.jpg");
+        assert_eq!(timestamp_of(p), Some(1261229981.580023));
+        assert_eq!(timestamp_of(Path::new("frame.jpg")), None);
+    }
+}

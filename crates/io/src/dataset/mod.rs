@@ -1,0 +1,125 @@
+//! Datasets: a [`Dataset`] yields grayscale frames lazily, with its camera and, when it has
+//! one, the ground-truth trajectory (camera-to-world, world = first camera).
+//!
+//! [`open_dataset`] detects the layout of a folder:
+//! - **image folder**: `images/` + `K.txt` (+ optional `poses.txt`, `times.txt`, `camera.toml`)
+//!   — the layout of `MONOCLE_DATA` and of sequences rendered by `monocle render`; the VAMR
+//!   parking folder (comma-separated `K.txt`) is the same layout;
+//! - **KITTI odometry**: a sequence folder `sequences/NN/` with `image_0/`, `calib.txt`,
+//!   `times.txt`, and ground truth in `poses/NN.txt` two levels up (or `poses.txt` beside);
+//! - **Malaga extract**: `malaga-urban-dataset-extract-NN_rectified_800x600_Images/*_left.jpg`
+//!   (the folder itself or its parent), with the published rectified intrinsics.
+
+mod folder;
+mod kitti;
+mod malaga;
+mod prefetch;
+mod sequence;
+
+use std::fmt;
+use std::path::Path;
+
+use image::GrayImage;
+use monocle_geometry::WorldFromCamera;
+
+pub use folder::open_image_folder;
+pub use kitti::open_kitti;
+pub use malaga::{open_malaga, MALAGA_INTRINSICS};
+pub use prefetch::{frames, prefetch, Frames, Prefetch};
+pub use sequence::ImageSequence;
+
+use crate::{Camera, IoError};
+
+/// One frame of a sequence.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    /// 0-based position in the sequence.
+    pub index: usize,
+    /// Seconds; the frame index when the dataset has no timestamps.
+    pub timestamp: f64,
+    /// 8-bit grayscale.
+    pub image: GrayImage,
+}
+
+/// The on-disk layout a dataset was read from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layout {
+    /// `images/` + `K.txt`.
+    ImageFolder,
+    /// `images/` + comma-separated `K.txt`, as in the VAMR course's parking folder.
+    VamrParking,
+    /// The official KITTI odometry layout.
+    Kitti,
+    /// The Malaga urban dataset extract.
+    Malaga,
+    /// Rendered in memory by the sim crate.
+    Synthetic,
+}
+
+impl fmt::Display for Layout {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Layout::ImageFolder => "image folder (images/ + K.txt)",
+            Layout::VamrParking => "VAMR parking (images/ + comma-separated K.txt)",
+            Layout::Kitti => "KITTI odometry (image_0/ + calib.txt)",
+            Layout::Malaga => "Malaga extract (*_left.jpg, rectified)",
+            Layout::Synthetic => "synthetic (rendered in memory)",
+        })
+    }
+}
+
+/// A sequence of frames from one camera.
+pub trait Dataset: Send + Sync {
+    /// The layout it was read from.
+    fn layout(&self) -> Layout;
+    /// Number of frames.
+    fn len(&self) -> usize;
+    /// Whether there are no frames (a loaded dataset always has some).
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// The camera (its size is the size of every frame).
+    fn camera(&self) -> &Camera;
+    /// One timestamp per frame, in seconds (the frame index when the dataset has none).
+    fn timestamps(&self) -> &[f64];
+    /// Whether the timestamps came from the dataset rather than from frame indices.
+    fn has_timestamps(&self) -> bool;
+    /// Ground truth, one camera-to-world pose per frame, if the dataset has it.
+    fn ground_truth(&self) -> Option<&[WorldFromCamera]>;
+    /// Decodes frame `index`.
+    fn frame(&self, index: usize) -> Result<Frame, IoError>;
+    /// A human-readable name of frame `index` (its file), for messages.
+    fn frame_name(&self, index: usize) -> String;
+}
+
+/// Opens the dataset in `path`, detecting its layout.
+pub fn open_dataset(path: &Path) -> Result<Box<dyn Dataset>, IoError> {
+    if !path.exists() {
+        return Err(IoError::layout(path, "no such file or folder"));
+    }
+    if !path.is_dir() {
+        return Err(IoError::layout(path, "not a folder"));
+    }
+    if path.join("image_0").is_dir() && path.join("calib.txt").is_file() {
+        return Ok(Box::new(open_kitti(path)?));
+    }
+    if malaga::looks_like_malaga(path) {
+        return Ok(Box::new(open_malaga(path)?));
+    }
+    if path.join("images").is_dir() {
+        return Ok(Box::new(open_image_folder(path)?));
+    }
+    if path.join("sequences").is_dir() {
+        return Err(IoError::layout(
+            path,
+            "this is a KITTI root: pass one sequence folder, e.g. sequences/06",
+        ));
+    }
+    Err(IoError::layout(
+        path,
+        "not a dataset: expected images/ + K.txt, a KITTI sequence (image_0/ + calib.txt) or a Malaga extract (*_left.jpg)",
+    ))
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,195 @@
+use std::path::{Path, PathBuf};
+
+use monocle_geometry::WorldFromCamera;
+
+use super::{Dataset, Frame, Layout};
+use crate::calib::{parse_numbers, read_text};
+use crate::image_io::{read_dimensions, read_gray};
+use crate::trajectory::read_kitti;
+use crate::{Camera, IoError};
+
+/// A dataset of image files on disk: every loader builds one of these.
+#[derive(Debug, Clone)]
+pub struct ImageSequence {
+    layout: Layout,
+    files: Vec<PathBuf>,
+    camera: Camera,
+    timestamps: Vec<f64>,
+    has_timestamps: bool,
+    ground_truth: Option<Vec<WorldFromCamera>>,
+}
+
+impl ImageSequence {
+    /// Assembles a sequence, checking that timestamps and ground truth have one entry per file.
+    pub(crate) fn new(
+        layout: Layout,
+        files: Vec<PathBuf>,
+        camera: Camera,
+        timestamps: Option<(PathBuf, Vec<f64>)>,
+        ground_truth: Option<(PathBuf, Vec<WorldFromCamera>)>,
+    ) -> Result<Self, IoError> {
+        let n = files.len();
+        let has_timestamps = timestamps.is_some();
+        let timestamps = match timestamps {
+            Some((path, t)) => {
+                if t.len() != n {
+                    return Err(IoError::layout(
+                        path,
+                        format!("{} timestamps for {n} frames", t.len()),
+                    ));
+                }
+                t
+            }
+            None => (0..n).map(|i| i as f64).collect(),
+        };
+        let ground_truth = match ground_truth {
+            Some((path, g)) => {
+                if g.len() != n {
+                    return Err(IoError::layout(
+                        path,
+                        format!("{} poses for {n} frames", g.len()),
+                    ));
+                }
+                Some(g)
+            }
+            None => None,
+        };
+        Ok(Self {
+            layout,
+            files,
+            camera,
+            timestamps,
+            has_timestamps,
+            ground_truth,
+        })
+    }
+
+    /// The image files, in frame order.
+    pub fn files(&self) -> &[PathBuf] {
+        &self.files
+    }
+}
+
+impl Dataset for ImageSequence {
+    fn layout(&self) -> Layout {
+        self.layout
+    }
+    fn len(&self) -> usize {
+        self.files.len()
+    }
+    fn camera(&self) -> &Camera {
+        &self.camera
+    }
+    fn timestamps(&self) -> &[f64] {
+        &self.timestamps
+    }
+    fn has_timestamps(&self) -> bool {
+        self.has_timestamps
+    }
+    fn ground_truth(&self) -> Option<&[WorldFromCamera]> {
+        self.ground_truth.as_deref()
+    }
+
+    fn frame(&self, index: usize) -> Result<Frame, IoError> {
+        let path = self.files.get(index).ok_or(IoError::FrameIndex {
+            index,
+            len: self.files.len(),
+        })?;
+        let image = read_gray(path)?;
+        let (w, h) = (self.camera.width(), self.camera.height());
+        if image.dimensions() != (w, h) {
+            return Err(IoError::FrameSize {
+                path: path.clone(),
+                width: w,
+                height: h,
+                found_width: image.width(),
+                found_height: image.height(),
+            });
+        }
+        Ok(Frame {
+            index,
+            timestamp: self.timestamps[index],
+            image,
+        })
+    }
+
+    fn frame_name(&self, index: usize) -> String {
+        self.files
+            .get(index)
+            .map(|p| p.display().to_string())
+            .unwrap_or_else(|| format!("frame {index}"))
+    }
+}
+
+/// The image files (png, jpg, jpeg; any case) directly in `dir` whose names pass `keep`,
+/// sorted by name. Errors when there are none.
+pub(crate) fn list_images(
+    dir: &Path,
+    keep: impl Fn(&str) -> bool,
+) -> Result<Vec<PathBuf>, IoError> {
+    let entries = std::fs::read_dir(dir).map_err(|e| IoError::file(dir, e))?;
+    let mut files = Vec::new();
+    for entry in entries {
+        let entry = entry.map_err(|e| IoError::file(dir, e))?;
+        let path = entry.path();
+        let name = entry.file_name().to_string_lossy().to_string();
+        let ext = path
+            .extension()
+            .map(|e| e.to_string_lossy().to_ascii_lowercase())
+            .unwrap_or_default();
+        if path.is_file() && matches!(ext.as_str(), "png" | "jpg" | "jpeg") && keep(&name) {
+            files.push(path);
+        }
+    }
+    if files.is_empty() {
+        return Err(IoError::layout(dir, "no images (png, jpg) in this folder"));
+    }
+    files.sort();
+    Ok(files)
+}
+
+/// The size of the first frame: the size of the sequence.
+pub(crate) fn first_frame_size(files: &[PathBuf]) -> Result<(u32, u32), IoError> {
+    read_dimensions(&files[0])
+}
+
+/// Reads a `times.txt`: one number (seconds) per non-empty line.
+pub(crate) fn read_times(path: &Path) -> Result<Vec<f64>, IoError> {
+    let text = read_text(path)?;
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let v = parse_numbers(path, i + 1, line)?;
+        match v.len() {
+            0 => continue,
+            1 => out.push(v[0]),
+            n => {
+                return Err(IoError::parse(
+                    path,
+                    i + 1,
+                    format!("expected 1 timestamp, found {n} numbers"),
+                ))
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Reads an optional file with `read`, keeping its path for later messages.
+pub(crate) fn optional<T>(
+    path: PathBuf,
+    read: impl Fn(&Path) -> Result<T, IoError>,
+) -> Result<Option<(PathBuf, T)>, IoError> {
+    if path.is_file() {
+        let v = read(&path)?;
+        Ok(Some((path, v)))
+    } else {
+        Ok(None)
+    }
+}
+
+/// Ground truth from a KITTI-format poses file, if it exists.
+pub(crate) fn optional_poses(
+    path: PathBuf,
+) -> Result<Option<(PathBuf, Vec<WorldFromCamera>)>, IoError> {
+    optional(path, read_kitti)
+}

@@ -1,0 +1,203 @@
+use std::path::Path;
+use std::sync::Arc;
+
+use image::GrayImage;
+
+use super::*;
+use crate::image_io::write_png;
+use crate::CameraModel;
+
+fn gradient(w: u32, h: u32, seed: u8) -> GrayImage {
+    GrayImage::from_fn(w, h, |x, y| image::Luma([(x * 7 + y * 3) as u8 ^ seed]))
+}
+
+/// A 4-frame image folder of 32x24 frames with K, poses and times.
+fn image_folder(root: &Path, k: &str) {
+    std::fs::create_dir_all(root.join("images")).unwrap();
+    for i in 0..4 {
+        write_png(
+            &root.join(format!("images/{i:06}.png")),
+            &gradient(32, 24, i as u8),
+        )
+        .unwrap();
+    }
+    std::fs::write(root.join("K.txt"), k).unwrap();
+    let pose = "1 0 0 0 0 1 0 0 0 0 1 0\n";
+    std::fs::write(root.join("poses.txt"), pose.repeat(4)).unwrap();
+    std::fs::write(root.join("times.txt"), "0.0\n0.1\n0.2\n0.3\n").unwrap();
+}
+
+#[test]
+fn image_folder_is_detected_and_read() {
+    let dir = tempfile::tempdir().unwrap();
+    image_folder(dir.path(), "20 0 16\n0 21 12\n0 0 1\n");
+    let ds = open_dataset(dir.path()).unwrap();
+    assert_eq!(ds.layout(), Layout::ImageFolder);
+    assert_eq!(ds.len(), 4);
+    assert_eq!((ds.camera().width(), ds.camera().height()), (32, 24));
+    assert_eq!(ds.timestamps()[2], 0.2);
+    assert!(ds.has_timestamps());
+    assert_eq!(ds.ground_truth().unwrap().len(), 4);
+    let f = ds.frame(3).unwrap();
+    assert_eq!(f.image, gradient(32, 24, 3));
+    assert!(matches!(ds.frame(4), Err(IoError::FrameIndex { .. })));
+}
+
+#[test]
+fn comma_separated_k_is_the_vamr_layout() {
+    let dir = tempfile::tempdir().unwrap();
+    image_folder(dir.path(), "20,0,16\n0,21,12\n0,0,1\n");
+    assert_eq!(
+        open_dataset(dir.path()).unwrap().layout(),
+        Layout::VamrParking
+    );
+}
+
+#[test]
+fn prefetch_yields_every_frame_in_order() {
+    let dir = tempfile::tempdir().unwrap();
+    image_folder(dir.path(), "20 0 16\n0 21 12\n0 0 1\n");
+    let ds: Arc<dyn Dataset> = Arc::from(open_dataset(dir.path()).unwrap());
+    let idx: Vec<usize> = prefetch(ds.clone(), 1..10, 2)
+        .map(|f| f.unwrap().index)
+        .collect();
+    assert_eq!(idx, vec![1, 2, 3]);
+    let seq: Vec<usize> = frames(ds.as_ref(), 0..2)
+        .map(|f| f.unwrap().index)
+        .collect();
+    assert_eq!(seq, vec![0, 1]);
+    // Dropping a prefetcher early does not hang.
+    let mut p = prefetch(ds, 0..4, 1);
+    assert!(p.next().is_some());
+    drop(p);
+}
+
+fn error_of(root: &Path) -> String {
+    match open_dataset(root) {
+        Ok(ds) => (0..ds.len())
+            .find_map(|i| ds.frame(i).err())
+            .map(|e| e.to_string())
+            .unwrap_or_else(|| panic!("no error for {}", root.display())),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn corrupt_inputs_are_named_errors() {
+    let k = "20 0 16\n0 21 12\n0 0 1\n";
+
+    let dir = tempfile::tempdir().unwrap();
+    image_folder(dir.path(), k);
+    std::fs::remove_file(dir.path().join("K.txt")).unwrap();
+    let e = error_of(dir.path());
+    assert!(e.contains("K.txt") && e.contains("missing"), "{e}");
+
+    let dir = tempfile::tempdir().unwrap();
+    image_folder(dir.path(), k);
+    std::fs::write(
+        dir.path().join("poses.txt"),
+        "1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 0 0 1 0 0 0 0 1\n",
+    )
+    .unwrap();
+    let e = error_of(dir.path());
+    assert!(e.contains("poses.txt:2") && e.contains("found 11"), "{e}");
+
+    let dir = tempfile::tempdir().unwrap();
+    image_folder(dir.path(), k);
+    let png = dir.path().join("images/000002.png");
+    let bytes = std::fs::read(&png).unwrap();
+    std::fs::write(&png, &bytes[..bytes.len() / 2]).unwrap();
+    let e = error_of(dir.path());
+    assert!(e.contains("000002.png"), "{e}");
+
+    let dir = tempfile::tempdir().unwrap();
+    image_folder(dir.path(), k);
+    std::fs::write(dir.path().join("images/000001.png"), b"not an image").unwrap();
+    let e = error_of(dir.path());
+    assert!(
+        e.contains("000001.png") && e.contains("not a readable image"),
+        "{e}"
+    );
+
+    let dir = tempfile::tempdir().unwrap();
+    image_folder(dir.path(), k);
+    write_png(&dir.path().join("images/000003.png"), &gradient(30, 24, 0)).unwrap();
+    let e = error_of(dir.path());
+    assert!(e.contains("000003.png") && e.contains("30x24"), "{e}");
+
+    let dir = tempfile::tempdir().unwrap();
+    image_folder(dir.path(), k);
+    std::fs::write(dir.path().join("times.txt"), "0\n1\n").unwrap();
+    let e = error_of(dir.path());
+    assert!(
+        e.contains("times.txt") && e.contains("2 timestamps for 4 frames"),
+        "{e}"
+    );
+
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(dir.path().join("images")).unwrap();
+    std::fs::write(dir.path().join("K.txt"), k).unwrap();
+    let e = error_of(dir.path());
+    assert!(e.contains("no images"), "{e}");
+
+    let e = error_of(&dir.path().join("nope"));
+    assert!(e.contains("no such"), "{e}");
+}
+
+#[test]
+fn kitti_layout_reads_calib_times_and_official_poses() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("sequences/06");
+    std::fs::create_dir_all(seq.join("image_0")).unwrap();
+    std::fs::create_dir_all(dir.path().join("poses")).unwrap();
+    for i in 0..3 {
+        write_png(
+            &seq.join(format!("image_0/{i:06}.png")),
+            &gradient(40, 20, 0),
+        )
+        .unwrap();
+    }
+    std::fs::write(
+        seq.join("calib.txt"),
+        "P0: 7.070912e+02 0 6.018873e+02 0 0 7.070912e+02 1.831104e+02 0 0 0 1 0\nP1: 7.070912e+02 0 6.018873e+02 -3.798145e+02 0 7.070912e+02 1.831104e+02 0 0 0 1 0\n",
+    )
+    .unwrap();
+    std::fs::write(seq.join("times.txt"), "0.0\n1.0e-01\n2.0e-01\n").unwrap();
+    std::fs::write(
+        dir.path().join("poses/06.txt"),
+        "1 0 0 0 0 1 0 0 0 0 1 0\n".repeat(3),
+    )
+    .unwrap();
+    let ds = open_dataset(&seq).unwrap();
+    assert_eq!(ds.layout(), Layout::Kitti);
+    assert_eq!(ds.camera().intrinsics().fx, 707.0912);
+    assert_eq!(ds.ground_truth().unwrap().len(), 3);
+    let e = open_dataset(dir.path()).err().unwrap().to_string();
+    assert!(e.contains("KITTI root"), "{e}");
+}
+
+#[test]
+fn malaga_layout_uses_left_images_and_file_timestamps() {
+    let dir = tempfile::tempdir().unwrap();
+    let imgs = dir
+        .path()
+        .join("malaga-urban-dataset-extract-07_rectified_800x600_Images");
+    std::fs::create_dir_all(&imgs).unwrap();
+    for (i, t) in ["1261229981.580023", "1261229981.630046"]
+        .iter()
+        .enumerate()
+    {
+        for side in ["left", "right"] {
+            let rgb = image::RgbImage::from_pixel(16, 12, image::Rgb([10 * i as u8, 100, 200]));
+            rgb.save(imgs.join(format!("img_CAMERA1_{t}_{side}.jpg")))
+                .unwrap();
+        }
+    }
+    let ds = open_dataset(dir.path()).unwrap();
+    assert_eq!(ds.layout(), Layout::Malaga);
+    assert_eq!(ds.len(), 2);
+    assert_eq!(ds.timestamps()[1], 1261229981.630046);
+    assert!(ds.ground_truth().is_none());
+    assert_eq!(ds.frame(0).unwrap().image.dimensions(), (16, 12));
+    assert_eq!(open_dataset(&imgs).unwrap().len(), 2);
+}

@@ -1,0 +1,217 @@
+//! Trajectory files.
+//!
+//! - TUM: `timestamp tx ty tz qx qy qz qw` per line, camera-to-world; `#` starts a comment.
+//! - KITTI: the 12 numbers of the row-major 3x4 camera-to-world matrix `[R | t]` per line.
+//!
+//! Numbers are written in Rust's shortest round-trip form, so reading a written file gives
+//! back the same timestamps, translations and matrices bit for bit (TUM rotations pass through
+//! a quaternion and come back to within a few ulps).
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use monocle_geometry::pose::rotation_from_matrix;
+use monocle_geometry::WorldFromCamera;
+use nalgebra::{Matrix3x4, Quaternion, Rotation3, UnitQuaternion, Vector3};
+
+use crate::calib::{parse_numbers, read_text};
+use crate::IoError;
+
+/// Tolerance on `RᵀR − I` when reading rotations from files printed with few digits.
+pub const ROTATION_TOLERANCE: f64 = 1e-3;
+
+/// A camera pose with its timestamp (seconds, or the frame index when there is none).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StampedPose {
+    /// Seconds.
+    pub timestamp: f64,
+    /// Camera-to-world.
+    pub pose: WorldFromCamera,
+}
+
+fn write_file(path: &Path, text: &str) -> Result<(), IoError> {
+    std::fs::write(path, text).map_err(|e| IoError::file(path, e))
+}
+
+/// The TUM text of a trajectory.
+pub fn tum_string(poses: &[StampedPose]) -> String {
+    let mut s = String::with_capacity(poses.len() * 120);
+    for p in poses {
+        let t = p.pose.translation();
+        let q = UnitQuaternion::from_rotation_matrix(p.pose.rotation());
+        // A canonical sign (qw ≥ 0) keeps files comparable.
+        let q = if q.w < 0.0 {
+            -q.into_inner()
+        } else {
+            q.into_inner()
+        };
+        let _ = writeln!(
+            s,
+            "{} {} {} {} {} {} {} {}",
+            p.timestamp, t.x, t.y, t.z, q.i, q.j, q.k, q.w
+        );
+    }
+    s
+}
+
+/// Writes a TUM trajectory.
+pub fn write_tum(path: &Path, poses: &[StampedPose]) -> Result<(), IoError> {
+    write_file(path, &tum_string(poses))
+}
+
+/// Reads a TUM trajectory.
+pub fn read_tum(path: &Path) -> Result<Vec<StampedPose>, IoError> {
+    parse_tum(path, &read_text(path)?)
+}
+
+/// Parses TUM text; `path` names the source in errors.
+pub fn parse_tum(path: &Path, text: &str) -> Result<Vec<StampedPose>, IoError> {
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let v = parse_numbers(path, i + 1, line)?;
+        if v.len() != 8 {
+            return Err(IoError::parse(
+                path,
+                i + 1,
+                format!(
+                    "a TUM line needs 8 numbers (timestamp tx ty tz qx qy qz qw), found {}",
+                    v.len()
+                ),
+            ));
+        }
+        let q = Quaternion::new(v[7], v[4], v[5], v[6]);
+        let n = q.norm();
+        if (n - 1.0).abs() > ROTATION_TOLERANCE {
+            return Err(IoError::parse(
+                path,
+                i + 1,
+                format!("quaternion norm is {n}, not 1"),
+            ));
+        }
+        let rotation = UnitQuaternion::new_normalize(q).to_rotation_matrix();
+        out.push(StampedPose {
+            timestamp: v[0],
+            pose: WorldFromCamera::from_parts(rotation, Vector3::new(v[1], v[2], v[3])),
+        });
+    }
+    Ok(out)
+}
+
+/// The KITTI text of a trajectory.
+pub fn kitti_string(poses: &[WorldFromCamera]) -> String {
+    let mut s = String::with_capacity(poses.len() * 200);
+    for p in poses {
+        let m = p.to_matrix3x4();
+        for r in 0..3 {
+            for c in 0..4 {
+                if r + c > 0 {
+                    s.push(' ');
+                }
+                let _ = write!(s, "{}", m[(r, c)]);
+            }
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// Writes a KITTI trajectory.
+pub fn write_kitti(path: &Path, poses: &[WorldFromCamera]) -> Result<(), IoError> {
+    write_file(path, &kitti_string(poses))
+}
+
+/// Reads a KITTI trajectory (e.g. a `poses.txt`).
+pub fn read_kitti(path: &Path) -> Result<Vec<WorldFromCamera>, IoError> {
+    parse_kitti(path, &read_text(path)?)
+}
+
+/// Parses KITTI text; `path` names the source in errors.
+pub fn parse_kitti(path: &Path, text: &str) -> Result<Vec<WorldFromCamera>, IoError> {
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let v = parse_numbers(path, i + 1, line)?;
+        if v.len() != 12 {
+            return Err(IoError::parse(
+                path,
+                i + 1,
+                format!(
+                    "a KITTI pose line needs 12 numbers (3x4 row-major), found {}",
+                    v.len()
+                ),
+            ));
+        }
+        let m = Matrix3x4::from_row_slice(&v);
+        let r = m.fixed_view::<3, 3>(0, 0).into_owned();
+        let rotation: Rotation3<f64> = rotation_from_matrix(&r, ROTATION_TOLERANCE)
+            .map_err(|e| IoError::parse(path, i + 1, e.to_string()))?;
+        out.push(WorldFromCamera::from_parts(
+            rotation,
+            Vector3::new(v[3], v[7], v[11]),
+        ));
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn pose(a: [f64; 6]) -> WorldFromCamera {
+        WorldFromCamera::from_parts(
+            Rotation3::new(Vector3::new(a[0], a[1], a[2])),
+            Vector3::new(a[3], a[4], a[5]) * 100.0,
+        )
+    }
+
+    proptest! {
+        #[test]
+        fn kitti_round_trips_exactly(a in prop::collection::vec(prop::array::uniform6(-3.0..3.0f64), 1..20)) {
+            let poses: Vec<_> = a.iter().map(|x| pose(*x)).collect();
+            let back = parse_kitti(Path::new("t.kitti"), &kitti_string(&poses)).unwrap();
+            prop_assert_eq!(back, poses);
+        }
+
+        #[test]
+        fn tum_round_trips(a in prop::collection::vec(prop::array::uniform6(-3.0..3.0f64), 1..20), t0 in 0.0..2e9f64) {
+            let poses: Vec<_> = a.iter().enumerate().map(|(i, x)| StampedPose { timestamp: t0 + i as f64 * 0.1, pose: pose(*x) }).collect();
+            let text = tum_string(&poses);
+            let back = parse_tum(Path::new("t.tum"), &text).unwrap();
+            prop_assert_eq!(back.len(), poses.len());
+            for (b, p) in back.iter().zip(&poses) {
+                prop_assert_eq!(b.timestamp, p.timestamp);
+                prop_assert_eq!(b.pose.translation(), p.pose.translation());
+                prop_assert!((b.pose.rotation().matrix() - p.pose.rotation().matrix()).abs().max() < 1e-15);
+            }
+        }
+    }
+
+    #[test]
+    fn malformed_lines_are_named() {
+        let e = parse_kitti(
+            Path::new("poses.txt"),
+            "1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 0 0 1 0 0 0 0 1\n",
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string().contains("poses.txt:2") && e.to_string().contains("found 11"),
+            "{e}"
+        );
+        let e = parse_kitti(Path::new("p"), "2 0 0 0 0 1 0 0 0 0 1 0\n").unwrap_err();
+        assert!(e.to_string().contains("rotation"), "{e}");
+        let e = parse_tum(
+            Path::new("a.tum"),
+            "# c\n0 0 0 0 0 0 0 1\n1 0 0 0 0 0 0 x\n",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("a.tum:3"), "{e}");
+        assert!(parse_tum(Path::new("a.tum"), "0 0 0 0 0 0 0 3\n").is_err());
+    }
+}
