@@ -1,1 +1,41 @@
-fn main() {}
+//! `monocle`: the command-line tool of the monocle visual-odometry library.
+
+mod info;
+mod render;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Monocular visual odometry: camera trajectory and sparse map from one camera's images.
+#[derive(Debug, Parser)]
+#[command(name = "monocle", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Render a synthetic sequence with exact ground truth into OUT_DIR (images/, K.txt,
+    /// poses.txt, times.txt, and camera.toml for distorted cameras).
+    Render(render::RenderArgs),
+    /// Describe a dataset: detected layout, frame count, resolution, camera, ground truth; and
+    /// decode every frame to check it (unless --quick).
+    Info(info::InfoArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render(args) => render::run(&args),
+        Command::Info(args) => info::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("monocle: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

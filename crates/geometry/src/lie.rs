@@ -122,6 +122,8 @@ mod tests {
         #[test]
         fn se3_log_inverts_exp(a in prop::array::uniform6(-2.0..2.0f64), s in prop::sample::select(vec![1.0, 1e-4, 1e-9])) {
             let xi = Vector6::from_row_slice(&a) * s;
+            // The log returns the rotation angle in [0, π]: stay inside that branch.
+            prop_assume!(xi.fixed_rows::<3>(0).norm() < 3.1);
             let (r, t) = se3_exp(&xi);
             let back = se3_log(&r, &t);
             prop_assert!((back - xi).norm() <= 1e-11 * (1.0 + xi.norm()));

@@ -197,3 +197,20 @@ mod tests {
         assert!(e.contains("camera.toml") && e.contains("k9"), "{e}");
     }
 }
+
+#[cfg(test)]
+mod shipped_examples {
+    use super::*;
+
+    #[test]
+    fn every_camera_toml_in_configs_parses() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/cameras");
+        let mut n = 0;
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            read_camera_toml(&path).unwrap_or_else(|e| panic!("{e}"));
+            n += 1;
+        }
+        assert_eq!(n, 4);
+    }
+}

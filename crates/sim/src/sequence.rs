@@ -1,0 +1,322 @@
+use std::path::Path;
+use std::str::FromStr;
+
+use image::GrayImage;
+use monocle_geometry::WorldFromCamera;
+use monocle_io::calib::camera_toml_string;
+use monocle_io::dataset::{Dataset, Frame, Layout};
+use monocle_io::image_io::write_png;
+use monocle_io::trajectory::kitti_string;
+use monocle_io::{Camera, CameraModel, Distortion, Intrinsics, IoError};
+use rand::SeedableRng;
+use rayon::prelude::*;
+
+use crate::motion::{trajectory, Motion};
+use crate::render::Renderer;
+use crate::scene::Scene;
+
+/// Camera models the simulator renders through, with fixed, realistic coefficients.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CameraPreset {
+    /// Ideal pinhole, focal length 0.75 × width.
+    Pinhole,
+    /// Radial-tangential barrel distortion (k1 −0.25, k2 0.06, p1 1e-4, p2 −1e-4).
+    RadialTangential,
+    /// Kannala–Brandt fisheye, focal length width / 3.2 (about 220° diagonal field of view).
+    Fisheye,
+    /// The VAMR radial model (k1 −8e-7 px⁻², k2 1e-12 px⁻⁴).
+    VamrRadial,
+}
+
+impl CameraPreset {
+    /// Every preset.
+    pub const ALL: [CameraPreset; 4] = [
+        CameraPreset::Pinhole,
+        CameraPreset::RadialTangential,
+        CameraPreset::Fisheye,
+        CameraPreset::VamrRadial,
+    ];
+
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            CameraPreset::Pinhole => "pinhole",
+            CameraPreset::RadialTangential => "radial-tangential",
+            CameraPreset::Fisheye => "fisheye",
+            CameraPreset::VamrRadial => "vamr-radial",
+        }
+    }
+
+    /// The camera of this preset at the given size.
+    pub fn camera(self, width: u32, height: u32) -> Result<Camera, IoError> {
+        let (cx, cy) = ((width as f64 - 1.0) / 2.0, (height as f64 - 1.0) / 2.0);
+        let f = 0.75 * width as f64;
+        let k = Intrinsics::new(f, f, cx, cy)?;
+        match self {
+            CameraPreset::Pinhole => Camera::pinhole(width, height, k),
+            CameraPreset::RadialTangential => Camera::new(
+                width,
+                height,
+                k,
+                Distortion::RadialTangential {
+                    k1: -0.25,
+                    k2: 0.06,
+                    p1: 1e-4,
+                    p2: -1e-4,
+                    k3: 0.0,
+                },
+            ),
+            CameraPreset::Fisheye => {
+                let f = width as f64 / 3.2;
+                Camera::new(
+                    width,
+                    height,
+                    Intrinsics::new(f, f, cx, cy)?,
+                    Distortion::KannalaBrandt {
+                        k1: 0.02,
+                        k2: -0.005,
+                        k3: 0.001,
+                        k4: 0.0,
+                    },
+                )
+            }
+            CameraPreset::VamrRadial => Camera::new(
+                width,
+                height,
+                k,
+                Distortion::VamrRadial {
+                    k1: -8e-7,
+                    k2: 1e-12,
+                },
+            ),
+        }
+    }
+}
+
+impl FromStr for CameraPreset {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        CameraPreset::ALL
+            .into_iter()
+            .find(|c| c.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<_> = CameraPreset::ALL.iter().map(|c| c.name()).collect();
+                format!("unknown camera '{s}': expected one of {}", names.join(", "))
+            })
+    }
+}
+
+/// What to render.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimConfig {
+    /// The camera motion.
+    pub motion: Motion,
+    /// Number of frames.
+    pub frames: usize,
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// The camera model.
+    pub camera: CameraPreset,
+    /// Standard deviation of the Gaussian pixel noise, in grey levels.
+    pub noise_sigma: f64,
+    /// Seed of the scene, the shake and the noise.
+    pub seed: u64,
+    /// Frame rate (Hz), for the timestamps.
+    pub fps: f64,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            motion: Motion::Forward,
+            frames: 200,
+            width: 640,
+            height: 480,
+            camera: CameraPreset::Pinhole,
+            noise_sigma: 1.0,
+            seed: 0,
+            fps: 10.0,
+        }
+    }
+}
+
+/// Errors of the simulator.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// A config that renders nothing sensible.
+    #[error("invalid simulation config: {0}")]
+    InvalidConfig(String),
+    /// Writing the sequence failed.
+    #[error(transparent)]
+    Io(#[from] IoError),
+}
+
+/// A rendered sequence: camera, exact poses, scene. Frames are rendered on demand.
+#[derive(Debug)]
+pub struct SimSequence {
+    config: SimConfig,
+    camera: Camera,
+    poses: Vec<WorldFromCamera>,
+    timestamps: Vec<f64>,
+    scene: Scene,
+    renderer: Renderer,
+}
+
+impl SimSequence {
+    /// Builds the trajectory and scene of `config`.
+    pub fn new(config: &SimConfig) -> Result<Self, SimError> {
+        if config.frames == 0 {
+            return Err(SimError::InvalidConfig("frames must be at least 1".into()));
+        }
+        if config.width < 16 || config.height < 16 || config.width > 8192 || config.height > 8192 {
+            return Err(SimError::InvalidConfig(format!(
+                "image size {}x{} is outside 16..=8192",
+                config.width, config.height
+            )));
+        }
+        if !(config.noise_sigma.is_finite() && config.noise_sigma >= 0.0) {
+            return Err(SimError::InvalidConfig(format!(
+                "noise must be finite and ≥ 0, got {}",
+                config.noise_sigma
+            )));
+        }
+        if !(config.fps.is_finite() && config.fps > 0.0) {
+            return Err(SimError::InvalidConfig(format!(
+                "fps must be positive, got {}",
+                config.fps
+            )));
+        }
+        let camera = config.camera.camera(config.width, config.height)?;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(config.seed);
+        let poses = trajectory(config.motion, config.frames, &mut rng);
+        let path: Vec<_> = poses.iter().map(|p| p.centre()).collect();
+        let scene = Scene::around_path(&mut rng, &path, 1.5, 3.0);
+        let renderer = Renderer::new(&camera);
+        let timestamps = (0..config.frames).map(|i| i as f64 / config.fps).collect();
+        Ok(Self {
+            config: config.clone(),
+            camera,
+            poses,
+            timestamps,
+            scene,
+            renderer,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SimConfig {
+        &self.config
+    }
+
+    /// The exact camera-to-world poses.
+    pub fn poses(&self) -> &[WorldFromCamera] {
+        &self.poses
+    }
+
+    /// The scene.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Renders frame `index`.
+    pub fn render(&self, index: usize) -> Result<GrayImage, IoError> {
+        let pose = self.poses.get(index).ok_or(IoError::FrameIndex {
+            index,
+            len: self.poses.len(),
+        })?;
+        Ok(self.renderer.render(
+            &self.scene,
+            pose,
+            self.config.noise_sigma,
+            self.config.seed,
+            index,
+        ))
+    }
+
+    /// Writes the image-folder layout: `images/NNNNNN.png`, `K.txt`, `poses.txt` (KITTI,
+    /// camera-to-world), `times.txt` and, for distorted cameras, `camera.toml`.
+    pub fn write_dataset(&self, dir: &Path) -> Result<(), SimError> {
+        self.write_dataset_with_progress(dir, |_| {})
+    }
+
+    /// As [`Self::write_dataset`], calling `progress(frames written)` along the way.
+    pub fn write_dataset_with_progress(
+        &self,
+        dir: &Path,
+        progress: impl Fn(usize) + Sync,
+    ) -> Result<(), SimError> {
+        let images = dir.join("images");
+        std::fs::create_dir_all(&images).map_err(|e| IoError::File {
+            path: images.clone(),
+            source: e,
+        })?;
+        let write = |path: &Path, text: String| {
+            std::fs::write(path, text).map_err(|e| IoError::File {
+                path: path.to_path_buf(),
+                source: e,
+            })
+        };
+        let k = self.camera.intrinsics();
+        write(
+            &dir.join("K.txt"),
+            format!("{} 0 {}\n0 {} {}\n0 0 1\n", k.fx, k.cx, k.fy, k.cy),
+        )?;
+        write(&dir.join("poses.txt"), kitti_string(&self.poses))?;
+        write(
+            &dir.join("times.txt"),
+            self.timestamps.iter().map(|t| format!("{t}\n")).collect(),
+        )?;
+        let toml = dir.join("camera.toml");
+        if self.camera.is_distorted() {
+            write(&toml, camera_toml_string(&self.camera.distortion()))?;
+        } else if toml.exists() {
+            std::fs::remove_file(&toml).map_err(|e| IoError::File {
+                path: toml.clone(),
+                source: e,
+            })?;
+        }
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        // Frames in parallel too: rows alone leave cores idle while PNGs are encoded.
+        (0..self.poses.len())
+            .into_par_iter()
+            .try_for_each(|i| -> Result<(), SimError> {
+                let img = self.render(i)?;
+                write_png(&images.join(format!("{i:06}.png")), &img)?;
+                progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
+                Ok(())
+            })
+    }
+}
+
+impl Dataset for SimSequence {
+    fn layout(&self) -> Layout {
+        Layout::Synthetic
+    }
+    fn len(&self) -> usize {
+        self.poses.len()
+    }
+    fn camera(&self) -> &Camera {
+        &self.camera
+    }
+    fn timestamps(&self) -> &[f64] {
+        &self.timestamps
+    }
+    fn has_timestamps(&self) -> bool {
+        true
+    }
+    fn ground_truth(&self) -> Option<&[WorldFromCamera]> {
+        Some(&self.poses)
+    }
+    fn frame(&self, index: usize) -> Result<Frame, IoError> {
+        Ok(Frame {
+            index,
+            timestamp: self.timestamps[index.min(self.timestamps.len() - 1)],
+            image: self.render(index)?,
+        })
+    }
+    fn frame_name(&self, index: usize) -> String {
+        format!("synthetic {} frame {index}", self.config.motion)
+    }
+}

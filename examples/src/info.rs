@@ -1,0 +1,69 @@
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use clap::Args;
+use monocle_io::dataset::{open_dataset, prefetch, Dataset};
+use monocle_io::CameraModel;
+
+/// Arguments of `monocle info`.
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    /// Dataset folder (images/ + K.txt, a KITTI sequence, or a Malaga extract).
+    dataset: PathBuf,
+    /// Read only the metadata and the first frame's header; do not decode every frame.
+    #[arg(long)]
+    quick: bool,
+}
+
+pub fn run(args: &InfoArgs) -> Result<(), Box<dyn std::error::Error>> {
+    let ds: Arc<dyn Dataset> = Arc::from(open_dataset(&args.dataset)?);
+    let cam = ds.camera();
+    println!("dataset:      {}", args.dataset.display());
+    println!("layout:       {}", ds.layout());
+    println!("frames:       {}", ds.len());
+    println!("resolution:   {}x{}", cam.width(), cam.height());
+    println!("camera:       {}", cam.describe());
+    let k = cam.intrinsics();
+    println!(
+        "intrinsics:   fx {} fy {} cx {} cy {}",
+        k.fx, k.fy, k.cx, k.cy
+    );
+    let t = ds.timestamps();
+    if ds.has_timestamps() && t.len() > 1 {
+        let span = t[t.len() - 1] - t[0];
+        println!(
+            "timestamps:   yes ({:.3} s, {:.2} Hz)",
+            span,
+            (t.len() - 1) as f64 / span.max(1e-12)
+        );
+    } else {
+        println!("timestamps:   no (frame index)");
+    }
+    match ds.ground_truth() {
+        Some(gt) => {
+            let length: f64 = gt
+                .windows(2)
+                .map(|w| (w[1].centre() - w[0].centre()).norm())
+                .sum();
+            println!(
+                "ground truth: yes ({} poses, path {:.2} m)",
+                gt.len(),
+                length
+            );
+        }
+        None => println!("ground truth: no"),
+    }
+    if !args.quick {
+        let mut checked = 0;
+        for frame in prefetch(ds.clone(), 0..ds.len(), 8) {
+            frame?;
+            checked += 1;
+        }
+        println!(
+            "decoded:      {checked} frames, all {}x{}",
+            cam.width(),
+            cam.height()
+        );
+    }
+    Ok(())
+}

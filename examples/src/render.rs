@@ -1,0 +1,60 @@
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use monocle_sim::{CameraPreset, Motion, SimConfig, SimSequence};
+
+/// Arguments of `monocle render`.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// Camera motion: forward, sideways, rotation, stop-and-go, handheld.
+    #[arg(long, default_value = "forward")]
+    motion: Motion,
+    /// Number of frames.
+    #[arg(long, default_value_t = 200)]
+    frames: usize,
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 640)]
+    width: u32,
+    /// Image height in pixels.
+    #[arg(long, default_value_t = 480)]
+    height: u32,
+    /// Camera model: pinhole, radial-tangential, fisheye, vamr-radial.
+    #[arg(long, default_value = "pinhole")]
+    camera: CameraPreset,
+    /// Gaussian pixel noise, standard deviation in grey levels.
+    #[arg(long, default_value_t = 1.0)]
+    noise: f64,
+    /// Seed of the scene, the hand-held shake and the noise.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output folder (created if needed).
+    out_dir: PathBuf,
+}
+
+pub fn run(args: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
+    let config = SimConfig {
+        motion: args.motion,
+        frames: args.frames,
+        width: args.width,
+        height: args.height,
+        camera: args.camera,
+        noise_sigma: args.noise,
+        seed: args.seed,
+        ..SimConfig::default()
+    };
+    let start = Instant::now();
+    let seq = SimSequence::new(&config)?;
+    seq.write_dataset(&args.out_dir)?;
+    println!(
+        "rendered {} {} frames ({}x{}, {}) to {} in {:.2} s",
+        config.frames,
+        config.motion,
+        config.width,
+        config.height,
+        config.camera.name(),
+        args.out_dir.display(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}

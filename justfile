@@ -1,0 +1,29 @@
+# monocle tasks. `just --list` shows them.
+
+data := env_var_or_default("MONOCLE_DATA", justfile_directory() + "/../shared/data")
+
+# Render a synthetic sequence and describe it (the main job until the pipeline lands).
+demo out="out/forward":
+    cargo run --release -p monocle -- render --motion forward --frames 200 {{out}}
+    cargo run --release -p monocle -- info {{out}}
+
+# The test suite, exactly as CI runs it.
+test:
+    MONOCLE_DATA={{data}} cargo test --workspace
+
+# Benchmarks (criterion).
+bench:
+    MONOCLE_DATA={{data}} cargo bench --workspace
+
+# Formatting and lints, as CI checks them.
+lint:
+    cargo fmt --all --check
+    cargo clippy --workspace --all-targets -- -D warnings
+
+# Describe the VAMR parking sequence.
+parking:
+    cargo run --release -p monocle -- info {{data}}/parking
+
+# Describe the first 51 frames of KITTI 06.
+kitti:
+    cargo run --release -p monocle -- info {{data}}/kitti06_first51

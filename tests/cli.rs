@@ -1,0 +1,173 @@
+//! End-to-end tests of the `monocle` command line.
+
+mod common;
+
+use common::{data_dir, monocle, text};
+
+fn line<'a>(stdout: &'a str, key: &str) -> &'a str {
+    stdout
+        .lines()
+        .find(|l| l.starts_with(key))
+        .unwrap_or_else(|| panic!("no '{key}' line in:\n{stdout}"))
+}
+
+#[test]
+fn info_describes_parking() {
+    let Some(data) = data_dir() else { return };
+    let out = monocle(&["info", data.join("parking").to_str().unwrap()]);
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    assert!(line(&stdout, "frames:").ends_with(" 599"), "{stdout}");
+    assert!(
+        line(&stdout, "resolution:").ends_with(" 640x480"),
+        "{stdout}"
+    );
+    assert!(
+        line(&stdout, "intrinsics:").ends_with("fx 331.37 fy 369.568 cx 320 cy 240"),
+        "{stdout}"
+    );
+    assert!(
+        line(&stdout, "ground truth:").contains("yes (599 poses"),
+        "{stdout}"
+    );
+    assert!(line(&stdout, "decoded:").contains("599 frames"), "{stdout}");
+}
+
+#[test]
+fn info_describes_kitti() {
+    let Some(data) = data_dir() else { return };
+    let out = monocle(&["info", data.join("kitti06_first51").to_str().unwrap()]);
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    assert!(line(&stdout, "frames:").ends_with(" 51"), "{stdout}");
+    assert!(
+        line(&stdout, "resolution:").ends_with(" 1226x370"),
+        "{stdout}"
+    );
+    assert!(
+        line(&stdout, "intrinsics:").ends_with("fx 707.0912 fy 707.0912 cx 601.8873 cy 183.1104"),
+        "{stdout}"
+    );
+    assert!(
+        line(&stdout, "timestamps:").starts_with("timestamps:   yes"),
+        "{stdout}"
+    );
+    assert!(
+        line(&stdout, "ground truth:").contains("yes (51 poses"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn rendered_sequences_read_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("seq");
+    let out = monocle(&[
+        "render",
+        "--motion",
+        "stop-and-go",
+        "--frames",
+        "12",
+        "--width",
+        "160",
+        "--height",
+        "120",
+        "--camera",
+        "fisheye",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out).1);
+    let out = monocle(&["info", out_dir.to_str().unwrap()]);
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    assert!(line(&stdout, "frames:").ends_with(" 12"), "{stdout}");
+    assert!(
+        line(&stdout, "resolution:").ends_with(" 160x120"),
+        "{stdout}"
+    );
+    assert!(
+        line(&stdout, "intrinsics:").ends_with("fx 50 fy 50 cx 79.5 cy 59.5"),
+        "{stdout}"
+    );
+    assert!(
+        line(&stdout, "camera:").starts_with("camera:       kannala-brandt"),
+        "{stdout}"
+    );
+    assert!(
+        line(&stdout, "ground truth:").contains("yes (12 poses"),
+        "{stdout}"
+    );
+}
+
+/// A small valid dataset to corrupt.
+fn small_dataset() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let out = monocle(&[
+        "render",
+        "--motion",
+        "sideways",
+        "--frames",
+        "4",
+        "--width",
+        "64",
+        "--height",
+        "48",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out).1);
+    dir
+}
+
+fn assert_fails_naming(dir: &std::path::Path, file: &str) {
+    let out = monocle(&["info", dir.to_str().unwrap()]);
+    let (stdout, stderr) = text(&out);
+    assert!(
+        !out.status.success(),
+        "info succeeded on a corrupt dataset:\n{stdout}"
+    );
+    assert!(
+        stderr.contains(file),
+        "the message does not name {file}: {stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn corrupt_datasets_fail_with_the_file_named() {
+    let d = small_dataset();
+    let png = d.path().join("images/000002.png");
+    let bytes = std::fs::read(&png).unwrap();
+    std::fs::write(&png, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    assert_fails_naming(d.path(), "000002.png");
+
+    let d = small_dataset();
+    let poses = std::fs::read_to_string(d.path().join("poses.txt")).unwrap();
+    let mut lines: Vec<String> = poses.lines().map(str::to_string).collect();
+    let last = lines[2].rsplit_once(' ').unwrap().0.to_string();
+    lines[2] = last;
+    std::fs::write(d.path().join("poses.txt"), lines.join("\n")).unwrap();
+    assert_fails_naming(d.path(), "poses.txt:3");
+
+    let d = small_dataset();
+    std::fs::remove_file(d.path().join("K.txt")).unwrap();
+    assert_fails_naming(d.path(), "K.txt");
+
+    let out = monocle(&["info", "/nonexistent/monocle/dataset"]);
+    assert!(!out.status.success());
+    assert!(text(&out).1.contains("/nonexistent/monocle/dataset"));
+}
+
+#[test]
+fn help_documents_every_subcommand() {
+    let out = monocle(&["--help"]);
+    let (stdout, _) = text(&out);
+    assert!(out.status.success());
+    for cmd in ["render", "info"] {
+        assert!(stdout.contains(cmd), "{stdout}");
+    }
+    let out = monocle(&["render", "--help"]);
+    assert!(text(&out).0.contains("--motion"));
+    let out = monocle(&["render", "--motion", "teleport", "x"]);
+    assert!(!out.status.success());
+    assert!(text(&out).1.contains("unknown motion"));
+}
