@@ -27,3 +27,9 @@ parking:
 # Describe the first 51 frames of KITTI 06.
 kitti:
     cargo run --release -p monocle -- info {{data}}/kitti06_first51
+
+# Geometry solvers against OpenCV on the same correspondences, in one run
+# (needs `pip install opencv-python-headless`).
+bench-geometry:
+    cargo bench -p monocle-geometry
+    python3 scripts/bench_opencv_geometry.py

@@ -317,3 +317,10 @@ pub(crate) fn bearing(m: &Vector2<f64>) -> UnitVector3<f64> {
 
 #[cfg(test)]
 mod tests;
+
+/// Every camera model serves the geometry crate's refinements.
+impl monocle_geometry::Projector for Camera {
+    fn project_with_jacobian(&self, p: &Point3<f64>) -> Option<(Point2<f64>, Matrix2x3<f64>)> {
+        CameraModel::project_with_jacobian(self, p)
+    }
+}

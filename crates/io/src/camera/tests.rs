@@ -190,3 +190,47 @@ fn undistortion_map_inverts_distortion_and_masks_the_border() {
     assert!((same_ray.into_inner() - und_ray.into_inner()).norm() < 1e-9);
     assert!(und.x.is_finite());
 }
+
+#[test]
+fn cameras_drive_the_geometry_refinement() {
+    use monocle_geometry::refine::{refine_pose, RefineParams};
+    use monocle_geometry::CameraFromWorld;
+    for (cam, theta_max) in cameras() {
+        let truth = CameraFromWorld::from_parts(
+            nalgebra::Rotation3::from_euler_angles(0.1, -0.2, 0.05),
+            Vector3::new(0.3, -0.1, 0.2),
+        );
+        let inv = truth.inverse();
+        let pts: Vec<Point3<f64>> = (0..30)
+            .map(|i| {
+                let d = direction(
+                    theta_max * 0.8 * ((i * 7 % 30) as f64 / 30.0),
+                    i as f64 * 0.7,
+                );
+                inv.transform_point(&Point3::from(d * (3.0 + (i % 5) as f64)))
+            })
+            .collect();
+        let px: Vec<Point2<f64>> = pts
+            .iter()
+            .map(|x| cam.project(&truth.transform_point(x)).unwrap())
+            .collect();
+        let start = CameraFromWorld::from_parts(
+            nalgebra::Rotation3::from_euler_angles(0.11, -0.19, 0.06),
+            Vector3::new(0.32, -0.12, 0.17),
+        );
+        let r = refine_pose(
+            &cam,
+            &pts,
+            &px,
+            &start,
+            &RefineParams {
+                huber: Some(2.0),
+                max_iterations: 50,
+            },
+        )
+        .unwrap();
+        let err = monocle_geometry::lie::so3_log(&(r.pose.rotation().inverse() * truth.rotation()))
+            .norm();
+        assert!(err < 1e-9, "{}: rotation error {err}", cam.describe());
+    }
+}
