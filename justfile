@@ -33,3 +33,7 @@ kitti:
 bench-geometry:
     cargo bench -p monocle-geometry
     python3 scripts/bench_opencv_geometry.py
+
+# Property tests with many random cases (a random seed each run).
+soak cases="1000":
+    PROPTEST_CASES={{cases}} PROPTEST_RNG_SEED=$(date +%s) cargo test --workspace --release -- --test-threads 2

@@ -26,6 +26,13 @@ pub struct EssentialEstimator<'a> {
     pub focal: f64,
 }
 
+impl EssentialEstimator<'_> {
+    /// Cauchy scale of the refinement, in residual units: ~1 px.
+    fn cauchy_scale(&self) -> f64 {
+        1.0 / (self.focal * std::f64::consts::SQRT_2)
+    }
+}
+
 impl Estimator for EssentialEstimator<'_> {
     type Model = Matrix3<f64>;
     const MIN_SAMPLES: usize = 5;
@@ -43,10 +50,36 @@ impl Estimator for EssentialEstimator<'_> {
         }
     }
 
-    fn fit_inliers(&self, inliers: &[usize], _: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    /// The linear 8-point on the inliers, then a robust nonlinear refinement of (R, t) from
+    /// the better of that and the seed: under forward motion the linear fit alone cannot pull
+    /// a noisy minimal model into the right basin.
+    fn fit_inliers(&self, inliers: &[usize], seed: &Matrix3<f64>) -> Option<Matrix3<f64>> {
         let a: Vec<_> = inliers.iter().map(|&i| self.f1[i]).collect();
         let b: Vec<_> = inliers.iter().map(|&i| self.f2[i]).collect();
-        essential_8pt(&a, &b).ok()
+        let cost = |e: &Matrix3<f64>| -> f64 {
+            a.iter()
+                .zip(&b)
+                .map(|(p, q)| epipolar_residual(e, p, q).powi(2))
+                .sum()
+        };
+        let linear = essential_8pt(&a, &b).ok();
+        let start = match linear {
+            Some(l) if cost(&l) < cost(seed) => l,
+            _ => *seed,
+        };
+        let candidates = decompose_essential(&start).ok()?;
+        let (pose, in_front) = select_by_cheirality(&candidates, &a, &b, |_| true);
+        if in_front < 5 {
+            return linear;
+        }
+        let scale = self.cauchy_scale();
+        Some(essential_from_pose(&refine_relative_pose(
+            &pose,
+            &a,
+            &b,
+            5,
+            Some(scale),
+        )))
     }
 
     fn residual(&self, e: &Matrix3<f64>, i: usize) -> f64 {
@@ -108,7 +141,9 @@ pub fn estimate_relative_pose<R: Rng + ?Sized>(
             .filter(|&i| inliers[i])
             .map(|i| (f1[i], f2[i]))
             .unzip();
-        pose = refine_relative_pose(&pose, &a, &b, 10);
+        // Cauchy scale: half the threshold, back in residual units.
+        let scale = 0.5 * params.threshold / (focal * std::f64::consts::SQRT_2);
+        pose = refine_relative_pose(&pose, &a, &b, 10, Some(scale));
         let e = essential_from_pose(&pose);
         let next: Vec<bool> = (0..f1.len())
             .map(|i| est.residual(&e, i) < params.threshold && in_front(&pose, i))

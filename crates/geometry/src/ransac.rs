@@ -90,6 +90,11 @@ pub struct RansacResult<M> {
     pub iterations: usize,
 }
 
+/// At most this many local optimisations per run.
+const LO_BUDGET: usize = 50;
+/// Models whose MSAC cost is within this factor of the best are locally optimised too.
+const LO_CANDIDATE_FACTOR: f64 = 1.5;
+
 /// Iterations needed to draw one all-inlier sample of size `s` with probability `p` when a
 /// fraction `w` of the data are inliers: `log(1 − p) / log(1 − wˢ)`.
 pub fn required_iterations(w: f64, s: usize, p: f64) -> usize {
@@ -128,6 +133,7 @@ pub fn ransac<E: Estimator, R: Rng + ?Sized>(
     let mut pool: Vec<usize> = (0..n).collect();
     let mut models = Vec::new();
     let mut inlier_buf = Vec::with_capacity(n);
+    let mut lo_budget = LO_BUDGET;
     let mut best: Option<(E::Model, f64, usize)> = None;
     let mut needed = params.max_iterations;
     let mut iterations = 0;
@@ -141,19 +147,31 @@ pub fn ransac<E: Estimator, R: Rng + ?Sized>(
         models.clear();
         est.fit_minimal(&pool[..s], &mut models);
         for m in &models {
-            let bound = best.as_ref().map_or(f64::INFINITY, |b| b.1);
+            let best_cost = best.as_ref().map_or(f64::INFINITY, |b| b.1);
+            // Candidates within 1.5x of the best are scored fully: a minimal model in the right
+            // basin may score worse than a refined wrong one until it is refined itself.
+            let lo_allowed = params.local_optimisation && lo_budget > 0;
+            let bound = if lo_allowed {
+                best_cost * LO_CANDIDATE_FACTOR
+            } else {
+                best_cost
+            };
             let Some((cost, count)) = msac(est, m, t2, bound) else {
                 continue;
             };
             let mut candidate = (m.clone(), cost, count);
-            // Local optimisation (LO-RANSAC, Chum et al. 2003): a new best minimal model is
-            // refitted on its inliers, which repairs the noise sensitivity of minimal solvers.
-            if params.local_optimisation && count >= 2 * s {
+            // Local optimisation (LO-RANSAC, Chum et al. 2003): refit on the inliers, which
+            // repairs the noise sensitivity of minimal solvers.
+            let best_count = best.as_ref().map_or(0, |b| b.2);
+            if lo_allowed && count >= 2 * s && 10 * count >= 7 * best_count {
+                lo_budget -= 1;
                 local_optimisation(est, &mut candidate, t2, &mut inlier_buf);
             }
-            let w = candidate.2 as f64 / n as f64;
-            needed = required_iterations(w, s, params.confidence);
-            best = Some(candidate);
+            if candidate.1 < best_cost {
+                let w = candidate.2 as f64 / n as f64;
+                needed = required_iterations(w, s, params.confidence);
+                best = Some(candidate);
+            }
         }
     }
     let mut best = best.ok_or(GeometryError::NoSolution("RANSAC found no model"))?;
@@ -197,26 +215,32 @@ fn msac<E: Estimator>(est: &E, m: &E::Model, t2: f64, bound: f64) -> Option<(f64
     Some((cost, count))
 }
 
-/// Refits `best` on its inliers while that lowers the MSAC cost (at most 4 rounds).
+/// Iterated least squares on the inliers with a threshold shrinking from 3θ to θ (Lebeda,
+/// Matas & Chum 2012, "Fixing the locally optimized RANSAC"): the wide first rounds let the
+/// refit leave a wrong basin. A refit is kept only if it lowers the MSAC cost at θ.
 fn local_optimisation<E: Estimator>(
     est: &E,
     best: &mut (E::Model, f64, usize),
     t2: f64,
     buf: &mut Vec<usize>,
 ) {
-    for _ in 0..4 {
+    const ROUNDS: usize = 4;
+    let mut model = best.0.clone();
+    for k in 0..ROUNDS {
+        let m = 3.0 - 2.0 * k as f64 / (ROUNDS - 1) as f64;
+        let wide = t2 * m * m;
         buf.clear();
         buf.extend((0..est.len()).filter(|&i| {
-            let r = est.residual(&best.0, i);
-            r * r < t2
+            let r = est.residual(&model, i);
+            r * r < wide
         }));
-        let Some(refit) = est.fit_inliers(buf, &best.0) else {
+        let Some(refit) = est.fit_inliers(buf, &model) else {
             return;
         };
-        match msac(est, &refit, t2, best.1) {
-            Some((cost, count)) => *best = (refit, cost, count),
-            None => return,
+        if let Some((cost, count)) = msac(est, &refit, t2, best.1) {
+            *best = (refit.clone(), cost, count);
         }
+        model = refit;
     }
 }
 

@@ -234,14 +234,25 @@ pub fn epipolar_residual(e: &Matrix3<f64>, f1: &Vector3<f64>, f2: &Vector3<f64>)
 }
 
 /// Refines a relative pose (5 degrees of freedom: rotation and the direction of `t`) by
-/// Levenberg–Marquardt on [`epipolar_residual`] over the given pairs. Returns the refined
-/// pose with `|t| = 1`.
+/// Levenberg–Marquardt on [`epipolar_residual`] over the given pairs, with a Cauchy loss of
+/// scale `cauchy` (in the residual's units, ≈ radians) when given, so that the few outliers
+/// that pass an inlier test do not pull the estimate. Returns the refined pose with `|t| = 1`.
 pub fn refine_relative_pose(
     initial: &CameraFromCamera,
     f1: &[Vector3<f64>],
     f2: &[Vector3<f64>],
     iterations: usize,
+    cauchy: Option<f64>,
 ) -> CameraFromCamera {
+    // ρ(s) = c² ln(1 + s/c²) and its IRLS weight ρ'(s) = 1 / (1 + s/c²), for s = r².
+    let rho = |s: f64| match cauchy {
+        Some(c) => c * c * (s / (c * c)).ln_1p(),
+        None => s,
+    };
+    let weight = |s: f64| match cauchy {
+        Some(c) => 1.0 / (1.0 + s / (c * c)),
+        None => 1.0,
+    };
     use crate::lie::so3_exp;
     let unit = |v: &Vector3<f64>| v.normalize();
     let (a, b): (Vec<_>, Vec<_>) = (f1.iter().map(unit).collect(), f2.iter().map(unit).collect());
@@ -259,7 +270,7 @@ pub fn refine_relative_pose(
         let e = essential_from_pose(pose);
         a.iter()
             .zip(&b)
-            .map(|(p, q)| epipolar_residual(&e, p, q).powi(2))
+            .map(|(p, q)| rho(epipolar_residual(&e, p, q).powi(2)))
             .sum()
     };
     let mut pose =
@@ -287,8 +298,9 @@ pub fn refine_relative_pose(
         let mut hm = nalgebra::SMatrix::<f64, 5, 5>::zeros();
         let mut g = nalgebra::SVector::<f64, 5>::zeros();
         for (j, r) in jac.iter().zip(&r0) {
-            hm += j * j.transpose();
-            g += j * *r;
+            let w = weight(r * r);
+            hm += j * j.transpose() * w;
+            g += j * (*r * w);
         }
         let mut improved = false;
         for _ in 0..8 {

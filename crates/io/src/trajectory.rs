@@ -188,7 +188,8 @@ mod tests {
             for (b, p) in back.iter().zip(&poses) {
                 prop_assert_eq!(b.timestamp, p.timestamp);
                 prop_assert_eq!(b.pose.translation(), p.pose.translation());
-                prop_assert!((b.pose.rotation().matrix() - p.pose.rotation().matrix()).abs().max() < 1e-15);
+                // Through a quaternion and back: equal to a few ulps.
+                prop_assert!((b.pose.rotation().matrix() - p.pose.rotation().matrix()).abs().max() < 4e-15);
             }
         }
     }

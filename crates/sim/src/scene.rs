@@ -39,7 +39,14 @@ pub(crate) struct Hit {
     pub cos: f64,
     /// Lambert-like brightness of the face.
     pub shade: f32,
+    /// Which surface: a box index, or [`GROUND`] / [`ROOM`].
+    pub surface: u32,
 }
+
+/// Surface id of the ground plane.
+pub(crate) const GROUND: u32 = u32::MAX - 1;
+/// Surface id of the room.
+pub(crate) const ROOM: u32 = u32::MAX - 2;
 
 /// Boxes on a ground plane (`y = ground_y`, camera y points down) inside a room (an inside-out
 /// box), all textured. World coordinates are those of the first camera.
@@ -154,6 +161,7 @@ impl Scene {
                         texel: b.texel,
                         cos: d[axis].abs(),
                         shade: face_shade(axis, d[axis] > 0.0),
+                        surface: i,
                     });
                 }
             }
@@ -173,6 +181,7 @@ impl Scene {
                     texel,
                     cos: d.y,
                     shade: 0.82,
+                    surface: GROUND,
                 });
             }
         }
@@ -204,6 +213,7 @@ impl Scene {
                     texel,
                     cos: d[axis].abs(),
                     shade: 0.9,
+                    surface: ROOM,
                 });
             }
         }

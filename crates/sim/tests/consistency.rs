@@ -90,8 +90,10 @@ fn exact_poses_predict_where_surfaces_reappear() {
                 "{camera:?} {motion}: photometric error {err:.2}, shuffled {base:.2}, {n} samples"
             );
             assert!(n > 100, "{camera:?} {motion}: only {n} samples");
+            // Forward motion brings the ground closer, changing its prefilter (mip) level: the
+            // brightness differs somewhat even at the exact correspondence.
             assert!(
-                err < 0.15 * base,
+                err < 0.25 * base,
                 "{camera:?} {motion}: error {err:.2} vs shuffled {base:.2}"
             );
         }

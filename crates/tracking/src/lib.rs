@@ -1,34 +1,12 @@
-//! Feature tracking: image pyramids and pyramidal Lucas–Kanade with a forward–backward check.
+//! Feature tracking, usable on its own: an image [`Pyramid`] built once per frame (and reused
+//! as the previous frame's pyramid at the next step), and pyramidal Lucas–Kanade ([`track`])
+//! with bilinear subpixel sampling, a convergence threshold, an iteration cap, a status and
+//! an error per track, and the forward–backward check (Kalal et al. 2010).
 //!
-//! The tracker arrives with the features/tracking issue; this crate defines the types it takes
-//! and produces so that other crates can be written against them.
+//! Coordinates are pixels with the centre of the top-left pixel at (0, 0).
 
-/// Parameters of pyramidal KLT.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct KltParams {
-    /// Window side in pixels (odd).
-    pub window: u32,
-    /// Pyramid levels, including the full-resolution one.
-    pub levels: u32,
-    /// Iteration cap per level.
-    pub max_iterations: u32,
-    /// Stop when the update is below this (pixels).
-    pub epsilon: f32,
-    /// Reject tracks whose forward–backward round trip exceeds this (pixels).
-    pub max_forward_backward: f32,
-}
+mod klt;
+mod pyramid;
 
-/// Outcome of tracking one point.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TrackStatus {
-    /// Tracked and passed every check.
-    Tracked,
-    /// Left the image (or its valid region).
-    OutOfBounds,
-    /// The normal equations were singular: a textureless window.
-    Textureless,
-    /// The forward–backward error exceeded the threshold.
-    ForwardBackward,
-    /// The iteration did not converge.
-    Diverged,
-}
+pub use klt::{track, track_into, KltParams, Track, TrackError, TrackStatus};
+pub use pyramid::{Level, Pyramid};

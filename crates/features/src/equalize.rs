@@ -1,0 +1,108 @@
+//! Histogram equalisation: global, and contrast-limited adaptive (CLAHE, Zuiderveld 1994).
+
+use image::GrayImage;
+
+/// Global histogram equalisation: maps grey levels through the normalised cumulative histogram.
+pub fn equalize_histogram(img: &GrayImage) -> GrayImage {
+    let mut hist = [0u32; 256];
+    for &v in img.as_raw() {
+        hist[v as usize] += 1;
+    }
+    let lut = lut_from_histogram(&hist);
+    let data = img.as_raw().iter().map(|&v| lut[v as usize]).collect();
+    GrayImage::from_raw(img.width(), img.height(), data).unwrap_or_else(|| img.clone())
+}
+
+fn lut_from_histogram(hist: &[u32; 256]) -> [u8; 256] {
+    let total: u64 = hist.iter().map(|&h| h as u64).sum();
+    let first = hist.iter().position(|&h| h > 0).unwrap_or(0);
+    let cdf_min = hist[first] as u64;
+    let mut lut = [0u8; 256];
+    let mut acc = 0u64;
+    for (i, &h) in hist.iter().enumerate() {
+        acc += h as u64;
+        lut[i] = if total > cdf_min {
+            (((acc.saturating_sub(cdf_min)) as f64 / (total - cdf_min) as f64) * 255.0).round()
+                as u8
+        } else {
+            i as u8
+        };
+    }
+    lut
+}
+
+/// CLAHE: per tile of a `tiles_x` x `tiles_y` grid, a histogram clipped at `clip_limit` times
+/// its mean bin count (the excess spread over all bins) gives a mapping; each pixel blends
+/// the mappings of its four nearest tiles bilinearly.
+pub fn clahe(img: &GrayImage, tiles_x: u32, tiles_y: u32, clip_limit: f32) -> GrayImage {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let (tx, ty) = (tiles_x.max(1) as usize, tiles_y.max(1) as usize);
+    if w == 0 || h == 0 {
+        return img.clone();
+    }
+    let src = img.as_raw();
+    let mut luts = vec![[0u8; 256]; tx * ty];
+    for j in 0..ty {
+        for i in 0..tx {
+            let (x0, x1) = (i * w / tx, ((i + 1) * w / tx).max(i * w / tx + 1).min(w));
+            let (y0, y1) = (j * h / ty, ((j + 1) * h / ty).max(j * h / ty + 1).min(h));
+            let mut hist = [0u32; 256];
+            for y in y0..y1 {
+                for &v in &src[y * w + x0..y * w + x1] {
+                    hist[v as usize] += 1;
+                }
+            }
+            let n = ((x1 - x0) * (y1 - y0)) as f32;
+            let limit = (clip_limit.max(1.0) * n / 256.0).ceil() as u32;
+            let mut excess = 0u32;
+            for b in hist.iter_mut() {
+                if *b > limit {
+                    excess += *b - limit;
+                    *b = limit;
+                }
+            }
+            let (add, rest) = (excess / 256, (excess % 256) as usize);
+            for (k, b) in hist.iter_mut().enumerate() {
+                *b += add + u32::from(k < rest);
+            }
+            // Without the min-shift: a clipped tile should not stretch to the full range.
+            let mut acc = 0u64;
+            let lut = &mut luts[j * tx + i];
+            for (k, &b) in hist.iter().enumerate() {
+                acc += b as u64;
+                lut[k] = ((acc as f64 / n as f64) * 255.0).round().min(255.0) as u8;
+            }
+        }
+    }
+    let mut out = GrayImage::new(w as u32, h as u32);
+    let dst: &mut [u8] = &mut out;
+    // Tile centres in pixel coordinates.
+    let cx = |i: usize| (i as f32 + 0.5) * w as f32 / tx as f32 - 0.5;
+    let cy = |j: usize| (j as f32 + 0.5) * h as f32 / ty as f32 - 0.5;
+    for y in 0..h {
+        let fy = ((y as f32 + 0.5) * ty as f32 / h as f32 - 0.5).clamp(0.0, (ty - 1) as f32);
+        let j0 = fy.floor() as usize;
+        let j1 = (j0 + 1).min(ty - 1);
+        let ay = if j1 > j0 {
+            ((y as f32 - cy(j0)) / (cy(j1) - cy(j0))).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        for x in 0..w {
+            let fx = ((x as f32 + 0.5) * tx as f32 / w as f32 - 0.5).clamp(0.0, (tx - 1) as f32);
+            let i0 = fx.floor() as usize;
+            let i1 = (i0 + 1).min(tx - 1);
+            let ax = if i1 > i0 {
+                ((x as f32 - cx(i0)) / (cx(i1) - cx(i0))).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let v = src[y * w + x] as usize;
+            let l = |i: usize, j: usize| luts[j * tx + i][v] as f32;
+            let top = l(i0, j0) * (1.0 - ax) + l(i1, j0) * ax;
+            let bottom = l(i0, j1) * (1.0 - ax) + l(i1, j1) * ax;
+            dst[y * w + x] = (top * (1.0 - ay) + bottom * ay).round() as u8;
+        }
+    }
+    out
+}

@@ -1,0 +1,355 @@
+//! Pyramidal Lucas–Kanade, inverse compositional for translation (Baker & Matthews 2004):
+//! the template's gradients and Hessian are computed once per level, each iteration samples
+//! the target window, forms `b = Σ (J − T) ∇T` and steps `d −= H⁻¹ b`.
+
+use rayon::prelude::*;
+
+use crate::pyramid::{Level, Pyramid};
+
+/// Parameters of pyramidal KLT.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KltParams {
+    /// Window side in pixels (odd, 3..=51).
+    pub window: u32,
+    /// Pyramid levels to use (at most those of the pyramids).
+    pub levels: u32,
+    /// Iteration cap per level.
+    pub max_iterations: u32,
+    /// Stop when the update is below this (pixels).
+    pub epsilon: f32,
+    /// Reject tracks whose forward–backward round trip exceeds this (pixels); `None` skips
+    /// the backward pass.
+    pub max_forward_backward: Option<f32>,
+    /// Reject windows whose structure tensor's smaller eigenvalue, per pixel of the window,
+    /// is below this (OpenCV's `minEigThreshold`, in grey levels²).
+    pub min_eigenvalue: f32,
+}
+
+impl Default for KltParams {
+    fn default() -> Self {
+        Self {
+            window: 21,
+            levels: 4,
+            max_iterations: 30,
+            epsilon: 0.01,
+            max_forward_backward: Some(1.0),
+            min_eigenvalue: 1e-2,
+        }
+    }
+}
+
+/// Outcome of tracking one point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrackStatus {
+    /// Tracked and passed every check.
+    Tracked,
+    /// Left the image.
+    OutOfBounds,
+    /// The structure tensor is near singular: a textureless or edge-only window.
+    Textureless,
+    /// The forward–backward error exceeded the threshold.
+    ForwardBackward,
+    /// The input point was not finite.
+    Invalid,
+}
+
+/// One tracked point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Track {
+    /// Position in the next image.
+    pub position: [f32; 2],
+    /// Whether and why not it was tracked.
+    pub status: TrackStatus,
+    /// Mean absolute intensity difference between the template and the tracked window.
+    pub error: f32,
+    /// Forward–backward round-trip distance (pixels); 0 when the check is off.
+    pub forward_backward: f32,
+}
+
+/// Bad tracker input.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TrackError {
+    /// The two pyramids are of different images sizes.
+    #[error("pyramids differ in size: {0:?} vs {1:?}")]
+    SizeMismatch((usize, usize), (usize, usize)),
+    /// A parameter out of range.
+    #[error("invalid KLT parameter: {0}")]
+    InvalidParameter(String),
+    /// Guesses and points differ in number.
+    #[error("{guesses} guesses for {points} points")]
+    GuessCount {
+        /// Guesses.
+        guesses: usize,
+        /// Points.
+        points: usize,
+    },
+}
+
+const MAX_WINDOW: usize = 51;
+
+/// Per-thread buffers: template values and gradients of one window.
+struct Scratch {
+    t: Vec<f32>,
+    gx: Vec<f32>,
+    gy: Vec<f32>,
+}
+
+impl Scratch {
+    fn new(n: usize) -> Self {
+        Self {
+            t: vec![0.0; n],
+            gx: vec![0.0; n],
+            gy: vec![0.0; n],
+        }
+    }
+}
+
+/// Bilinear samples of `win x win` pixels of `plane` starting at the window's top-left
+/// corner (x, y); all samples share one subpixel fraction. Borders are replicated.
+#[inline]
+fn sample_window(level: &Level, plane: &[f32], x: f32, y: f32, win: usize, out: &mut [f32]) {
+    let (w, h) = (level.width, level.height);
+    let (xf, yf) = (x.floor(), y.floor());
+    let (ax, ay) = (x - xf, y - yf);
+    let (w00, w10, w01, w11) = (
+        (1.0 - ax) * (1.0 - ay),
+        ax * (1.0 - ay),
+        (1.0 - ax) * ay,
+        ax * ay,
+    );
+    let (x0, y0) = (xf as isize, yf as isize);
+    let inside =
+        x0 >= 0 && y0 >= 0 && x0 + (win as isize) < w as isize && y0 + (win as isize) < h as isize;
+    if inside {
+        let (x0, y0) = (x0 as usize, y0 as usize);
+        for j in 0..win {
+            let r0 = &plane[(y0 + j) * w + x0..][..win + 1];
+            let r1 = &plane[(y0 + j + 1) * w + x0..][..win + 1];
+            let o = &mut out[j * win..][..win];
+            for i in 0..win {
+                o[i] = w00 * r0[i] + w10 * r0[i + 1] + w01 * r1[i] + w11 * r1[i + 1];
+            }
+        }
+    } else {
+        let cx = |v: isize| v.clamp(0, w as isize - 1) as usize;
+        let cy = |v: isize| v.clamp(0, h as isize - 1) as usize;
+        for j in 0..win {
+            let (ya, yb) = (cy(y0 + j as isize), cy(y0 + j as isize + 1));
+            for i in 0..win {
+                let (xa, xb) = (cx(x0 + i as isize), cx(x0 + i as isize + 1));
+                out[j * win + i] = w00 * plane[ya * w + xa]
+                    + w10 * plane[ya * w + xb]
+                    + w01 * plane[yb * w + xa]
+                    + w11 * plane[yb * w + xb];
+            }
+        }
+    }
+}
+
+/// Tracks one point from `prev` to `next` starting from `guess`; returns the position in
+/// `next`, the status and the final mean absolute error.
+fn track_one(
+    prev: &Pyramid,
+    next: &Pyramid,
+    p: [f32; 2],
+    guess: [f32; 2],
+    params: &KltParams,
+    s: &mut Scratch,
+    target: &mut [f32],
+) -> ([f32; 2], TrackStatus, f32) {
+    let win = params.window as usize;
+    let half = (win / 2) as f32;
+    let n = win * win;
+    let levels = (params.levels as usize)
+        .min(prev.levels().len())
+        .min(next.levels().len())
+        .max(1);
+    let top = levels - 1;
+    let scale = (1u32 << top) as f32;
+    // Displacement at the current level.
+    let mut d = [(guess[0] - p[0]) / scale, (guess[1] - p[1]) / scale];
+    let mut error = 0.0;
+    for l in (0..levels).rev() {
+        let (lp, ln) = (&prev.levels()[l], &next.levels()[l]);
+        let f = 1.0 / (1u32 << l) as f32;
+        let (px, py) = (p[0] * f - half, p[1] * f - half);
+        sample_window(lp, &lp.image, px, py, win, &mut s.t[..n]);
+        sample_window(lp, &lp.gx, px, py, win, &mut s.gx[..n]);
+        sample_window(lp, &lp.gy, px, py, win, &mut s.gy[..n]);
+        let (mut a, mut b, mut c) = (0.0f32, 0.0f32, 0.0f32);
+        for k in 0..n {
+            a += s.gx[k] * s.gx[k];
+            b += s.gx[k] * s.gy[k];
+            c += s.gy[k] * s.gy[k];
+        }
+        let det = a * c - b * b;
+        let min_eig = 0.5 * ((a + c) - ((a - c) * (a - c) + 4.0 * b * b).sqrt()) / n as f32;
+        if !(min_eig >= params.min_eigenvalue) || det <= f32::EPSILON {
+            return (p, TrackStatus::Textureless, f32::INFINITY);
+        }
+        let inv = 1.0 / det;
+        for _ in 0..params.max_iterations {
+            sample_window(ln, &ln.image, px + d[0], py + d[1], win, &mut target[..n]);
+            let (mut bx, mut by) = (0.0f32, 0.0f32);
+            for (((j, t), gx), gy) in target[..n]
+                .iter()
+                .zip(&s.t[..n])
+                .zip(&s.gx[..n])
+                .zip(&s.gy[..n])
+            {
+                let e = j - t;
+                bx += e * gx;
+                by += e * gy;
+            }
+            // δ = H⁻¹ b with H = [a b; b c].
+            let (dx, dy) = ((c * bx - b * by) * inv, (a * by - b * bx) * inv);
+            d[0] -= dx;
+            d[1] -= dy;
+            if !(d[0].is_finite() && d[1].is_finite()) {
+                return (p, TrackStatus::OutOfBounds, f32::INFINITY);
+            }
+            if dx * dx + dy * dy < params.epsilon * params.epsilon {
+                break;
+            }
+        }
+        if l == 0 {
+            sample_window(ln, &ln.image, px + d[0], py + d[1], win, &mut target[..n]);
+            error = target[..n]
+                .iter()
+                .zip(&s.t[..n])
+                .map(|(j, t)| (j - t).abs())
+                .sum::<f32>()
+                / n as f32;
+        } else {
+            d = [2.0 * d[0], 2.0 * d[1]];
+        }
+    }
+    let q = [p[0] + d[0], p[1] + d[1]];
+    let (w, h) = next.size();
+    if !(q[0] >= 0.0 && q[1] >= 0.0 && q[0] <= (w - 1) as f32 && q[1] <= (h - 1) as f32) {
+        return (q, TrackStatus::OutOfBounds, error);
+    }
+    (q, TrackStatus::Tracked, error)
+}
+
+fn validate(prev: &Pyramid, next: &Pyramid, params: &KltParams) -> Result<(), TrackError> {
+    if prev.size() != next.size() {
+        return Err(TrackError::SizeMismatch(prev.size(), next.size()));
+    }
+    let w = params.window as usize;
+    if w % 2 == 0 || !(3..=MAX_WINDOW).contains(&w) {
+        return Err(TrackError::InvalidParameter(format!(
+            "window must be odd in 3..={MAX_WINDOW}, got {w}"
+        )));
+    }
+    if params.levels == 0 || params.max_iterations == 0 {
+        return Err(TrackError::InvalidParameter(
+            "levels and max_iterations must be at least 1".into(),
+        ));
+    }
+    let finite_nonneg = |v: f32| v.is_finite() && v >= 0.0;
+    if !finite_nonneg(params.epsilon) || !finite_nonneg(params.min_eigenvalue) {
+        return Err(TrackError::InvalidParameter(
+            "epsilon and min_eigenvalue must be finite and ≥ 0".into(),
+        ));
+    }
+    if let Some(fb) = params.max_forward_backward {
+        if !(fb.is_finite() && fb > 0.0) {
+            return Err(TrackError::InvalidParameter(format!(
+                "max_forward_backward must be positive, got {fb}"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Tracks `points` of `prev` into `next` (optionally from predicted `guesses`), with the
+/// forward–backward check when enabled. One [`Track`] per point, in order.
+pub fn track(
+    prev: &Pyramid,
+    next: &Pyramid,
+    points: &[[f32; 2]],
+    guesses: Option<&[[f32; 2]]>,
+    params: &KltParams,
+) -> Result<Vec<Track>, TrackError> {
+    let mut out = Vec::with_capacity(points.len());
+    track_into(prev, next, points, guesses, params, &mut out)?;
+    Ok(out)
+}
+
+/// [`track`] into `out` (cleared first). Runs across threads for more than 64 points; the
+/// result does not depend on the thread count.
+pub fn track_into(
+    prev: &Pyramid,
+    next: &Pyramid,
+    points: &[[f32; 2]],
+    guesses: Option<&[[f32; 2]]>,
+    params: &KltParams,
+    out: &mut Vec<Track>,
+) -> Result<(), TrackError> {
+    validate(prev, next, params)?;
+    if let Some(g) = guesses {
+        if g.len() != points.len() {
+            return Err(TrackError::GuessCount {
+                guesses: g.len(),
+                points: points.len(),
+            });
+        }
+    }
+    let n = (params.window * params.window) as usize;
+    let one = |(i, p): (usize, &[f32; 2]), (s, target): &mut (Scratch, Vec<f32>)| -> Track {
+        if !(p[0].is_finite() && p[1].is_finite()) {
+            return Track {
+                position: *p,
+                status: TrackStatus::Invalid,
+                error: f32::INFINITY,
+                forward_backward: f32::INFINITY,
+            };
+        }
+        let guess = guesses.map_or(*p, |g| {
+            if g[i][0].is_finite() && g[i][1].is_finite() {
+                g[i]
+            } else {
+                *p
+            }
+        });
+        let (q, status, error) = track_one(prev, next, *p, guess, params, s, target);
+        let mut t = Track {
+            position: q,
+            status,
+            error,
+            forward_backward: 0.0,
+        };
+        if status == TrackStatus::Tracked {
+            if let Some(max_fb) = params.max_forward_backward {
+                let (back, back_status, _) = track_one(next, prev, q, *p, params, s, target);
+                let fb = ((back[0] - p[0]).powi(2) + (back[1] - p[1]).powi(2)).sqrt();
+                t.forward_backward = fb;
+                if back_status != TrackStatus::Tracked || !(fb <= max_fb) {
+                    t.status = TrackStatus::ForwardBackward;
+                }
+            }
+        }
+        t
+    };
+    out.clear();
+    if points.len() > 64 {
+        points
+            .par_iter()
+            .enumerate()
+            .map_init(
+                || (Scratch::new(n), vec![0.0f32; n]),
+                |scratch, item| one(item, scratch),
+            )
+            .collect_into_vec(out);
+    } else {
+        let mut scratch = (Scratch::new(n), vec![0.0f32; n]);
+        out.extend(
+            points
+                .iter()
+                .enumerate()
+                .map(|item| one(item, &mut scratch)),
+        );
+    }
+    Ok(())
+}
