@@ -37,3 +37,9 @@ bench-geometry:
 # Property tests with many random cases (a random seed each run).
 soak cases="1000":
     PROPTEST_CASES={{cases}} PROPTEST_RNG_SEED=$(date +%s) cargo test --workspace --release -- --test-threads 2
+
+# Detection, pyramid and KLT against OpenCV on the same KITTI frames and points, in one run
+# (needs `pip install opencv-python-headless`).
+bench-tracking:
+    MONOCLE_DATA={{data}} cargo bench -p monocle-features -p monocle-tracking
+    python3 scripts/bench_opencv_tracking.py

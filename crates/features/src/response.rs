@@ -100,8 +100,10 @@ fn window_taps(w: Window) -> Vec<f32> {
 /// Reusable buffers of [`corner_response_into`]: no allocation after the first frame of a size.
 #[derive(Debug, Default, Clone)]
 pub struct ResponseWorkspace {
-    products: Vec<[f32; 3]>,
-    horizontal: Vec<[f32; 3]>,
+    /// Horizontally windowed gradient products, one plane each (struct of arrays).
+    h_xx: Vec<f32>,
+    h_xy: Vec<f32>,
+    h_yy: Vec<f32>,
 }
 
 /// Computes the corner response of `img`.
@@ -111,7 +113,21 @@ pub fn corner_response(img: &GrayImage, params: &ResponseParams) -> ResponseMap 
     out
 }
 
+/// Rows per rayon task.
+const ROWS_PER_TASK: usize = 16;
+
+/// `dst[i] += t · src[i]`, vectorisable.
+#[inline]
+fn axpy(dst: &mut [f32], t: f32, src: &[f32]) {
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d += t * s;
+    }
+}
+
 /// Computes the corner response of `img` into `out`, reusing `ws`.
+///
+/// Struct of arrays throughout: the gradient products of a row, then the separable window as
+/// one shifted-slice multiply-add per tap, horizontally and then vertically over rows.
 pub fn corner_response_into(
     img: &GrayImage,
     params: &ResponseParams,
@@ -138,86 +154,103 @@ pub fn corner_response_into(
     };
     // Normalise so that a unit-slope ramp has gradient 1 (Sobel /8, Scharr /32).
     let norm = 1.0 / (2.0 * (2.0 * a + b));
-    ws.products.clear();
-    ws.products.resize(w * h, [0.0; 3]);
-    // Gradient products, rows in parallel.
-    ws.products
+    for plane in [&mut ws.h_xx, &mut ws.h_xy, &mut ws.h_yy] {
+        if plane.len() != w * h {
+            plane.clear();
+            plane.resize(w * h, 0.0);
+        }
+    }
+    // Pass 1, per row: gradients (columns 1..w−1), products, horizontal window.
+    let n = w - 2;
+    ws.h_xx
         .par_chunks_mut(w)
+        .zip(ws.h_xy.par_chunks_mut(w))
+        .zip(ws.h_yy.par_chunks_mut(w))
         .enumerate()
-        .skip(1)
-        .take(h - 2)
-        .for_each(|(y, row)| {
-            let (up, mid, down) = (
-                &src[(y - 1) * w..y * w],
-                &src[y * w..(y + 1) * w],
-                &src[(y + 1) * w..(y + 2) * w],
-            );
-            for (x, out) in row.iter_mut().enumerate().take(w - 1).skip(1) {
-                let p = |r: &[u8], i: usize| r[i] as f32;
-                let gx = (a * (p(up, x + 1) - p(up, x - 1))
-                    + b * (p(mid, x + 1) - p(mid, x - 1))
-                    + a * (p(down, x + 1) - p(down, x - 1)))
-                    * norm;
-                let gy = (a * (p(down, x - 1) - p(up, x - 1))
-                    + b * (p(down, x) - p(up, x))
-                    + a * (p(down, x + 1) - p(up, x + 1)))
-                    * norm;
-                *out = [gx * gx, gx * gy, gy * gy];
-            }
-        });
-    // Separable window: horizontal pass.
-    ws.horizontal.clear();
-    ws.horizontal.resize(w * h, [0.0; 3]);
-    let products = &ws.products;
-    ws.horizontal
-        .par_chunks_mut(w)
-        .enumerate()
-        .for_each(|(y, row)| {
-            let src = &products[y * w..(y + 1) * w];
-            for x in r..w - r {
-                let mut acc = [0.0f32; 3];
-                for (k, t) in taps.iter().enumerate() {
-                    let v = src[x + k - r];
-                    acc[0] += t * v[0];
-                    acc[1] += t * v[1];
-                    acc[2] += t * v[2];
+        .with_min_len(ROWS_PER_TASK)
+        .for_each_init(
+            || (vec![0f32; w], vec![0f32; w], vec![0f32; w]),
+            |(pxx, pxy, pyy), (y, ((hxx, hxy), hyy))| {
+                hxx.fill(0.0);
+                hxy.fill(0.0);
+                hyy.fill(0.0);
+                if y == 0 || y + 1 >= h {
+                    return;
                 }
-                row[x] = acc;
-            }
-        });
-    // Vertical pass and response.
-    let horizontal = &ws.horizontal;
+                let row = |yy: usize| &src[yy * w..(yy + 1) * w];
+                let (up, mid, down) = (row(y - 1), row(y), row(y + 1));
+                let f = |v: &u8| *v as f32;
+                let cols = up[..n]
+                    .iter()
+                    .zip(&up[1..=n])
+                    .zip(&up[2..])
+                    .zip(mid[..n].iter().zip(&mid[2..]))
+                    .zip(down[..n].iter().zip(&down[1..=n]).zip(&down[2..]));
+                for (x, ((((ul, uc), ur), (ml, mr)), ((dl, dc), dr))) in cols.enumerate() {
+                    let gx =
+                        (a * (f(ur) - f(ul)) + b * (f(mr) - f(ml)) + a * (f(dr) - f(dl))) * norm;
+                    let gy =
+                        (a * (f(dl) - f(ul)) + b * (f(dc) - f(uc)) + a * (f(dr) - f(ur))) * norm;
+                    pxx[x + 1] = gx * gx;
+                    pxy[x + 1] = gx * gy;
+                    pyy[x + 1] = gy * gy;
+                }
+                // Columns r..w−r: Σ_k taps[k] · p[x + k − r].
+                let m = w - 2 * r;
+                for (k, &t) in taps.iter().enumerate() {
+                    axpy(&mut hxx[r..r + m], t, &pxx[k..k + m]);
+                    axpy(&mut hxy[r..r + m], t, &pxy[k..k + m]);
+                    axpy(&mut hyy[r..r + m], t, &pyy[k..k + m]);
+                }
+            },
+        );
+    // Pass 2, per row: vertical window and the response.
+    let (hxx, hxy, hyy) = (&ws.h_xx, &ws.h_xy, &ws.h_yy);
     let response = params.response;
     let maxima: Vec<f32> = out
         .data
         .par_chunks_mut(w)
         .enumerate()
-        .map(|(y, row)| {
-            if y < border || y + border >= h {
-                return 0.0;
-            }
-            let mut row_max = 0.0f32;
-            for x in border..w - border {
-                let mut m = [0.0f32; 3];
-                for (k, t) in taps.iter().enumerate() {
-                    let v = horizontal[(y + k - r) * w + x];
-                    m[0] += t * v[0];
-                    m[1] += t * v[1];
-                    m[2] += t * v[2];
+        .with_min_len(ROWS_PER_TASK)
+        .map_init(
+            || (vec![0f32; w], vec![0f32; w], vec![0f32; w]),
+            |(mxx, mxy, myy), (y, row)| {
+                if y < border || y + border >= h {
+                    return 0.0;
                 }
-                let (xx, xy, yy) = (m[0], m[1], m[2]);
-                let value = match response {
-                    Response::Harris { kappa } => xx * yy - xy * xy - kappa * (xx + yy) * (xx + yy),
-                    Response::ShiTomasi => {
-                        // λ_min = (tr − √(tr² − 4 det)) / 2 = ((xx+yy) − √((xx−yy)² + 4xy²)) / 2
-                        0.5 * ((xx + yy) - ((xx - yy) * (xx - yy) + 4.0 * xy * xy).sqrt())
+                mxx.fill(0.0);
+                mxy.fill(0.0);
+                myy.fill(0.0);
+                for (k, &t) in taps.iter().enumerate() {
+                    let yy = y + k - r;
+                    axpy(mxx, t, &hxx[yy * w..(yy + 1) * w]);
+                    axpy(mxy, t, &hxy[yy * w..(yy + 1) * w]);
+                    axpy(myy, t, &hyy[yy * w..(yy + 1) * w]);
+                }
+                let range = border..w - border;
+                let cells = row[range.clone()]
+                    .iter_mut()
+                    .zip(&mxx[range.clone()])
+                    .zip(mxy[range.clone()].iter().zip(&myy[range]));
+                let mut row_max = 0.0f32;
+                match response {
+                    Response::Harris { kappa } => {
+                        for ((o, xx), (xy, yy)) in cells {
+                            *o = xx * yy - xy * xy - kappa * (xx + yy) * (xx + yy);
+                            row_max = row_max.max(*o);
+                        }
                     }
-                };
-                row[x] = value;
-                row_max = row_max.max(value);
-            }
-            row_max
-        })
+                    Response::ShiTomasi => {
+                        // λ_min = ((xx + yy) − √((xx − yy)² + 4 xy²)) / 2
+                        for ((o, xx), (xy, yy)) in cells {
+                            *o = 0.5 * ((xx + yy) - ((xx - yy) * (xx - yy) + 4.0 * xy * xy).sqrt());
+                            row_max = row_max.max(*o);
+                        }
+                    }
+                }
+                row_max
+            },
+        )
         .collect();
     out.max = maxima.into_iter().fold(0.0, f32::max);
 }

@@ -4,7 +4,7 @@
 
 use rayon::prelude::*;
 
-use crate::pyramid::{Level, Pyramid};
+use crate::pyramid::{Level, Pyramid, PAD};
 
 /// Parameters of pyramidal KLT.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -108,42 +108,89 @@ impl Scratch {
 /// corner (x, y); all samples share one subpixel fraction. Borders are replicated.
 #[inline]
 fn sample_window(level: &Level, plane: &[f32], x: f32, y: f32, win: usize, out: &mut [f32]) {
-    let (w, h) = (level.width, level.height);
     let (xf, yf) = (x.floor(), y.floor());
     let (ax, ay) = (x - xf, y - yf);
+    // Windows reach at most PAD − 2 pixels into the replicated border; farther ones are
+    // clamped to its edge (the track is out of bounds by then anyway).
+    let lim =
+        |v: f32, len: usize| v.clamp(-((PAD - 2) as f32), (len + PAD - win - 2) as f32) as isize;
+    let (x0, y0) = (lim(xf, level.width), lim(yf, level.height));
+    let s = level.stride;
+    let start = level.index(x0, y0);
     let (w00, w10, w01, w11) = (
         (1.0 - ax) * (1.0 - ay),
         ax * (1.0 - ay),
         (1.0 - ax) * ay,
         ax * ay,
     );
-    let (x0, y0) = (xf as isize, yf as isize);
-    let inside =
-        x0 >= 0 && y0 >= 0 && x0 + (win as isize) < w as isize && y0 + (win as isize) < h as isize;
-    if inside {
-        let (x0, y0) = (x0 as usize, y0 as usize);
-        for j in 0..win {
-            let r0 = &plane[(y0 + j) * w + x0..][..win + 1];
-            let r1 = &plane[(y0 + j + 1) * w + x0..][..win + 1];
-            let o = &mut out[j * win..][..win];
-            for i in 0..win {
-                o[i] = w00 * r0[i] + w10 * r0[i + 1] + w01 * r1[i] + w11 * r1[i + 1];
-            }
-        }
-    } else {
-        let cx = |v: isize| v.clamp(0, w as isize - 1) as usize;
-        let cy = |v: isize| v.clamp(0, h as isize - 1) as usize;
-        for j in 0..win {
-            let (ya, yb) = (cy(y0 + j as isize), cy(y0 + j as isize + 1));
-            for i in 0..win {
-                let (xa, xb) = (cx(x0 + i as isize), cx(x0 + i as isize + 1));
-                out[j * win + i] = w00 * plane[ya * w + xa]
-                    + w10 * plane[ya * w + xb]
-                    + w01 * plane[yb * w + xa]
-                    + w11 * plane[yb * w + xb];
-            }
+    for (j, o) in out[..win * win].chunks_exact_mut(win).enumerate() {
+        let r0 = &plane[start + j * s..][..win + 1];
+        let r1 = &plane[start + (j + 1) * s..][..win + 1];
+        // Shifted slices of equal length: no bounds checks, so the loop vectorises.
+        let rows = r0[..win]
+            .iter()
+            .zip(&r0[1..])
+            .zip(r1[..win].iter().zip(&r1[1..]));
+        for (o, ((a, b), (c, d))) in o.iter_mut().zip(rows) {
+            *o = w00 * a + w10 * b + w01 * c + w11 * d;
         }
     }
+}
+
+/// Lanes of the vectorised reductions: independent partial sums let the compiler use SIMD,
+/// which a single serial float accumulator forbids.
+const LANES: usize = 8;
+
+/// `(Σ gx², Σ gx gy, Σ gy²)`.
+#[inline]
+fn structure_tensor(gx: &[f32], gy: &[f32]) -> (f32, f32, f32) {
+    let (mut a, mut b, mut c) = ([0f32; LANES], [0f32; LANES], [0f32; LANES]);
+    let (cx, cy) = (gx.chunks_exact(LANES), gy.chunks_exact(LANES));
+    let (rx, ry) = (cx.remainder(), cy.remainder());
+    for (x, y) in cx.zip(cy) {
+        for l in 0..LANES {
+            a[l] += x[l] * x[l];
+            b[l] += x[l] * y[l];
+            c[l] += y[l] * y[l];
+        }
+    }
+    let (mut a, mut b, mut c) = (
+        a.iter().sum::<f32>(),
+        b.iter().sum::<f32>(),
+        c.iter().sum::<f32>(),
+    );
+    for (x, y) in rx.iter().zip(ry) {
+        a += x * x;
+        b += x * y;
+        c += y * y;
+    }
+    (a, b, c)
+}
+
+/// `b = Σ (J − T) ∇T`.
+#[inline]
+fn steepest_descent(j: &[f32], t: &[f32], gx: &[f32], gy: &[f32]) -> (f32, f32) {
+    let (mut sx, mut sy) = ([0f32; LANES], [0f32; LANES]);
+    let chunks = j
+        .chunks_exact(LANES)
+        .zip(t.chunks_exact(LANES))
+        .zip(gx.chunks_exact(LANES))
+        .zip(gy.chunks_exact(LANES));
+    for (((j, t), x), y) in chunks {
+        for l in 0..LANES {
+            let e = j[l] - t[l];
+            sx[l] += e * x[l];
+            sy[l] += e * y[l];
+        }
+    }
+    let (mut bx, mut by) = (sx.iter().sum::<f32>(), sy.iter().sum::<f32>());
+    let tail = j.len() - j.len() % LANES;
+    for k in tail..j.len() {
+        let e = j[k] - t[k];
+        bx += e * gx[k];
+        by += e * gy[k];
+    }
+    (bx, by)
 }
 
 /// Tracks one point from `prev` to `next` starting from `guess`; returns the position in
@@ -176,31 +223,33 @@ fn track_one(
         sample_window(lp, &lp.image, px, py, win, &mut s.t[..n]);
         sample_window(lp, &lp.gx, px, py, win, &mut s.gx[..n]);
         sample_window(lp, &lp.gy, px, py, win, &mut s.gy[..n]);
-        let (mut a, mut b, mut c) = (0.0f32, 0.0f32, 0.0f32);
-        for k in 0..n {
-            a += s.gx[k] * s.gx[k];
-            b += s.gx[k] * s.gy[k];
-            c += s.gy[k] * s.gy[k];
-        }
+        let (a, b, c) = structure_tensor(&s.gx[..n], &s.gy[..n]);
         let det = a * c - b * b;
         let min_eig = 0.5 * ((a + c) - ((a - c) * (a - c) + 4.0 * b * b).sqrt()) / n as f32;
         if !(min_eig >= params.min_eigenvalue) || det <= f32::EPSILON {
             return (p, TrackStatus::Textureless, f32::INFINITY);
         }
         let inv = 1.0 / det;
-        for _ in 0..params.max_iterations {
-            sample_window(ln, &ln.image, px + d[0], py + d[1], win, &mut target[..n]);
-            let (mut bx, mut by) = (0.0f32, 0.0f32);
-            for (((j, t), gx), gy) in target[..n]
-                .iter()
-                .zip(&s.t[..n])
-                .zip(&s.gx[..n])
-                .zip(&s.gy[..n])
+        let mut previous = [0.0f32; 2];
+        for iteration in 0..params.max_iterations {
+            // A window that has left the level entirely cannot come back.
+            let (cx, cy) = (px + d[0] + half, py + d[1] + half);
+            if cx < -half
+                || cy < -half
+                || cx > lp.width as f32 + half
+                || cy > lp.height as f32 + half
             {
-                let e = j - t;
-                bx += e * gx;
-                by += e * gy;
+                return (
+                    [
+                        p[0] + d[0] * (1u32 << l) as f32,
+                        p[1] + d[1] * (1u32 << l) as f32,
+                    ],
+                    TrackStatus::OutOfBounds,
+                    f32::INFINITY,
+                );
             }
+            sample_window(ln, &ln.image, px + d[0], py + d[1], win, &mut target[..n]);
+            let (bx, by) = steepest_descent(&target[..n], &s.t[..n], &s.gx[..n], &s.gy[..n]);
             // δ = H⁻¹ b with H = [a b; b c].
             let (dx, dy) = ((c * bx - b * by) * inv, (a * by - b * bx) * inv);
             d[0] -= dx;
@@ -211,9 +260,16 @@ fn track_one(
             if dx * dx + dy * dy < params.epsilon * params.epsilon {
                 break;
             }
+            // Oscillating between two positions (as OpenCV checks): settle in the middle.
+            if iteration > 0 && (dx + previous[0]).abs() < 0.01 && (dy + previous[1]).abs() < 0.01 {
+                d[0] += 0.5 * dx;
+                d[1] += 0.5 * dy;
+                break;
+            }
+            previous = [dx, dy];
         }
         if l == 0 {
-            sample_window(ln, &ln.image, px + d[0], py + d[1], win, &mut target[..n]);
+            // The last iteration's window, sampled less than ε before the final position.
             error = target[..n]
                 .iter()
                 .zip(&s.t[..n])

@@ -1,19 +1,79 @@
 use image::GrayImage;
 use rayon::prelude::*;
 
-/// One level of a [`Pyramid`]: the image as f32 and its Scharr gradients (per pixel, /32).
+/// Replicated border around every level, wider than the largest KLT half-window (25) plus
+/// the bilinear neighbour: windows near the border read padding instead of clamping.
+pub const PAD: usize = 28;
+
+/// Rows per rayon task: fewer, larger tasks than one per row.
+const ROWS_PER_TASK: usize = 32;
+
+/// One level of a [`Pyramid`]: the image as f32 and its Scharr gradients (per pixel, /32),
+/// each stored with a replicated border of [`PAD`] pixels.
 #[derive(Debug, Clone, Default)]
 pub struct Level {
-    /// Width.
+    /// Width (without the border).
     pub width: usize,
-    /// Height.
+    /// Height (without the border).
     pub height: usize,
-    /// Intensities, row-major.
+    /// Row stride of the padded planes: `width + 2 PAD`.
+    pub stride: usize,
+    /// Intensities, padded, row-major.
     pub image: Vec<f32>,
-    /// ∂I/∂x.
+    /// ∂I/∂x, padded.
     pub gx: Vec<f32>,
-    /// ∂I/∂y.
+    /// ∂I/∂y, padded.
     pub gy: Vec<f32>,
+}
+
+impl Level {
+    /// Index in the padded planes of pixel (x, y) of the level (which may be in the border).
+    #[inline]
+    pub fn index(&self, x: isize, y: isize) -> usize {
+        (y + PAD as isize) as usize * self.stride + (x + PAD as isize) as usize
+    }
+
+    /// The intensity at pixel (x, y), inside the level.
+    pub fn at(&self, x: usize, y: usize) -> f32 {
+        self.image[self.index(x as isize, y as isize)]
+    }
+
+    /// Sizes the planes; every value is overwritten by the build, so an unchanged size costs
+    /// nothing (no re-zeroing per frame).
+    fn resize(&mut self, width: usize, height: usize) {
+        self.width = width;
+        self.height = height;
+        self.stride = width + 2 * PAD;
+        let n = self.stride * (height + 2 * PAD);
+        for plane in [&mut self.image, &mut self.gx, &mut self.gy] {
+            if plane.len() != n {
+                plane.clear();
+                plane.resize(n, 0.0);
+            }
+        }
+    }
+}
+
+/// Fills the border of a padded plane by replicating the edge pixels.
+fn replicate_border(plane: &mut [f32], width: usize, height: usize) {
+    let stride = width + 2 * PAD;
+    for y in PAD..PAD + height {
+        let row = &mut plane[y * stride..(y + 1) * stride];
+        let (left, right) = (row[PAD], row[PAD + width - 1]);
+        row[..PAD].fill(left);
+        row[PAD + width..].fill(right);
+    }
+    let (top, rest) = plane.split_at_mut(PAD * stride);
+    let first = rest[..stride].to_vec();
+    for r in top.chunks_exact_mut(stride) {
+        r.copy_from_slice(&first);
+    }
+    let last_start = (PAD + height - 1) * stride;
+    let (body, bottom) = plane.split_at_mut((PAD + height) * stride);
+    let last = &body[last_start..last_start + stride];
+    for r in bottom.chunks_exact_mut(stride) {
+        r.copy_from_slice(last);
+    }
 }
 
 /// A Gaussian pyramid: level 0 is the full image, each next level is blurred with the
@@ -38,10 +98,22 @@ impl Pyramid {
         let (w, h) = (img.width() as usize, img.height() as usize);
         self.levels.resize_with(levels, Level::default);
         let l0 = &mut self.levels[0];
-        l0.width = w;
-        l0.height = h;
-        l0.image.clear();
-        l0.image.extend(img.as_raw().iter().map(|&v| v as f32));
+        l0.resize(w, h);
+        if w == 0 || h == 0 {
+            self.levels.truncate(1);
+            return;
+        }
+        let stride = l0.stride;
+        l0.image[PAD * stride..(PAD + h) * stride]
+            .par_chunks_mut(stride)
+            .zip(img.as_raw().par_chunks(w))
+            .with_min_len(ROWS_PER_TASK)
+            .for_each(|(dst, src)| {
+                for (d, s) in dst[PAD..PAD + w].iter_mut().zip(src) {
+                    *d = *s as f32;
+                }
+            });
+        replicate_border(&mut l0.image, w, h);
         let mut count = 1;
         while count < levels {
             let (pw, ph) = (self.levels[count - 1].width, self.levels[count - 1].height);
@@ -70,71 +142,82 @@ impl Pyramid {
     }
 }
 
-const BINOMIAL: [f32; 5] = [1.0 / 16.0, 4.0 / 16.0, 6.0 / 16.0, 4.0 / 16.0, 1.0 / 16.0];
-
+/// Blur with [1 4 6 4 1]/16 and decimate by 2. The source's border supplies the taps beyond
+/// its edges, so there is no clamping.
 fn downsample(src: &Level, dst: &mut Level, scratch: &mut Vec<f32>, nw: usize, nh: usize) {
-    let (w, h) = (src.width, src.height);
-    // Horizontal blur + decimation into scratch (h x nw), then vertical into dst.
+    let h = src.height;
+    let ss = src.stride;
+    // Horizontal pass over the source rows −2..h+2 (padded rows), decimated to nw columns.
+    let rows = h + 4;
     scratch.clear();
-    scratch.resize(h * nw, 0.0);
-    scratch.par_chunks_mut(nw).enumerate().for_each(|(y, row)| {
-        let s = &src.image[y * w..(y + 1) * w];
-        for (x, out) in row.iter_mut().enumerate() {
-            let c = 2 * x as isize;
-            let mut acc = 0.0;
-            for (k, t) in BINOMIAL.iter().enumerate() {
-                let i = (c + k as isize - 2).clamp(0, w as isize - 1) as usize;
-                acc += t * s[i];
-            }
-            *out = acc;
-        }
-    });
-    dst.width = nw;
-    dst.height = nh;
-    dst.image.clear();
-    dst.image.resize(nw * nh, 0.0);
-    let scratch = &*scratch;
-    dst.image
+    scratch.resize(rows * nw, 0.0);
+    scratch
         .par_chunks_mut(nw)
         .enumerate()
-        .for_each(|(y, row)| {
-            let c = 2 * y as isize;
-            for (x, out) in row.iter_mut().enumerate() {
-                let mut acc = 0.0;
-                for (k, t) in BINOMIAL.iter().enumerate() {
-                    let j = (c + k as isize - 2).clamp(0, h as isize - 1) as usize;
-                    acc += t * scratch[j * nw + x];
-                }
-                *out = acc;
+        .with_min_len(ROWS_PER_TASK)
+        .for_each(|(r, out)| {
+            let y = r as isize - 2;
+            let row = &src.image[src.index(0, y) - PAD..][..ss];
+            for (x, o) in out.iter_mut().enumerate() {
+                let c = PAD + 2 * x;
+                *o = (row[c - 2] + row[c + 2] + 4.0 * (row[c - 1] + row[c + 1]) + 6.0 * row[c])
+                    * (1.0 / 16.0);
             }
         });
+    dst.resize(nw, nh);
+    let ds = dst.stride;
+    let scratch = &*scratch;
+    dst.image[PAD * ds..(PAD + nh) * ds]
+        .par_chunks_mut(ds)
+        .enumerate()
+        .with_min_len(ROWS_PER_TASK)
+        .for_each(|(y, out)| {
+            // Output row y takes source rows 2y−2..2y+2, which are scratch rows 2y..2y+4.
+            let r = |k: usize| &scratch[(2 * y + k) * nw..][..nw];
+            let (a, b, m, d, e) = (r(0), r(1), r(2), r(3), r(4));
+            for (x, o) in out[PAD..PAD + nw].iter_mut().enumerate() {
+                *o = (a[x] + e[x] + 4.0 * (b[x] + d[x]) + 6.0 * m[x]) * (1.0 / 16.0);
+            }
+        });
+    replicate_border(&mut dst.image, nw, nh);
 }
 
-/// Scharr gradients `[3 10 3] ⊗ [−1 0 1] / 32`, borders replicated.
+/// Scharr gradients `[3 10 3] ⊗ [−1 0 1] / 32` (the border replicates the image, so edge
+/// pixels see replicated neighbours), then their own borders replicated.
 fn gradients(l: &mut Level) {
-    let (w, h) = (l.width, l.height);
-    l.gx.clear();
-    l.gx.resize(w * h, 0.0);
-    l.gy.clear();
-    l.gy.resize(w * h, 0.0);
+    let (w, h, s) = (l.width, l.height, l.stride);
     let img = &l.image;
-    l.gx.par_chunks_mut(w)
-        .zip(l.gy.par_chunks_mut(w))
+    let body = PAD * s..(PAD + h) * s;
+    l.gx[body.clone()]
+        .par_chunks_mut(s)
+        .zip(l.gy[body].par_chunks_mut(s))
         .enumerate()
+        .with_min_len(ROWS_PER_TASK)
         .for_each(|(y, (gx, gy))| {
-            let up = &img[y.saturating_sub(1) * w..][..w];
-            let mid = &img[y * w..][..w];
-            let down = &img[(y + 1).min(h - 1) * w..][..w];
-            for x in 0..w {
-                let (l_, r_) = (x.saturating_sub(1), (x + 1).min(w - 1));
-                gx[x] = (3.0 * (up[r_] - up[l_])
-                    + 10.0 * (mid[r_] - mid[l_])
-                    + 3.0 * (down[r_] - down[l_]))
-                    / 32.0;
-                gy[x] = (3.0 * (down[l_] - up[l_])
-                    + 10.0 * (down[x] - up[x])
-                    + 3.0 * (down[r_] - up[r_]))
-                    / 32.0;
+            let base = (PAD + y) * s + PAD;
+            let up = &img[base - s - 1..][..w + 2];
+            let mid = &img[base - 1..][..w + 2];
+            let down = &img[base + s - 1..][..w + 2];
+            let (ul, ur, ml, mr, dl, dr) = (
+                &up[..w],
+                &up[2..],
+                &mid[..w],
+                &mid[2..],
+                &down[..w],
+                &down[2..],
+            );
+            let (uc, dc) = (&up[1..=w], &down[1..=w]);
+            for (x, (ox, oy)) in gx[PAD..PAD + w]
+                .iter_mut()
+                .zip(gy[PAD..PAD + w].iter_mut())
+                .enumerate()
+            {
+                *ox = (3.0 * (ur[x] - ul[x]) + 10.0 * (mr[x] - ml[x]) + 3.0 * (dr[x] - dl[x]))
+                    * (1.0 / 32.0);
+                *oy = (3.0 * (dl[x] - ul[x]) + 10.0 * (dc[x] - uc[x]) + 3.0 * (dr[x] - ur[x]))
+                    * (1.0 / 32.0);
             }
         });
+    replicate_border(&mut l.gx, w, h);
+    replicate_border(&mut l.gy, w, h);
 }
