@@ -210,3 +210,65 @@ fn equalisation_spreads_a_narrow_histogram() {
             || img.get_pixel(10, 10)[0] > img.get_pixel(11, 10)[0]
     );
 }
+
+#[test]
+fn patch_descriptors_match_shifted_corners_and_the_ratio_test_rejects_repeats() {
+    use monocle_features::descriptor::{describe_patches, match_patches};
+    let img = sim_frame();
+    let params = GridParams {
+        rows: 3,
+        cols: 4,
+        per_cell: 15,
+        ..GridParams::default()
+    };
+    let pts: Vec<[f32; 2]> = detect_grid(&img, None, &[], &params)
+        .unwrap()
+        .iter()
+        .map(|c| [c.x, c.y])
+        .collect();
+    // The second image is the first moved by (7, −4) pixels.
+    let (dx, dy) = (7i64, -4i64);
+    let moved = GrayImage::from_fn(320, 240, |x, y| {
+        let (sx, sy) = (
+            (x as i64 - dx).clamp(0, 319) as u32,
+            (y as i64 - dy).clamp(0, 239) as u32,
+        );
+        *img.get_pixel(sx, sy)
+    });
+    let moved_pts: Vec<[f32; 2]> = pts
+        .iter()
+        .rev()
+        .map(|p| [p[0] + dx as f32, p[1] + dy as f32])
+        .collect();
+    let (a, b) = (
+        describe_patches(&img, &pts, 11),
+        describe_patches(&moved, &moved_pts, 11),
+    );
+    let matches = match_patches(&a, &b, 0.8, 0.8, true);
+    let correct = matches
+        .iter()
+        .filter(|m| m.train == pts.len() - 1 - m.query)
+        .count();
+    assert!(
+        matches.len() as f32 > 0.7 * pts.len() as f32,
+        "{} matches of {}",
+        matches.len(),
+        pts.len()
+    );
+    assert_eq!(correct, matches.len(), "wrong matches");
+    // A repeated pattern is ambiguous: the ratio test refuses it.
+    let stripes = GrayImage::from_fn(120, 40, |x, y| {
+        image::Luma([if (x / 5 + y / 5) % 2 == 0 { 40 } else { 210 }])
+    });
+    let p = [[30.0f32, 20.0f32]];
+    let q: Vec<[f32; 2]> = (0..6).map(|k| [20.0 + 10.0 * k as f32, 20.0]).collect();
+    let (da, db) = (
+        describe_patches(&stripes, &p, 9),
+        describe_patches(&stripes, &q, 9),
+    );
+    assert!(match_patches(&da, &db, 0.5, 0.8, false).is_empty());
+    // Flat and border patches have no descriptor.
+    let flat = GrayImage::from_pixel(50, 50, image::Luma([7]));
+    let d = describe_patches(&flat, &[[25.0, 25.0], [1.0, 1.0], [f32::NAN, 3.0]], 9);
+    assert!(d.get(0).is_none() && d.get(1).is_none() && d.get(2).is_none());
+}
