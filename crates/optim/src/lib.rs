@@ -1,15 +1,21 @@
-//! Bundle adjustment: windowed BA with a sparse Jacobian (Schur complement on the points, the
-//! reduced camera system on faer) and motion-only refinement.
+//! Bundle adjustment for visual odometry, usable on its own.
 //!
-//! The solvers arrive with the optim issue; this crate defines the types they take.
+//! [`bundle_adjust`] minimises the robust reprojection error of camera poses on SE(3) and
+//! points in R³ with Levenberg–Marquardt. The normal equations are reduced by the Schur
+//! complement on the points (each point's 3x3 block is inverted in closed form) to the
+//! reduced camera system, which faer solves with a dense Cholesky factorisation for small
+//! windows and a sparse one for large problems; the points are then back-substituted. The
+//! sparsity pattern (which cameras share points) is built once per problem.
+//!
+//! Poses marked fixed stay where they are (gauge and scale of a sliding window), but their
+//! observations still constrain the points. [`motion_only`] refines one pose against fixed
+//! points.
 
-/// Robust loss on the reprojection error norm, with a scale in pixels.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum RobustLoss {
-    /// Plain least squares.
-    Squared,
-    /// Quadratic below the scale, linear above.
-    Huber(f64),
-    /// `s² log(1 + r² / s²)`.
-    Cauchy(f64),
-}
+mod ba;
+mod loss;
+
+pub use ba::{
+    bundle_adjust, motion_only, BaOptions, BaSummary, BundleProblem, LinearSolver, Observation,
+    OptimError,
+};
+pub use loss::RobustLoss;

@@ -1,0 +1,332 @@
+use monocle_geometry::lie::so3_exp;
+use monocle_geometry::PinholeProjector;
+use nalgebra::{DMatrix, DVector};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::*;
+
+pub(crate) const K: PinholeProjector = PinholeProjector {
+    fx: 400.0,
+    fy: 400.0,
+    cx: 320.0,
+    cy: 240.0,
+};
+
+fn gauss(rng: &mut ChaCha8Rng) -> f64 {
+    let (u1, u2): (f64, f64) = (rng.gen_range(1e-12..1.0), rng.gen());
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// A sliding-window problem: `n_cams` cameras moving sideways and forward, `n_points` points
+/// ahead, observations with `sigma` px noise; returns the problem at the truth and the truth.
+pub(crate) fn window(
+    seed: u64,
+    n_cams: usize,
+    n_points: usize,
+    sigma: f64,
+) -> (BundleProblem, Vec<CameraFromWorld>, Vec<Point3<f64>>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let cameras: Vec<CameraFromWorld> = (0..n_cams)
+        .map(|i| {
+            let wc = monocle_geometry::WorldFromCamera::from_parts(
+                so3_exp(&Vector3::new(0.0, 0.02 * i as f64, 0.0)),
+                Vector3::new(0.3 * i as f64, 0.0, 0.1 * i as f64),
+            );
+            wc.inverse()
+        })
+        .collect();
+    let points: Vec<Point3<f64>> = (0..n_points)
+        .map(|_| {
+            Point3::new(
+                rng.gen_range(-6.0..9.0),
+                rng.gen_range(-3.0..3.0),
+                rng.gen_range(5.0..20.0),
+            )
+        })
+        .collect();
+    let mut observations = Vec::new();
+    for (j, x) in points.iter().enumerate() {
+        for (i, c) in cameras.iter().enumerate() {
+            let p = c.transform_point(x);
+            if let Some((px, _)) = K.project_with_jacobian(&p) {
+                if px.x >= 0.0 && px.x < 640.0 && px.y >= 0.0 && px.y < 480.0 {
+                    observations.push(Observation {
+                        camera: i,
+                        point: j,
+                        pixel: Point2::new(
+                            px.x + sigma * gauss(&mut rng),
+                            px.y + sigma * gauss(&mut rng),
+                        ),
+                    });
+                }
+            }
+        }
+    }
+    let mut fixed = vec![false; n_cams];
+    fixed[0] = true;
+    fixed[1] = true;
+    (
+        BundleProblem {
+            cameras: cameras.clone(),
+            points: points.clone(),
+            observations,
+            fixed_cameras: fixed,
+            fixed_points: vec![],
+        },
+        cameras,
+        points,
+    )
+}
+
+/// Moves the free poses and all points away from the truth.
+pub(crate) fn perturb(p: &mut BundleProblem, seed: u64) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    for (i, c) in p.cameras.iter_mut().enumerate() {
+        if p.fixed_cameras.get(i).copied().unwrap_or(false) {
+            continue;
+        }
+        let dr =
+            so3_exp(&(Vector3::new(gauss(&mut rng), gauss(&mut rng), gauss(&mut rng)) * 0.005));
+        let dt = Vector3::new(gauss(&mut rng), gauss(&mut rng), gauss(&mut rng)) * 0.03;
+        *c = CameraFromWorld::from_parts(dr * c.rotation(), c.translation() + dt);
+    }
+    for x in p.points.iter_mut() {
+        *x += Vector3::new(gauss(&mut rng), gauss(&mut rng), gauss(&mut rng)) * 0.1;
+    }
+}
+
+#[test]
+fn converges_to_the_noise_level_and_keeps_fixed_poses() {
+    let (mut p, _, _) = window(1, 10, 300, 0.5);
+    perturb(&mut p, 2);
+    let fixed_before = (p.cameras[0], p.cameras[1]);
+    let s = bundle_adjust(
+        &mut p,
+        &K,
+        &BaOptions {
+            loss: RobustLoss::Squared,
+            ..BaOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(
+        s.initial_rms > 5.0,
+        "perturbation too small: {}",
+        s.initial_rms
+    );
+    // The RMS of the 2-D error norm at the optimum: √(2σ² (1 − unknowns / residuals)).
+    let unknowns = 6 * p.fixed_cameras.iter().filter(|f| !**f).count() + 3 * p.points.len();
+    let expected =
+        (2.0 * 0.25 * (1.0 - unknowns as f64 / (2 * p.observations.len()) as f64)).sqrt();
+    assert!(
+        (s.final_rms / expected - 1.0).abs() < 0.05,
+        "final RMS {} px, noise level {expected} px",
+        s.final_rms
+    );
+    assert_eq!((p.cameras[0], p.cameras[1]), fixed_before);
+    assert_eq!(s.num_outliers, 0);
+}
+
+#[test]
+fn dense_and_sparse_solvers_agree() {
+    let (mut a, _, _) = window(3, 8, 200, 0.5);
+    perturb(&mut a, 4);
+    let mut b = a.clone();
+    let o = BaOptions {
+        loss: RobustLoss::Huber(2.0),
+        max_iterations: 5,
+        ..BaOptions::default()
+    };
+    bundle_adjust(
+        &mut a,
+        &K,
+        &BaOptions {
+            solver: LinearSolver::Dense,
+            ..o
+        },
+    )
+    .unwrap();
+    bundle_adjust(
+        &mut b,
+        &K,
+        &BaOptions {
+            solver: LinearSolver::Sparse,
+            ..o
+        },
+    )
+    .unwrap();
+    for (x, y) in a.points.iter().zip(&b.points) {
+        assert!((x - y).norm() < 1e-8, "{x} vs {y}");
+    }
+}
+
+#[test]
+fn the_schur_step_equals_the_dense_step() {
+    let (mut p, _, _) = window(5, 6, 80, 0.5);
+    perturb(&mut p, 6);
+    let s = Structure::new(&p);
+    let loss = RobustLoss::Huber(1.0);
+    let mut lin = vec![Linearised::default(); p.observations.len()];
+    linearise(&p, &K, &loss, &mut lin);
+    let mut n = Normal {
+        u: vec![Matrix6::zeros(); p.cameras.len()],
+        gc: vec![Vector6::zeros(); p.cameras.len()],
+        v: vec![Matrix3::zeros(); p.points.len()],
+        gp: vec![Vector3::zeros(); p.points.len()],
+        wk: vec![Matrix6x3::zeros(); p.observations.len()],
+    };
+    accumulate(&p, &s, &lin, &mut n);
+    let lambda = 1e-3;
+    let (dc, dp) = schur_step(&p, &s, &n, lambda, LinearSolver::Dense).unwrap();
+    // The full damped system over [free cameras | points].
+    let (nc, np) = (s.num_free, p.points.len());
+    let dim = 6 * nc + 3 * np;
+    let mut h = DMatrix::<f64>::zeros(dim, dim);
+    let mut g = DVector::<f64>::zeros(dim);
+    for (ob, l) in p.observations.iter().zip(&lin) {
+        if !l.valid {
+            continue;
+        }
+        let mut j = DMatrix::<f64>::zeros(2, dim);
+        if let Some(a) = s.free[ob.camera] {
+            j.view_mut((0, 6 * a), (2, 6)).copy_from(&l.jc);
+        }
+        j.view_mut((0, 6 * nc + 3 * ob.point), (2, 3))
+            .copy_from(&l.jp);
+        h += j.transpose() * &j * l.w;
+        g += j.transpose() * DVector::from_column_slice(l.r.as_slice()) * l.w;
+    }
+    for i in 0..dim {
+        h[(i, i)] += lambda * h[(i, i)].max(1e-6) + 1e-12;
+    }
+    let x = h.cholesky().unwrap().solve(&(-g));
+    let mut err: f64 = 0.0;
+    let mut scale: f64 = 0.0;
+    for (a, d) in dc.iter().enumerate() {
+        for k in 0..6 {
+            err = err.max((d[k] - x[6 * a + k]).abs());
+            scale = scale.max(d[k].abs());
+        }
+    }
+    for (j, d) in dp.iter().enumerate() {
+        for k in 0..3 {
+            err = err.max((d[k] - x[6 * nc + 3 * j + k]).abs());
+            scale = scale.max(d[k].abs());
+        }
+    }
+    assert!(
+        err <= 1e-9 * scale.max(1.0),
+        "max difference {err} (step scale {scale})"
+    );
+}
+
+#[test]
+fn robust_loss_flags_gross_outliers() {
+    let (mut p, _, _) = window(7, 10, 300, 0.5);
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let mut injected = vec![false; p.observations.len()];
+    for (k, ob) in p.observations.iter_mut().enumerate() {
+        if k % 33 == 0 {
+            ob.pixel.x += 30.0 * if rng.gen::<bool>() { 1.0 } else { -1.0 };
+            injected[k] = true;
+        }
+    }
+    perturb(&mut p, 9);
+    let s = bundle_adjust(
+        &mut p,
+        &K,
+        &BaOptions {
+            loss: RobustLoss::Huber(1.0),
+            max_iterations: 30,
+            ..BaOptions::default()
+        },
+    )
+    .unwrap();
+    let caught = injected
+        .iter()
+        .zip(&s.outliers)
+        .filter(|(i, o)| **i && **o)
+        .count();
+    let total = injected.iter().filter(|&&i| i).count();
+    let false_alarms = injected
+        .iter()
+        .zip(&s.outliers)
+        .filter(|(i, o)| !**i && **o)
+        .count();
+    assert!(caught == total, "{caught} of {total} outliers flagged");
+    assert!(
+        false_alarms * 100 < p.observations.len(),
+        "{false_alarms} false alarms"
+    );
+    // √2 σ is the noise level of the error norm.
+    assert!(
+        s.final_rms < 0.5 * std::f64::consts::SQRT_2,
+        "inlier RMS {}",
+        s.final_rms
+    );
+}
+
+#[test]
+fn motion_only_recovers_a_pose() {
+    let (p, cams, pts) = window(10, 4, 150, 0.0);
+    let truth = cams[3];
+    let seen: Vec<&Observation> = p.observations.iter().filter(|o| o.camera == 3).collect();
+    let points: Vec<Point3<f64>> = seen.iter().map(|o| pts[o.point]).collect();
+    let pixels: Vec<Point2<f64>> = seen.iter().map(|o| o.pixel).collect();
+    let start = CameraFromWorld::from_parts(
+        so3_exp(&Vector3::new(0.01, -0.02, 0.01)) * truth.rotation(),
+        truth.translation() + Vector3::new(0.1, 0.0, -0.1),
+    );
+    let (pose, s) = motion_only(
+        &K,
+        &start,
+        &points,
+        &pixels,
+        &BaOptions {
+            loss: RobustLoss::Cauchy(2.0),
+            ..BaOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(
+        (pose.centre() - truth.centre()).norm() < 1e-8,
+        "centre error {}",
+        (pose.centre() - truth.centre()).norm()
+    );
+    assert!(s.final_rms < 1e-6);
+}
+
+#[test]
+fn bad_problems_are_errors() {
+    let (p, _, _) = window(11, 3, 20, 0.0);
+    let mut bad = p.clone();
+    bad.observations[0].camera = 99;
+    assert!(matches!(
+        bundle_adjust(&mut bad, &K, &BaOptions::default()),
+        Err(OptimError::InvalidProblem(_))
+    ));
+    let mut bad = p.clone();
+    bad.points[0].x = f64::NAN;
+    assert!(bundle_adjust(&mut bad, &K, &BaOptions::default()).is_err());
+    let mut bad = p.clone();
+    bad.fixed_cameras = vec![true];
+    assert!(bundle_adjust(&mut bad, &K, &BaOptions::default()).is_err());
+    let mut ok = p.clone();
+    assert!(bundle_adjust(
+        &mut ok,
+        &K,
+        &BaOptions {
+            loss: RobustLoss::Huber(-1.0),
+            ..BaOptions::default()
+        }
+    )
+    .is_err());
+    let mut empty = BundleProblem::default();
+    assert_eq!(
+        bundle_adjust(&mut empty, &K, &BaOptions::default())
+            .unwrap()
+            .iterations,
+        0
+    );
+}
