@@ -171,3 +171,58 @@ fn help_documents_every_subcommand() {
     assert!(!out.status.success());
     assert!(text(&out).1.contains("unknown motion"));
 }
+
+#[test]
+fn ba_solves_a_bal_file_and_rejects_a_broken_one() {
+    use monocle_optim::bal::{bal_string, BalCamera, BalProblem};
+    use monocle_optim::synthetic::{perturb, window};
+    // A synthetic window in BAL form: BAL cameras look down −z, so flip the camera frames.
+    let (mut p, _, _) = window(3, 6, 150, 0.3);
+    let flip = monocle_geometry::CameraFromCamera::from_parts(
+        nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::x_axis(), std::f64::consts::PI),
+        nalgebra::Vector3::zeros(),
+    );
+    for c in p.cameras.iter_mut() {
+        *c = (flip * *c).cast();
+    }
+    for o in p.observations.iter_mut() {
+        // Pixels relative to the image centre, y up (the flip turns y and z).
+        o.pixel = nalgebra::Point2::new(o.pixel.x - 320.0, -(o.pixel.y - 240.0));
+    }
+    // The first two cameras stay at the truth (`--fix 2` holds them).
+    perturb(&mut p, 4);
+    p.fixed_cameras.clear();
+    let bal = BalProblem {
+        intrinsics: vec![
+            BalCamera {
+                f: 400.0,
+                k1: 0.0,
+                k2: 0.0
+            };
+            p.cameras.len()
+        ],
+        problem: p,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("window.bal");
+    std::fs::write(&file, bal_string(&bal)).unwrap();
+    let out = monocle(&["ba", file.to_str().unwrap(), "--fix", "2"]);
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    let rms = |key: &str| -> f64 {
+        let l = line(&stdout, key);
+        l.split("RMS ")
+            .nth(1)
+            .unwrap()
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    assert!(rms("initial") > 3.0 && rms("final") < 0.6, "{stdout}");
+    std::fs::write(&file, "2 1 1\n0 0 1.0\n").unwrap();
+    let out = monocle(&["ba", file.to_str().unwrap()]);
+    assert!(!out.status.success());
+    assert!(text(&out).1.contains("window.bal"));
+}

@@ -1,5 +1,6 @@
 //! `monocle`: the command-line tool of the monocle visual-odometry library.
 
+mod ba;
 mod info;
 mod render;
 
@@ -23,6 +24,9 @@ enum Command {
     /// Describe a dataset: detected layout, frame count, resolution, camera, ground truth; and
     /// decode every frame to check it (unless --quick).
     Info(info::InfoArgs),
+    /// Solve a bundle-adjustment problem in the BAL format and print the initial and final
+    /// cost, the iterations and the time (camera intrinsics are held fixed).
+    Ba(ba::BaArgs),
 }
 
 fn main() -> ExitCode {
@@ -30,6 +34,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Render(args) => render::run(&args),
         Command::Info(args) => info::run(&args),
+        Command::Ba(args) => ba::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -246,9 +246,19 @@ impl Structure {
 }
 
 /// Robust cost of the current state, and the number of observations in the domain.
-fn cost<P: Projector + Sync + ?Sized>(
+/// The projector of camera `i`: one shared by all, or one per camera.
+#[inline]
+fn projector_of<P: Projector>(projectors: &[P], i: usize) -> &P {
+    if projectors.len() == 1 {
+        &projectors[0]
+    } else {
+        &projectors[i]
+    }
+}
+
+fn cost<P: Projector + Sync>(
     p: &BundleProblem,
-    proj: &P,
+    projectors: &[P],
     loss: &RobustLoss,
 ) -> (f64, f64, usize) {
     let per: Vec<(f64, f64, usize)> = p
@@ -257,7 +267,7 @@ fn cost<P: Projector + Sync + ?Sized>(
         .with_min_len(256)
         .map(|ob| {
             let x = p.cameras[ob.camera].transform_point(&p.points[ob.point]);
-            match proj.project_with_jacobian(&x) {
+            match projector_of(projectors, ob.camera).project_with_jacobian(&x) {
                 Some((px, _)) => {
                     let s = (px - ob.pixel).norm_squared();
                     (loss.evaluate(s).0, s, 1)
@@ -272,9 +282,9 @@ fn cost<P: Projector + Sync + ?Sized>(
         .fold((0.0, 0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2))
 }
 
-fn linearise<P: Projector + Sync + ?Sized>(
+fn linearise<P: Projector + Sync>(
     p: &BundleProblem,
-    proj: &P,
+    projectors: &[P],
     loss: &RobustLoss,
     out: &mut [Linearised],
 ) {
@@ -284,7 +294,7 @@ fn linearise<P: Projector + Sync + ?Sized>(
         .for_each(|(l, ob)| {
             let cam = &p.cameras[ob.camera];
             let x = cam.transform_point(&p.points[ob.point]);
-            *l = match proj.project_with_jacobian(&x) {
+            *l = match projector_of(projectors, ob.camera).project_with_jacobian(&x) {
                 Some((px, jpi)) => {
                     let r = px - ob.pixel;
                     let (_, w) = loss.evaluate(r.norm_squared());
@@ -494,15 +504,32 @@ fn apply(p: &mut BundleProblem, s: &Structure, dc: &[Vector6<f64>], dp: &[Vector
 
 /// Minimises the robust reprojection error of `problem` through `projector` (one camera
 /// model for all views), in place.
-pub fn bundle_adjust<P: Projector + Sync + ?Sized>(
+pub fn bundle_adjust<P: Projector + Sync>(
     problem: &mut BundleProblem,
     projector: &P,
     options: &BaOptions,
 ) -> Result<BaSummary, OptimError> {
+    bundle_adjust_cameras(problem, std::slice::from_ref(projector), options)
+}
+
+/// As [`bundle_adjust`] with one projector per camera (e.g. per-camera intrinsics, as in BAL
+/// problems); the intrinsics stay fixed.
+pub fn bundle_adjust_cameras<P: Projector + Sync>(
+    problem: &mut BundleProblem,
+    projectors: &[P],
+    options: &BaOptions,
+) -> Result<BaSummary, OptimError> {
+    if projectors.len() != 1 && projectors.len() != problem.cameras.len() {
+        return Err(OptimError::InvalidProblem(format!(
+            "{} projectors for {} cameras",
+            projectors.len(),
+            problem.cameras.len()
+        )));
+    }
     validate(problem, options)?;
     let start = Instant::now();
     let structure = Structure::new(problem);
-    let (initial_cost, initial_sq, initial_n) = cost(problem, projector, &options.loss);
+    let (initial_cost, initial_sq, initial_n) = cost(problem, projectors, &options.loss);
     let mut lin = vec![Linearised::default(); problem.observations.len()];
     let mut normal = Normal {
         u: vec![Matrix6::zeros(); problem.cameras.len()],
@@ -516,7 +543,7 @@ pub fn bundle_adjust<P: Projector + Sync + ?Sized>(
     let (mut iterations, mut accepted) = (0, 0);
     while iterations < options.max_iterations && !problem.observations.is_empty() {
         iterations += 1;
-        linearise(problem, projector, &options.loss, &mut lin);
+        linearise(problem, projectors, &options.loss, &mut lin);
         accumulate(problem, &structure, &lin, &mut normal);
         let mut stepped = false;
         for _ in 0..10 {
@@ -527,7 +554,7 @@ pub fn bundle_adjust<P: Projector + Sync + ?Sized>(
             };
             let backup = (problem.cameras.clone(), problem.points.clone());
             apply(problem, &structure, &dc, &dp);
-            let (c, _, _) = cost(problem, projector, &options.loss);
+            let (c, _, _) = cost(problem, projectors, &options.loss);
             if c < current {
                 let decrease = (current - c) / current.max(1e-300);
                 current = c;
@@ -550,7 +577,7 @@ pub fn bundle_adjust<P: Projector + Sync + ?Sized>(
     let (mut sq, mut count) = (0.0, 0usize);
     for ob in &problem.observations {
         let x = problem.cameras[ob.camera].transform_point(&problem.points[ob.point]);
-        match projector.project_with_jacobian(&x) {
+        match projector_of(projectors, ob.camera).project_with_jacobian(&x) {
             Some((px, _)) => {
                 let s = (px - ob.pixel).norm_squared();
                 let out = s > t2;
@@ -579,7 +606,7 @@ pub fn bundle_adjust<P: Projector + Sync + ?Sized>(
 
 /// Motion-only bundle adjustment: refines one pose against fixed world points seen at
 /// `pixels`, with the same loss and solver as [`bundle_adjust`].
-pub fn motion_only<P: Projector + Sync + ?Sized>(
+pub fn motion_only<P: Projector + Sync>(
     projector: &P,
     pose: &CameraFromWorld,
     points: &[Point3<f64>],

@@ -12,10 +12,12 @@
 //! points.
 
 mod ba;
+pub mod bal;
 mod loss;
+pub mod synthetic;
 
 pub use ba::{
-    bundle_adjust, motion_only, BaOptions, BaSummary, BundleProblem, LinearSolver, Observation,
-    OptimError,
+    bundle_adjust, bundle_adjust_cameras, motion_only, BaOptions, BaSummary, BundleProblem,
+    LinearSolver, Observation, OptimError,
 };
 pub use loss::RobustLoss;

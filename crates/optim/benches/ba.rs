@@ -1,0 +1,48 @@
+//! Bundle adjustment on synthetic problems: a sliding window (10 frames, 1000 landmarks,
+//! ~5000 observations) and a larger BAL-sized problem (60 cameras, 6000 points) on the sparse
+//! path. Each iteration solves from the same perturbed start.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use monocle_optim::synthetic::{perturb, window, K};
+use monocle_optim::{bundle_adjust, BaOptions, LinearSolver, RobustLoss};
+
+fn benches(c: &mut Criterion) {
+    for (name, cams, points, solver) in [
+        ("ba_window_10x1000", 10, 1000, LinearSolver::Dense),
+        ("ba_large_60x6000_sparse", 60, 6000, LinearSolver::Sparse),
+    ] {
+        let (mut start, _, _) = window(1, cams, points, 0.5);
+        perturb(&mut start, 2);
+        let options = BaOptions {
+            loss: RobustLoss::Huber(1.0),
+            max_iterations: 10,
+            solver,
+            ..BaOptions::default()
+        };
+        let mut check = start.clone();
+        let s = bundle_adjust(&mut check, &K, &options).unwrap();
+        eprintln!(
+            "{name}: {} cameras, {} points, {} observations; RMS {:.3} -> {:.3} px in {} iterations",
+            start.cameras.len(),
+            start.points.len(),
+            start.observations.len(),
+            s.initial_rms,
+            s.final_rms,
+            s.iterations
+        );
+        c.bench_function(name, |b| {
+            b.iter_batched(
+                || start.clone(),
+                |mut p| bundle_adjust(&mut p, &K, &options).unwrap(),
+                criterion::BatchSize::LargeInput,
+            )
+        });
+    }
+}
+
+criterion_group! {
+    name = ba;
+    config = Criterion::default().sample_size(10).warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(4));
+    targets = benches
+}
+criterion_main!(ba);

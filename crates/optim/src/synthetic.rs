@@ -1,0 +1,101 @@
+//! Synthetic bundle-adjustment problems with known truth, for tests and benchmarks: a sliding
+//! window of cameras moving sideways and forward past random points.
+
+use monocle_geometry::lie::so3_exp;
+use monocle_geometry::{CameraFromWorld, PinholeProjector, Projector};
+use nalgebra::{Point2, Point3, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::{BundleProblem, Observation};
+
+/// The pinhole camera of the synthetic problems (640x480, f = 400).
+pub const K: PinholeProjector = PinholeProjector {
+    fx: 400.0,
+    fy: 400.0,
+    cx: 320.0,
+    cy: 240.0,
+};
+
+fn gauss(rng: &mut ChaCha8Rng) -> f64 {
+    let (u1, u2): (f64, f64) = (rng.gen_range(1e-12..1.0), rng.gen());
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// A sliding-window problem: `n_cams` cameras moving sideways and forward, `n_points` points
+/// ahead, observations with `sigma` px noise; returns the problem at the truth and the truth.
+pub fn window(
+    seed: u64,
+    n_cams: usize,
+    n_points: usize,
+    sigma: f64,
+) -> (BundleProblem, Vec<CameraFromWorld>, Vec<Point3<f64>>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let cameras: Vec<CameraFromWorld> = (0..n_cams)
+        .map(|i| {
+            let wc = monocle_geometry::WorldFromCamera::from_parts(
+                so3_exp(&Vector3::new(0.0, 0.02 * i as f64, 0.0)),
+                Vector3::new(0.3 * i as f64, 0.0, 0.1 * i as f64),
+            );
+            wc.inverse()
+        })
+        .collect();
+    let points: Vec<Point3<f64>> = (0..n_points)
+        .map(|_| {
+            Point3::new(
+                rng.gen_range(-6.0..9.0),
+                rng.gen_range(-3.0..3.0),
+                rng.gen_range(5.0..20.0),
+            )
+        })
+        .collect();
+    let mut observations = Vec::new();
+    for (j, x) in points.iter().enumerate() {
+        for (i, c) in cameras.iter().enumerate() {
+            let p = c.transform_point(x);
+            if let Some((px, _)) = K.project_with_jacobian(&p) {
+                if px.x >= 0.0 && px.x < 640.0 && px.y >= 0.0 && px.y < 480.0 {
+                    observations.push(Observation {
+                        camera: i,
+                        point: j,
+                        pixel: Point2::new(
+                            px.x + sigma * gauss(&mut rng),
+                            px.y + sigma * gauss(&mut rng),
+                        ),
+                    });
+                }
+            }
+        }
+    }
+    let mut fixed = vec![false; n_cams];
+    fixed[0] = true;
+    fixed[1] = true;
+    (
+        BundleProblem {
+            cameras: cameras.clone(),
+            points: points.clone(),
+            observations,
+            fixed_cameras: fixed,
+            fixed_points: vec![],
+        },
+        cameras,
+        points,
+    )
+}
+
+/// Moves the free poses and all points away from the truth.
+pub fn perturb(p: &mut BundleProblem, seed: u64) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    for (i, c) in p.cameras.iter_mut().enumerate() {
+        if p.fixed_cameras.get(i).copied().unwrap_or(false) {
+            continue;
+        }
+        let dr =
+            so3_exp(&(Vector3::new(gauss(&mut rng), gauss(&mut rng), gauss(&mut rng)) * 0.005));
+        let dt = Vector3::new(gauss(&mut rng), gauss(&mut rng), gauss(&mut rng)) * 0.03;
+        *c = CameraFromWorld::from_parts(dr * c.rotation(), c.translation() + dt);
+    }
+    for x in p.points.iter_mut() {
+        *x += Vector3::new(gauss(&mut rng), gauss(&mut rng), gauss(&mut rng)) * 0.1;
+    }
+}
