@@ -1,39 +1,12 @@
-//! Opens a KITTI sequence ($MONOCLE_DATA/kitti06_first51, or an official sequences/NN folder), prints the camera, and checks every frame against the camera size.
-//! The pipeline example of this dataset composes the same loader with `monocle-pipeline`
-//! once that crate lands; until then this shows the io side of the composition.
+//! Opens a KITTI sequence ($MONOCLE_DATA/kitti06_first51, or an official sequences/NN folder), prints the camera, and checks every frame against the camera size. The
+//! pipeline example of this dataset composes the same loader with `monocle-pipeline` once that
+//! crate lands; until then this shows the io side of the composition.
 //!
 //! `cargo run --release --example kitti -- [PATH]`
 
-use std::path::PathBuf;
-
-use monocle_io::dataset::{frames, open_dataset};
+#[path = "common.rs"]
+mod common;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let path = std::env::args()
-        .nth(1)
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            let data = std::env::var_os("MONOCLE_DATA")
-                .map(PathBuf::from)
-                .unwrap_or_else(|| PathBuf::from("../shared/data"));
-            data.join("kitti06_first51")
-        });
-    let ds = open_dataset(&path)?;
-    println!(
-        "{}: {} frames, {}",
-        ds.layout(),
-        ds.len(),
-        ds.camera().describe()
-    );
-    match ds.ground_truth() {
-        Some(gt) => println!(
-            "ground truth: {} poses, last camera centre {:?}",
-            gt.len(),
-            gt[gt.len() - 1].centre()
-        ),
-        None => println!("no ground truth"),
-    }
-    let decoded = frames(ds.as_ref(), 0..ds.len()).try_fold(0usize, |n, f| f.map(|_| n + 1))?;
-    println!("decoded {decoded} frames");
-    Ok(())
+    common::describe("kitti06_first51")
 }

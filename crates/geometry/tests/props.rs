@@ -135,6 +135,67 @@ fn pose_error(a: &CameraFromWorld, b: &CameraFromWorld) -> (f64, f64) {
     )
 }
 
+/// The scene, both bearing sets and the RANSAC settings.
+type Scene = (TwoView, Vec<Vector3<f64>>, Vec<Vector3<f64>>, RansacParams);
+
+/// 200 correspondences with 0.5 px noise, the first 100 replaced by uniform outliers, over a
+/// 1.5 m baseline; and the RANSAC settings the tests use.
+/// `None` in the rare scene where fewer than 200 points stay in front of the second camera.
+fn half_outlier_scene(seed: u64) -> Option<Scene> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let s = with_baseline(two_view(&mut rng, 240), 1.5);
+    if s.points.len() < 200 {
+        return None;
+    }
+    let s = TwoView {
+        pose: s.pose,
+        points: s.points[..200].to_vec(),
+    };
+    let mut f1: Vec<_> = s
+        .points
+        .iter()
+        .map(|p| noisy_bearing(&mut rng, p, 0.5))
+        .collect();
+    let mut f2: Vec<_> = s
+        .points
+        .iter()
+        .map(|p| noisy_bearing(&mut rng, &s.pose.transform_point(p), 0.5))
+        .collect();
+    for i in 0..100 {
+        f1[i] = Vector3::new(rng.gen_range(-0.6..0.6), rng.gen_range(-0.5..0.5), 1.0).normalize();
+        f2[i] = Vector3::new(rng.gen_range(-0.6..0.6), rng.gen_range(-0.5..0.5), 1.0).normalize();
+    }
+    Some((
+        s,
+        f1,
+        f2,
+        RansacParams {
+            threshold: 2.0,
+            max_iterations: 5000,
+            ..Default::default()
+        },
+    ))
+}
+
+/// The translation-direction errors of the estimate and of the outlier-free optimum.
+fn direction_errors(seed: u64) -> (f64, f64) {
+    let (s, f1, f2, params) = half_outlier_scene(seed).expect("a full scene");
+    let a = estimate_relative_pose(
+        &f1,
+        &f2,
+        F,
+        &params,
+        &mut ChaCha8Rng::seed_from_u64(seed ^ 1),
+    )
+    .unwrap();
+    let mle =
+        monocle_geometry::two_view::refine_relative_pose(&s.pose, &f1[100..], &f2[100..], 30, None);
+    (
+        direction_error(a.second_from_first.translation(), s.pose.translation()),
+        direction_error(mle.translation(), s.pose.translation()),
+    )
+}
+
 /// 64 cases from a fixed seed, so that a plain `cargo test` is reproducible; soaks set
 /// `PROPTEST_CASES` and `PROPTEST_RNG_SEED` (see `just soak`).
 fn config() -> ProptestConfig {
@@ -306,17 +367,10 @@ proptest! {
 
     #[test]
     fn ransac_recovers_the_model_with_half_outliers(seed in any::<u64>()) {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let s = with_baseline(two_view(&mut rng, 240), 1.5);
-        prop_assume!(s.points.len() >= 200);
-        let s = TwoView { pose: s.pose, points: s.points[..200].to_vec() };
-        let mut f1: Vec<_> = s.points.iter().map(|p| noisy_bearing(&mut rng, p, 0.5)).collect();
-        let mut f2: Vec<_> = s.points.iter().map(|p| noisy_bearing(&mut rng, &s.pose.transform_point(p), 0.5)).collect();
-        for i in 0..100 {
-            f1[i] = Vector3::new(rng.gen_range(-0.6..0.6), rng.gen_range(-0.5..0.5), 1.0).normalize();
-            f2[i] = Vector3::new(rng.gen_range(-0.6..0.6), rng.gen_range(-0.5..0.5), 1.0).normalize();
-        }
-        let params = RansacParams { threshold: 2.0, max_iterations: 5000, ..Default::default() };
+        let scene = half_outlier_scene(seed);
+        prop_assume!(scene.is_some());
+        let Some((s, f1, f2, params)) = scene else { unreachable!() };
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 2);
         let a = estimate_relative_pose(&f1, &f2, F, &params, &mut ChaCha8Rng::seed_from_u64(seed ^ 1)).unwrap();
         let b = estimate_relative_pose(&f1, &f2, F, &params, &mut ChaCha8Rng::seed_from_u64(seed ^ 1)).unwrap();
         prop_assert_eq!(a.second_from_first, b.second_from_first);
@@ -425,45 +479,7 @@ fn degenerate_input_is_an_error() {
 #[test]
 fn regression_wrong_basin_with_half_outliers() {
     let seed = 11554545625774997578u64;
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let s = with_baseline(two_view(&mut rng, 240), 1.5);
-    let s = TwoView {
-        pose: s.pose,
-        points: s.points[..200].to_vec(),
-    };
-    let mut f1: Vec<_> = s
-        .points
-        .iter()
-        .map(|p| noisy_bearing(&mut rng, p, 0.5))
-        .collect();
-    let mut f2: Vec<_> = s
-        .points
-        .iter()
-        .map(|p| noisy_bearing(&mut rng, &s.pose.transform_point(p), 0.5))
-        .collect();
-    for i in 0..100 {
-        f1[i] = Vector3::new(rng.gen_range(-0.6..0.6), rng.gen_range(-0.5..0.5), 1.0).normalize();
-        f2[i] = Vector3::new(rng.gen_range(-0.6..0.6), rng.gen_range(-0.5..0.5), 1.0).normalize();
-    }
-    let params = RansacParams {
-        threshold: 2.0,
-        max_iterations: 5000,
-        ..Default::default()
-    };
-    let a = estimate_relative_pose(
-        &f1,
-        &f2,
-        F,
-        &params,
-        &mut ChaCha8Rng::seed_from_u64(seed ^ 1),
-    )
-    .unwrap();
-    let mle =
-        monocle_geometry::two_view::refine_relative_pose(&s.pose, &f1[100..], &f2[100..], 30, None);
-    let (dr, dm) = (
-        direction_error(a.second_from_first.translation(), s.pose.translation()),
-        direction_error(mle.translation(), s.pose.translation()),
-    );
+    let (dr, dm) = direction_errors(seed);
     assert!(
         dr <= 2.0 * dm + 3e-2,
         "direction {dr} vs outlier-free optimum {dm}"
@@ -478,45 +494,7 @@ fn regression_wrong_basin_with_half_outliers() {
 #[ignore = "known RANSAC limitation, see the comment"]
 fn known_limitation_neighbouring_basin() {
     let seed = 7289262485313882439u64;
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let s = with_baseline(two_view(&mut rng, 240), 1.5);
-    let s = TwoView {
-        pose: s.pose,
-        points: s.points[..200].to_vec(),
-    };
-    let mut f1: Vec<_> = s
-        .points
-        .iter()
-        .map(|p| noisy_bearing(&mut rng, p, 0.5))
-        .collect();
-    let mut f2: Vec<_> = s
-        .points
-        .iter()
-        .map(|p| noisy_bearing(&mut rng, &s.pose.transform_point(p), 0.5))
-        .collect();
-    for i in 0..100 {
-        f1[i] = Vector3::new(rng.gen_range(-0.6..0.6), rng.gen_range(-0.5..0.5), 1.0).normalize();
-        f2[i] = Vector3::new(rng.gen_range(-0.6..0.6), rng.gen_range(-0.5..0.5), 1.0).normalize();
-    }
-    let params = RansacParams {
-        threshold: 2.0,
-        max_iterations: 5000,
-        ..Default::default()
-    };
-    let a = estimate_relative_pose(
-        &f1,
-        &f2,
-        F,
-        &params,
-        &mut ChaCha8Rng::seed_from_u64(seed ^ 1),
-    )
-    .unwrap();
-    let mle =
-        monocle_geometry::two_view::refine_relative_pose(&s.pose, &f1[100..], &f2[100..], 30, None);
-    let (dr, dm) = (
-        direction_error(a.second_from_first.translation(), s.pose.translation()),
-        direction_error(mle.translation(), s.pose.translation()),
-    );
+    let (dr, dm) = direction_errors(seed);
     assert!(
         dr <= 2.0 * dm + 3e-2,
         "direction {dr} vs outlier-free optimum {dm}"

@@ -48,6 +48,23 @@ pub struct BundleProblem {
     pub fixed_points: Vec<bool>,
 }
 
+impl BundleProblem {
+    /// A problem with nothing held fixed.
+    pub fn new(
+        cameras: Vec<CameraFromWorld>,
+        points: Vec<Point3<f64>>,
+        observations: Vec<Observation>,
+    ) -> Self {
+        Self {
+            cameras,
+            points,
+            observations,
+            fixed_cameras: vec![],
+            fixed_points: vec![],
+        }
+    }
+}
+
 /// How the reduced camera system is factorised.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LinearSolver {

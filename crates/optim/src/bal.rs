@@ -163,13 +163,7 @@ pub fn parse_bal(name: &str, text: &str) -> Result<BalProblem, BalError> {
         points.push(Point3::new(x, y, z));
     }
     Ok(BalProblem {
-        problem: BundleProblem {
-            cameras,
-            points,
-            observations,
-            fixed_cameras: vec![],
-            fixed_points: vec![],
-        },
+        problem: BundleProblem::new(cameras, points, observations),
         intrinsics,
     })
 }
@@ -273,13 +267,7 @@ mod tests {
             }
         }
         BalProblem {
-            problem: BundleProblem {
-                cameras,
-                points,
-                observations,
-                fixed_cameras: vec![],
-                fixed_points: vec![],
-            },
+            problem: BundleProblem::new(cameras, points, observations),
             intrinsics,
         }
     }

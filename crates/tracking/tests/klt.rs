@@ -44,17 +44,20 @@ fn analytic(w: u32, h: u32, dx: f32, dy: f32) -> GrayImage {
     })
 }
 
-#[allow(dead_code)]
-fn sim_frame() -> GrayImage {
-    let seq = monocle_sim::SimSequence::new(&monocle_sim::SimConfig {
+/// A noise-free rendered sequence of one 320x240 frame.
+fn sim_sequence() -> monocle_sim::SimSequence {
+    monocle_sim::SimSequence::new(&monocle_sim::SimConfig {
         frames: 1,
         width: 320,
         height: 240,
         noise_sigma: 0.0,
         ..Default::default()
     })
-    .unwrap();
-    seq.render(0).unwrap()
+    .unwrap()
+}
+
+fn sim_frame() -> GrayImage {
+    sim_sequence().render(0).unwrap()
 }
 
 fn kitti_frame() -> Option<GrayImage> {
@@ -203,14 +206,7 @@ fn recovers_exact_shifts_and_similarity_warps_of_rendered_frames() {
     use monocle_io::{Camera, CameraModel, Dataset, Intrinsics};
     // A subpixel image shift is rendered exactly by moving the principal point; a scale and an
     // in-plane rotation about it by a longer focal length and a camera roll.
-    let seq = monocle_sim::SimSequence::new(&monocle_sim::SimConfig {
-        frames: 1,
-        width: 320,
-        height: 240,
-        noise_sigma: 0.0,
-        ..Default::default()
-    })
-    .unwrap();
+    let seq = sim_sequence();
     let cam = seq.camera().clone();
     let k = cam.intrinsics();
     let pose = seq.poses()[0];
