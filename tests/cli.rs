@@ -2,6 +2,7 @@
 
 mod common;
 
+use common::text as text_of;
 use common::{data_dir, monocle, text};
 
 fn line<'a>(stdout: &'a str, key: &str) -> &'a str {
@@ -173,41 +174,26 @@ fn help_documents_every_subcommand() {
 }
 
 #[test]
-fn ba_solves_a_bal_file_and_rejects_a_broken_one() {
-    use monocle_optim::bal::{bal_string, BalCamera, BalProblem};
-    use monocle_optim::synthetic::{perturb, window};
-    // A synthetic window in BAL form: BAL cameras look down −z, so flip the camera frames.
-    let (mut p, _, _) = window(3, 6, 150, 0.3);
-    let flip = monocle_geometry::CameraFromCamera::from_parts(
-        nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::x_axis(), std::f64::consts::PI),
-        nalgebra::Vector3::zeros(),
-    );
-    for c in p.cameras.iter_mut() {
-        *c = (flip * *c).cast();
-    }
-    for o in p.observations.iter_mut() {
-        // Pixels relative to the image centre, y up (the flip turns y and z).
-        o.pixel = nalgebra::Point2::new(o.pixel.x - 320.0, -(o.pixel.y - 240.0));
-    }
-    // The first two cameras stay at the truth (`--fix 2` holds them).
-    perturb(&mut p, 4);
-    p.fixed_cameras.clear();
-    let bal = BalProblem {
-        intrinsics: vec![
-            BalCamera {
-                f: 400.0,
-                k1: 0.0,
-                k2: 0.0
-            };
-            p.cameras.len()
-        ],
-        problem: p,
-    };
+fn ba_solves_a_rendered_bal_problem_and_rejects_a_broken_one() {
+    use monocle_optim::bal::{bal_string, parse_bal};
+    use monocle_optim::synthetic::perturb;
+    let seq = monocle_sim::SimSequence::new(&monocle_sim::SimConfig {
+        motion: monocle_sim::Motion::Sideways,
+        frames: 8,
+        ..Default::default()
+    })
+    .unwrap();
+    let text = seq.bal_text(400, 0.3, 1).unwrap();
+    // Perturb every pose but the first two (which `--fix 2` holds) and the points.
+    let mut bal = parse_bal("rendered", &text).unwrap();
+    bal.problem.fixed_cameras = (0..bal.problem.cameras.len()).map(|i| i < 2).collect();
+    perturb(&mut bal.problem, 4);
+    bal.problem.fixed_cameras.clear();
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("window.bal");
     std::fs::write(&file, bal_string(&bal)).unwrap();
     let out = monocle(&["ba", file.to_str().unwrap(), "--fix", "2"]);
-    let (stdout, stderr) = text(&out);
+    let (stdout, stderr) = text_of(&out);
     assert!(out.status.success(), "{stderr}");
     let rms = |key: &str| -> f64 {
         let l = line(&stdout, key);
@@ -220,9 +206,10 @@ fn ba_solves_a_bal_file_and_rejects_a_broken_one() {
             .parse()
             .unwrap()
     };
-    assert!(rms("initial") > 3.0 && rms("final") < 0.6, "{stdout}");
+    // 0.3 px noise per coordinate: the error norm's RMS is about 0.42 px at the optimum.
+    assert!(rms("initial") > 3.0 && rms("final") < 0.45, "{stdout}");
     std::fs::write(&file, "2 1 1\n0 0 1.0\n").unwrap();
     let out = monocle(&["ba", file.to_str().unwrap()]);
     assert!(!out.status.success());
-    assert!(text(&out).1.contains("window.bal"));
+    assert!(text_of(&out).1.contains("window.bal"));
 }

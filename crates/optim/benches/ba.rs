@@ -1,10 +1,12 @@
 //! Bundle adjustment on synthetic problems: a sliding window (10 frames, 1000 landmarks,
 //! ~5000 observations) and a larger BAL-sized problem (60 cameras, 6000 points) on the sparse
-//! path. Each iteration solves from the same perturbed start.
+//! path; and a BAL problem rendered by the sim crate (forward motion, 30 frames, 3000 points)
+//! through the BAL reader. Each iteration solves from the same perturbed start.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use monocle_optim::bal::parse_bal;
 use monocle_optim::synthetic::{perturb, window, K};
-use monocle_optim::{bundle_adjust, BaOptions, LinearSolver, RobustLoss};
+use monocle_optim::{bundle_adjust, bundle_adjust_cameras, BaOptions, LinearSolver, RobustLoss};
 
 fn benches(c: &mut Criterion) {
     for (name, cams, points, solver) in [
@@ -38,6 +40,37 @@ fn benches(c: &mut Criterion) {
             )
         });
     }
+    let seq = monocle_sim::SimSequence::new(&monocle_sim::SimConfig {
+        frames: 30,
+        ..Default::default()
+    })
+    .unwrap();
+    let mut bal = parse_bal("rendered", &seq.bal_text(3000, 0.5, 1).unwrap()).unwrap();
+    bal.problem.fixed_cameras = (0..bal.problem.cameras.len()).map(|i| i < 2).collect();
+    perturb(&mut bal.problem, 3);
+    let options = BaOptions {
+        loss: RobustLoss::Huber(1.0),
+        max_iterations: 10,
+        ..BaOptions::default()
+    };
+    let mut check = bal.problem.clone();
+    let s = bundle_adjust_cameras(&mut check, &bal.intrinsics, &options).unwrap();
+    eprintln!(
+        "ba_rendered_bal_30x3000: {} cameras, {} points, {} observations; RMS {:.3} -> {:.3} px in {} iterations",
+        check.cameras.len(),
+        check.points.len(),
+        check.observations.len(),
+        s.initial_rms,
+        s.final_rms,
+        s.iterations
+    );
+    c.bench_function("ba_rendered_bal_30x3000", |b| {
+        b.iter_batched(
+            || bal.problem.clone(),
+            |mut p| bundle_adjust_cameras(&mut p, &bal.intrinsics, &options).unwrap(),
+            criterion::BatchSize::LargeInput,
+        )
+    });
 }
 
 criterion_group! {

@@ -11,6 +11,7 @@
 //! seq.write_dataset(std::path::Path::new("out/forward")).unwrap();
 //! ```
 
+mod bal;
 mod motion;
 mod render;
 mod scene;
