@@ -222,6 +222,24 @@ struct Structure {
     /// Observations of each point (CSR).
     point_start: Vec<usize>,
     point_obs: Vec<usize>,
+    /// Blocks `(a, b)`, `a ≤ b`, of the reduced camera system that can be non-zero.
+    pairs: Vec<(usize, usize)>,
+    /// Index in `pairs` of each free camera's diagonal block.
+    diag: Vec<usize>,
+    /// Per point (CSR): `(observation k1, observation k2, block)` for each pair of its
+    /// observations from free cameras whose block is `(cam(k1), cam(k2))`.
+    contrib_start: Vec<usize>,
+    contrib: Vec<(u32, u32, u32)>,
+    /// The sparse pattern and its symbolic Cholesky factorisation, made at the first sparse
+    /// solve and reused by every later one.
+    sparse: std::sync::OnceLock<Option<SparsePattern>>,
+}
+
+/// The scalar sparsity of the reduced camera system, and its symbolic factorisation.
+struct SparsePattern {
+    symbolic: faer::sparse::SymbolicSparseColMat<usize>,
+    argsort: faer::sparse::Argsort<usize>,
+    llt: faer::sparse::linalg::solvers::SymbolicLlt<usize>,
 }
 
 impl Structure {
@@ -249,12 +267,95 @@ impl Structure {
             point_obs[fill[ob.point]] = k;
             fill[ob.point] += 1;
         }
-        Self {
+        let mut this = Self {
             free,
             num_free,
             point_start: counts,
             point_obs,
+            pairs: Vec::new(),
+            diag: Vec::new(),
+            contrib_start: vec![0],
+            contrib: Vec::new(),
+            sparse: std::sync::OnceLock::new(),
+        };
+        this.build_pattern(p);
+        this
+    }
+
+    /// The block pattern, once per problem.
+    fn build_pattern(&mut self, p: &BundleProblem) {
+        let mut index: BTreeMap<(usize, usize), usize> = BTreeMap::new();
+        for a in 0..self.num_free {
+            index.insert((a, a), a);
+            self.pairs.push((a, a));
+            self.diag.push(a);
         }
+        let fixed_point = |j: usize| p.fixed_points.get(j).copied().unwrap_or(false);
+        for j in 0..p.points.len() {
+            if !fixed_point(j) {
+                let obs = &self.point_obs[self.point_start[j]..self.point_start[j + 1]];
+                for &k1 in obs {
+                    let Some(a) = self.free[p.observations[k1].camera] else {
+                        continue;
+                    };
+                    for &k2 in obs {
+                        let Some(b) = self.free[p.observations[k2].camera] else {
+                            continue;
+                        };
+                        if b < a {
+                            continue;
+                        }
+                        let next = self.pairs.len();
+                        let block = *index.entry((a, b)).or_insert(next);
+                        if block == next {
+                            self.pairs.push((a, b));
+                        }
+                        self.contrib.push((k1 as u32, k2 as u32, block as u32));
+                    }
+                }
+            }
+            self.contrib_start.push(self.contrib.len());
+        }
+    }
+
+    /// Scalar (row, column) entries of the reduced system, in block order: the 36 of each
+    /// block, then the 36 mirrored ones of each off-diagonal block.
+    fn scalar_entries(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        let upper = self
+            .pairs
+            .iter()
+            .flat_map(|&(a, c)| (0..36).map(move |e| (6 * a + e / 6, 6 * c + e % 6)));
+        let lower = self
+            .pairs
+            .iter()
+            .filter(|(a, c)| a != c)
+            .flat_map(|&(a, c)| (0..36).map(move |e| (6 * c + e % 6, 6 * a + e / 6)));
+        upper.chain(lower)
+    }
+
+    fn sparse_pattern(&self) -> Option<&SparsePattern> {
+        self.sparse
+            .get_or_init(|| {
+                let size = 6 * self.num_free;
+                let idx: Vec<faer::sparse::Pair<usize, usize>> = self
+                    .scalar_entries()
+                    .map(|(r, c)| faer::sparse::Pair::new(r, c))
+                    .collect();
+                let (symbolic, argsort) =
+                    faer::sparse::SymbolicSparseColMat::try_new_from_indices(size, size, &idx)
+                        .ok()?;
+                let llt = faer::sparse::linalg::solvers::SymbolicLlt::try_new(
+                    symbolic.as_ref(),
+                    Side::Lower,
+                )
+                .ok()?;
+                Some(SparsePattern {
+                    symbolic,
+                    argsort,
+                    llt,
+                })
+            })
+            .as_ref()
     }
 
     fn observations_of(&self, j: usize) -> &[usize] {
@@ -397,17 +498,12 @@ fn schur_step(
         n.v.iter()
             .map(|v| damp(v, lambda).try_inverse().unwrap_or_else(Matrix3::zeros))
             .collect();
-    // Reduced camera system, block by block.
-    let mut blocks: BTreeMap<(usize, usize), Matrix6<f64>> = BTreeMap::new();
+    // Reduced camera system, block by block, on the pattern built once per problem.
+    let mut blocks = vec![Matrix6::<f64>::zeros(); s.pairs.len()];
     let mut rhs = vec![Vector6::zeros(); nf];
-    for a in 0..nf {
-        blocks.insert((a, a), Matrix6::zeros());
-    }
     for (i, a) in s.free.iter().enumerate() {
         if let Some(a) = *a {
-            if let Some(b) = blocks.get_mut(&(a, a)) {
-                *b += damp(&n.u[i], lambda);
-            }
+            blocks[s.diag[a]] += damp(&n.u[i], lambda);
             rhs[a] -= n.gc[i];
         }
     }
@@ -415,22 +511,13 @@ fn schur_step(
         if fixed_point(j) {
             continue;
         }
-        let obs = s.observations_of(j);
-        for &k1 in obs {
-            let Some(a) = s.free[p.observations[k1].camera] else {
-                continue;
-            };
-            let wv = n.wk[k1] * vinv_j;
-            rhs[a] += wv * n.gp[j];
-            for &k2 in obs {
-                let Some(b) = s.free[p.observations[k2].camera] else {
-                    continue;
-                };
-                if b < a {
-                    continue;
-                }
-                *blocks.entry((a, b)).or_insert_with(Matrix6::zeros) -= wv * n.wk[k2].transpose();
+        for &k in s.observations_of(j) {
+            if let Some(a) = s.free[p.observations[k].camera] {
+                rhs[a] += n.wk[k] * vinv_j * n.gp[j];
             }
+        }
+        for &(k1, k2, block) in &s.contrib[s.contrib_start[j]..s.contrib_start[j + 1]] {
+            blocks[block as usize] -= n.wk[k1 as usize] * vinv_j * n.wk[k2 as usize].transpose();
         }
     }
     let dense = match solver {
@@ -449,7 +536,7 @@ fn schur_step(
         b
     } else if dense {
         let mut m = Mat::<f64>::zeros(size, size);
-        for (&(a, c), blk) in &blocks {
+        for (&(a, c), blk) in s.pairs.iter().zip(&blocks) {
             for r in 0..6 {
                 for q in 0..6 {
                     m[(6 * a + r, 6 * c + q)] = blk[(r, q)];
@@ -459,29 +546,34 @@ fn schur_step(
         }
         m.llt(Side::Lower).ok()?.solve(&b)
     } else {
-        let mut triplets = Vec::with_capacity(blocks.len() * 72);
-        for (&(a, c), blk) in &blocks {
-            for r in 0..6 {
-                for q in 0..6 {
-                    triplets.push(faer::sparse::Triplet::new(
-                        6 * a + r,
-                        6 * c + q,
-                        blk[(r, q)],
-                    ));
-                    if a != c {
-                        triplets.push(faer::sparse::Triplet::new(
-                            6 * c + q,
-                            6 * a + r,
-                            blk[(r, q)],
-                        ));
-                    }
-                }
-            }
-        }
-        let m =
-            faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(size, size, &triplets)
-                .ok()?;
-        m.sp_cholesky(Side::Lower).ok()?.solve(&b)
+        let pattern = s.sparse_pattern()?;
+        // Values in the order of `scalar_entries`.
+        let mut values = Vec::with_capacity(72 * blocks.len());
+        values.extend(
+            blocks
+                .iter()
+                .flat_map(|blk| (0..36).map(move |e| blk[(e / 6, e % 6)])),
+        );
+        values.extend(
+            s.pairs
+                .iter()
+                .zip(&blocks)
+                .filter(|((a, c), _)| a != c)
+                .flat_map(|(_, blk)| (0..36).map(move |e| blk[(e / 6, e % 6)])),
+        );
+        let m = faer::sparse::SparseColMat::<usize, f64>::new_from_argsort(
+            pattern.symbolic.clone(),
+            &pattern.argsort,
+            &values,
+        )
+        .ok()?;
+        faer::sparse::linalg::solvers::Llt::try_new_with_symbolic(
+            pattern.llt.clone(),
+            m.as_ref(),
+            Side::Lower,
+        )
+        .ok()?
+        .solve(&b)
     };
     let dc: Vec<Vector6<f64>> = (0..nf)
         .map(|a| Vector6::from_fn(|k, _| x[(6 * a + k, 0)]))
