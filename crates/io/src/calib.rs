@@ -135,7 +135,7 @@ pub fn parse_camera_toml(path: &Path, text: &str) -> Result<Distortion, IoError>
     let parsed: CameraToml = toml::from_str(text).map_err(|e| {
         let line = e
             .span()
-            .map(|s| text[..s.start.min(text.len())].lines().count().max(1))
+            .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
             .unwrap_or(1);
         IoError::parse(path, line, e.message().to_string())
     })?;
@@ -194,7 +194,9 @@ mod tests {
         let e = parse_camera_toml(Path::new("camera.toml"), bad)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("camera.toml") && e.contains("k9"), "{e}");
+        // The distortion table is a tagged enum, which serde buffers: the error points at the
+        // table's header line and names the key.
+        assert!(e.contains("camera.toml:1") && e.contains("k9"), "{e}");
     }
 }
 

@@ -1,8 +1,13 @@
 //! The monocular visual-odometry pipeline: bootstrap, localisation, mapping and windowed BA,
 //! composed from the other monocle crates.
 //!
-//! The pipeline arrives with its own issue; this crate defines the per-frame output that the
-//! command line and other consumers are written against.
+//! The pipeline arrives with its own issue; so far this crate holds its configuration
+//! ([`config::PipelineConfig`], every tunable, TOML, validated) and the per-frame output that
+//! the command line and other consumers are written against.
+
+pub mod config;
+
+pub use config::{ConfigError, PipelineConfig};
 
 use monocle_geometry::WorldFromCamera;
 
