@@ -8,6 +8,16 @@ pub const PAD: usize = 28;
 /// Rows per rayon task: fewer, larger tasks than one per row.
 const ROWS_PER_TASK: usize = 32;
 
+/// Rows per task for a plane of `pixels`: small planes run as one task, since waking the
+/// other threads would cost more than their share of the work.
+fn rows_per_task(pixels: usize) -> usize {
+    if pixels < 150_000 {
+        usize::MAX
+    } else {
+        ROWS_PER_TASK
+    }
+}
+
 /// One level of a [`Pyramid`]: the image as f32 and its Scharr gradients (per pixel, /32),
 /// each stored with a replicated border of [`PAD`] pixels.
 #[derive(Debug, Clone, Default)]
@@ -154,7 +164,7 @@ fn downsample(src: &Level, dst: &mut Level, scratch: &mut Vec<f32>, nw: usize, n
     scratch
         .par_chunks_mut(nw)
         .enumerate()
-        .with_min_len(ROWS_PER_TASK)
+        .with_min_len(rows_per_task(rows * nw))
         .for_each(|(r, out)| {
             let y = r as isize - 2;
             let row = &src.image[src.index(0, y) - PAD..][..ss];
@@ -170,7 +180,7 @@ fn downsample(src: &Level, dst: &mut Level, scratch: &mut Vec<f32>, nw: usize, n
     dst.image[PAD * ds..(PAD + nh) * ds]
         .par_chunks_mut(ds)
         .enumerate()
-        .with_min_len(ROWS_PER_TASK)
+        .with_min_len(rows_per_task(nw * nh))
         .for_each(|(y, out)| {
             // Output row y takes source rows 2y−2..2y+2, which are scratch rows 2y..2y+4.
             let r = |k: usize| &scratch[(2 * y + k) * nw..][..nw];
@@ -192,7 +202,7 @@ fn gradients(l: &mut Level) {
         .par_chunks_mut(s)
         .zip(l.gy[body].par_chunks_mut(s))
         .enumerate()
-        .with_min_len(ROWS_PER_TASK)
+        .with_min_len(rows_per_task(w * h))
         .for_each(|(y, (gx, gy))| {
             let base = (PAD + y) * s + PAD;
             let up = &img[base - s - 1..][..w + 2];
