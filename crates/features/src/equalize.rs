@@ -76,27 +76,10 @@ pub fn clahe(img: &GrayImage, tiles_x: u32, tiles_y: u32, clip_limit: f32) -> Gr
     }
     let mut out = GrayImage::new(w as u32, h as u32);
     let dst: &mut [u8] = &mut out;
-    // Tile centres in pixel coordinates.
-    let cx = |i: usize| (i as f32 + 0.5) * w as f32 / tx as f32 - 0.5;
-    let cy = |j: usize| (j as f32 + 0.5) * h as f32 / ty as f32 - 0.5;
     for y in 0..h {
-        let fy = ((y as f32 + 0.5) * ty as f32 / h as f32 - 0.5).clamp(0.0, (ty - 1) as f32);
-        let j0 = fy.floor() as usize;
-        let j1 = (j0 + 1).min(ty - 1);
-        let ay = if j1 > j0 {
-            ((y as f32 - cy(j0)) / (cy(j1) - cy(j0))).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
+        let (j0, j1, ay) = tile_blend(y, h, ty);
         for x in 0..w {
-            let fx = ((x as f32 + 0.5) * tx as f32 / w as f32 - 0.5).clamp(0.0, (tx - 1) as f32);
-            let i0 = fx.floor() as usize;
-            let i1 = (i0 + 1).min(tx - 1);
-            let ax = if i1 > i0 {
-                ((x as f32 - cx(i0)) / (cx(i1) - cx(i0))).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
+            let (i0, i1, ax) = tile_blend(x, w, tx);
             let v = src[y * w + x] as usize;
             let l = |i: usize, j: usize| luts[j * tx + i][v] as f32;
             let top = l(i0, j0) * (1.0 - ax) + l(i1, j0) * ax;
@@ -105,4 +88,20 @@ pub fn clahe(img: &GrayImage, tiles_x: u32, tiles_y: u32, clip_limit: f32) -> Gr
         }
     }
     out
+}
+
+/// The two tiles (of `tiles` along an axis of `len` pixels) whose centres bracket pixel `pos`,
+/// and the blend weight of the second: bilinear interpolation between tile mappings.
+fn tile_blend(pos: usize, len: usize, tiles: usize) -> (usize, usize, f32) {
+    // Tile centres in pixel coordinates.
+    let centre = |i: usize| (i as f32 + 0.5) * len as f32 / tiles as f32 - 0.5;
+    let f = ((pos as f32 + 0.5) * tiles as f32 / len as f32 - 0.5).clamp(0.0, (tiles - 1) as f32);
+    let i0 = f.floor() as usize;
+    let i1 = (i0 + 1).min(tiles - 1);
+    let a = if i1 > i0 {
+        ((pos as f32 - centre(i0)) / (centre(i1) - centre(i0))).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (i0, i1, a)
 }

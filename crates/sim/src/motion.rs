@@ -52,14 +52,21 @@ impl fmt::Display for Motion {
 impl FromStr for Motion {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        Motion::ALL
-            .into_iter()
-            .find(|m| m.name() == s)
-            .ok_or_else(|| {
-                let names: Vec<_> = Motion::ALL.iter().map(|m| m.name()).collect();
-                format!("unknown motion '{s}': expected one of {}", names.join(", "))
-            })
+        parse_named(s, &Motion::ALL, |m| m.name(), "motion")
     }
+}
+
+/// The entry of `all` whose `name` is `s`, or an error listing the names.
+pub(crate) fn parse_named<T: Copy>(
+    s: &str,
+    all: &[T],
+    name: impl Fn(T) -> &'static str,
+    what: &str,
+) -> Result<T, String> {
+    all.iter().copied().find(|v| name(*v) == s).ok_or_else(|| {
+        let names: Vec<_> = all.iter().map(|v| name(*v)).collect();
+        format!("unknown {what} '{s}': expected one of {}", names.join(", "))
+    })
 }
 
 /// `3t² − 2t³` on [0, 1], clamped.

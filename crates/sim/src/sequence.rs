@@ -96,13 +96,7 @@ impl CameraPreset {
 impl FromStr for CameraPreset {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        CameraPreset::ALL
-            .into_iter()
-            .find(|c| c.name() == s)
-            .ok_or_else(|| {
-                let names: Vec<_> = CameraPreset::ALL.iter().map(|c| c.name()).collect();
-                format!("unknown camera '{s}': expected one of {}", names.join(", "))
-            })
+        crate::motion::parse_named(s, &CameraPreset::ALL, |c| c.name(), "camera")
     }
 }
 
