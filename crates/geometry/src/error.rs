@@ -67,3 +67,18 @@ pub(crate) fn check_finite<'a>(
         Err(GeometryError::NonFinite(what))
     }
 }
+
+/// Checks that world points and direction vectors (bearings) are all finite.
+pub(crate) fn check_points_and_vectors_finite(
+    what: &'static str,
+    points: &[nalgebra::Point3<f64>],
+    vectors: &[nalgebra::Vector3<f64>],
+) -> Result<(), GeometryError> {
+    check_finite(
+        what,
+        points
+            .iter()
+            .flat_map(|p| p.coords.iter())
+            .chain(vectors.iter().flat_map(|v| v.iter())),
+    )
+}

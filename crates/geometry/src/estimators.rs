@@ -3,7 +3,7 @@
 use nalgebra::{Matrix3, Point3, Vector3};
 use rand::Rng;
 
-use crate::error::{check_finite, check_len, GeometryError};
+use crate::error::{check_finite, check_len, check_points_and_vectors_finite, GeometryError};
 use crate::five_point::essential_5pt;
 use crate::pnp::p3p;
 use crate::pose::{CameraFromCamera, CameraFromWorld};
@@ -254,13 +254,7 @@ pub fn solve_pnp_ransac<R: Rng + ?Sized>(
     rng: &mut R,
 ) -> Result<AbsolutePose, GeometryError> {
     check_len("solve_pnp_ransac", bearings.len(), points.len())?;
-    check_finite(
-        "solve_pnp_ransac",
-        bearings
-            .iter()
-            .flat_map(|v| v.iter())
-            .chain(points.iter().flat_map(|p| p.coords.iter())),
-    )?;
+    check_points_and_vectors_finite("solve_pnp_ransac", points, bearings)?;
     let est = PnpEstimator {
         bearings,
         points,

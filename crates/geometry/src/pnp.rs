@@ -2,7 +2,7 @@
 
 use nalgebra::{Matrix3, Point3, Rotation3, SVector, Vector3};
 
-use crate::error::{check_finite, check_len, check_min, GeometryError};
+use crate::error::{check_len, check_min, check_points_and_vectors_finite, GeometryError};
 use crate::linalg::NormalEquations;
 use crate::poly;
 use crate::pose::CameraFromWorld;
@@ -18,13 +18,7 @@ pub fn p3p(
     bearings: &[Vector3<f64>; 3],
     points: &[Point3<f64>; 3],
 ) -> Result<Vec<CameraFromWorld>, GeometryError> {
-    check_finite(
-        "p3p",
-        bearings
-            .iter()
-            .flat_map(|b| b.iter())
-            .chain(points.iter().flat_map(|p| p.coords.iter())),
-    )?;
+    check_points_and_vectors_finite("p3p", &points[..], &bearings[..])?;
     let j = [
         bearings[0].normalize(),
         bearings[1].normalize(),
@@ -137,13 +131,7 @@ pub fn dlt(
 ) -> Result<CameraFromWorld, GeometryError> {
     check_len("dlt", bearings.len(), points.len())?;
     check_min("dlt", 6, points.len())?;
-    check_finite(
-        "dlt",
-        bearings
-            .iter()
-            .flat_map(|b| b.iter())
-            .chain(points.iter().flat_map(|p| p.coords.iter())),
-    )?;
+    check_points_and_vectors_finite("dlt", points, bearings)?;
     let n = points.len() as f64;
     let centroid = points.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / n;
     let scale = points

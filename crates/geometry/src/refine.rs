@@ -6,7 +6,9 @@
 
 use nalgebra::{Matrix2x3, Matrix3, Matrix6, Point2, Point3, SMatrix, Vector2, Vector3, Vector6};
 
-use crate::error::{check_finite, check_len, check_min, GeometryError};
+use crate::error::{
+    check_finite, check_len, check_min, check_points_and_vectors_finite, GeometryError,
+};
 use crate::lie::{se3_exp, skew};
 use crate::pose::CameraFromWorld;
 use crate::projector::Projector;
@@ -207,13 +209,7 @@ pub fn refine_pose_bearings(
 ) -> Result<Refined, GeometryError> {
     check_len("refine_pose_bearings", points.len(), bearings.len())?;
     check_min("refine_pose_bearings", 3, points.len())?;
-    check_finite(
-        "refine_pose_bearings",
-        points
-            .iter()
-            .flat_map(|p| p.coords.iter())
-            .chain(bearings.iter().flat_map(|b| b.iter())),
-    )?;
+    check_points_and_vectors_finite("refine_pose_bearings", points, bearings)?;
     let units: Vec<Vector3<f64>> = bearings.iter().map(|b| b.normalize()).collect();
     let bases: Vec<_> = units.iter().map(tangent_basis).collect();
     Ok(levenberg_marquardt(points, initial, params, |i, p| {

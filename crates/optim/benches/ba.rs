@@ -6,7 +6,23 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use monocle_optim::bal::parse_bal;
 use monocle_optim::synthetic::{perturb, window, K};
-use monocle_optim::{bundle_adjust, bundle_adjust_cameras, BaOptions, LinearSolver, RobustLoss};
+use monocle_optim::{
+    bundle_adjust, bundle_adjust_cameras, BaOptions, BaSummary, BundleProblem, LinearSolver,
+    RobustLoss,
+};
+
+/// Prints the size of a problem and what a solve did to it.
+fn report(name: &str, p: &BundleProblem, s: &BaSummary) {
+    eprintln!(
+        "{name}: {} cameras, {} points, {} observations; RMS {:.3} -> {:.3} px in {} iterations",
+        p.cameras.len(),
+        p.points.len(),
+        p.observations.len(),
+        s.initial_rms,
+        s.final_rms,
+        s.iterations
+    );
+}
 
 fn benches(c: &mut Criterion) {
     for (name, cams, points, solver) in [
@@ -23,15 +39,7 @@ fn benches(c: &mut Criterion) {
         };
         let mut check = start.clone();
         let s = bundle_adjust(&mut check, &K, &options).unwrap();
-        eprintln!(
-            "{name}: {} cameras, {} points, {} observations; RMS {:.3} -> {:.3} px in {} iterations",
-            start.cameras.len(),
-            start.points.len(),
-            start.observations.len(),
-            s.initial_rms,
-            s.final_rms,
-            s.iterations
-        );
+        report(name, &start, &s);
         c.bench_function(name, |b| {
             b.iter_batched(
                 || start.clone(),
@@ -55,15 +63,7 @@ fn benches(c: &mut Criterion) {
     };
     let mut check = bal.problem.clone();
     let s = bundle_adjust_cameras(&mut check, &bal.intrinsics, &options).unwrap();
-    eprintln!(
-        "ba_rendered_bal_30x3000: {} cameras, {} points, {} observations; RMS {:.3} -> {:.3} px in {} iterations",
-        check.cameras.len(),
-        check.points.len(),
-        check.observations.len(),
-        s.initial_rms,
-        s.final_rms,
-        s.iterations
-    );
+    report("ba_rendered_bal_30x3000", &check, &s);
     c.bench_function("ba_rendered_bal_30x3000", |b| {
         b.iter_batched(
             || bal.problem.clone(),
