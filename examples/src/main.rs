@@ -1,8 +1,10 @@
 //! `monocle`: the command-line tool of the monocle visual-odometry library.
 
 mod ba;
+mod demo;
 mod info;
 mod render;
+mod run;
 
 use std::process::ExitCode;
 
@@ -27,6 +29,12 @@ enum Command {
     /// Solve a bundle-adjustment problem in the BAL format and print the initial and final
     /// cost, the iterations and the time (camera intrinsics are held fixed).
     Ba(ba::BaArgs),
+    /// Run the visual odometry over a dataset and write trajectory.tum, trajectory.kitti,
+    /// map.ply and stats.json (and the Sim(3)-aligned error when it has ground truth).
+    Run(run::RunArgs),
+    /// Render a synthetic sequence, run the visual odometry on it and print the trajectory
+    /// error against its exact ground truth.
+    Demo(demo::DemoArgs),
 }
 
 fn main() -> ExitCode {
@@ -35,6 +43,8 @@ fn main() -> ExitCode {
         Command::Render(args) => render::run(&args),
         Command::Info(args) => info::run(&args),
         Command::Ba(args) => ba::run(&args),
+        Command::Run(args) => run::run(&args),
+        Command::Demo(args) => demo::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

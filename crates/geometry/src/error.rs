@@ -82,3 +82,15 @@ pub(crate) fn check_points_and_vectors_finite(
             .chain(vectors.iter().flat_map(|v| v.iter())),
     )
 }
+
+/// Checks two bearing lists: equal lengths, at least `needed`, all finite.
+pub(crate) fn check_bearings(
+    what: &'static str,
+    f1: &[nalgebra::Vector3<f64>],
+    f2: &[nalgebra::Vector3<f64>],
+    needed: usize,
+) -> Result<(), GeometryError> {
+    check_len(what, f1.len(), f2.len())?;
+    check_min(what, needed, f1.len())?;
+    check_finite(what, f1.iter().chain(f2).flat_map(|v| v.iter()))
+}

@@ -27,6 +27,7 @@ pub mod pose;
 pub mod projector;
 pub mod ransac;
 pub mod refine;
+pub mod rotation;
 pub mod triangulate;
 pub mod two_view;
 

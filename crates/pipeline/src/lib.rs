@@ -1,23 +1,28 @@
-//! The monocular visual-odometry pipeline: bootstrap, localisation, mapping and windowed BA,
-//! composed from the other monocle crates.
+//! The monocular visual-odometry pipeline: bootstrap with automatic keyframe selection, P3P
+//! localisation, candidate promotion, windowed bundle adjustment and re-initialisation, composed
+//! from the other monocle crates.
 //!
-//! The pipeline arrives with its own issue; so far this crate holds its configuration
-//! ([`config::PipelineConfig`], every tunable, TOML, validated) and the per-frame output that
-//! the command line and other consumers are written against.
+//! [`VisualOdometry::process`] takes one frame at a time and returns its pose
+//! ([`FrameResult`]); [`VisualOdometry::trajectory`] holds every pose with the refinements of
+//! later bundle adjustments. Conventions: `docs/conventions.md` (poses are camera-to-world,
+//! world = the first camera; the scale is that of the first initialisation, unit baseline).
 
+mod bootstrap;
 pub mod config;
+mod error;
+mod frame;
+mod localise;
+mod map;
+mod mapping;
+pub mod run;
+mod tracks;
+mod vo;
+mod window_ba;
 
 pub use config::{ConfigError, PipelineConfig};
-
-use monocle_geometry::WorldFromCamera;
-
-/// What the pipeline reports for one frame.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FrameResult {
-    /// Index of the frame in the input.
-    pub index: usize,
-    /// Estimated camera-to-world pose (world = first camera).
-    pub pose: WorldFromCamera,
-    /// Whether the pose came from tracking (as opposed to a re-initialisation or a guess).
-    pub tracked: bool,
-}
+pub use error::PipelineError;
+pub use frame::{FrameResult, FrameStatus, StageTimes};
+pub use map::MapPoint;
+pub use run::{run_dataset, RunError, RunOutput, TimeStats};
+pub use monocle_geometry::WorldFromCamera;
+pub use vo::VisualOdometry;

@@ -1,0 +1,158 @@
+//! Umeyama's closed-form least-squares similarity between point sets (S. Umeyama, "Least-squares
+//! estimation of transformation parameters between two point patterns", PAMI 1991, eqs. 40–42).
+
+use nalgebra::{Matrix3, Point3, Rotation3, Vector3};
+
+use crate::EvalError;
+
+/// Which transformation aligns the estimate to the reference before errors are measured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Alignment {
+    /// None: compare as given.
+    None,
+    /// Rotation and translation (`evo_ape -a`).
+    Se3,
+    /// Rotation, translation and scale (`evo_ape -as`); what monocular VO is judged by.
+    Sim3,
+}
+
+/// `x ↦ s R x + t`, mapping estimate coordinates into reference coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Similarity {
+    /// Scale `s`.
+    pub scale: f64,
+    /// Rotation `R`.
+    pub rotation: Rotation3<f64>,
+    /// Translation `t`.
+    pub translation: Vector3<f64>,
+}
+
+impl Similarity {
+    /// The identity.
+    pub fn identity() -> Self {
+        Self {
+            scale: 1.0,
+            rotation: Rotation3::identity(),
+            translation: Vector3::zeros(),
+        }
+    }
+
+    /// Applies the similarity to a point.
+    pub fn apply(&self, x: &Point3<f64>) -> Point3<f64> {
+        Point3::from(self.rotation * x.coords * self.scale + self.translation)
+    }
+}
+
+/// The similarity that best maps `estimate` onto `reference` in least squares. With fewer than
+/// two distinct positions (a camera that only rotated) the scale is undetermined and kept at 1.
+pub fn align(
+    estimate: &[Point3<f64>],
+    reference: &[Point3<f64>],
+    kind: Alignment,
+) -> Result<Similarity, EvalError> {
+    if estimate.len() != reference.len() {
+        return Err(EvalError::LengthMismatch {
+            estimate: estimate.len(),
+            reference: reference.len(),
+        });
+    }
+    if let Some(i) = estimate
+        .iter()
+        .chain(reference)
+        .position(|p| !p.coords.iter().all(|v| v.is_finite()))
+    {
+        return Err(EvalError::NonFinite(i % estimate.len().max(1)));
+    }
+    if kind == Alignment::None {
+        return Ok(Similarity::identity());
+    }
+    let n = estimate.len();
+    if n < 1 {
+        return Err(EvalError::TooFew { needed: 1, got: n });
+    }
+    let mean = |ps: &[Point3<f64>]| ps.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n as f64;
+    let (mu_x, mu_y) = (mean(estimate), mean(reference));
+    // Σxy = 1/n Σ (yᵢ − μy)(xᵢ − μx)ᵀ and σx² = 1/n Σ |xᵢ − μx|² (eqs. 36, 38).
+    let mut sigma = Matrix3::zeros();
+    let mut var_x = 0.0;
+    for (x, y) in estimate.iter().zip(reference) {
+        let (dx, dy) = (x.coords - mu_x, y.coords - mu_y);
+        sigma += dy * dx.transpose();
+        var_x += dx.norm_squared();
+    }
+    sigma /= n as f64;
+    var_x /= n as f64;
+    let svd = sigma.svd(true, true);
+    let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
+        return Ok(Similarity::identity());
+    };
+    // S = diag(1, 1, −1) when det(U)det(V) < 0, so that R is a rotation (eq. 39/43).
+    let d = if (u.determinant() * vt.determinant()) < 0.0 {
+        -1.0
+    } else {
+        1.0
+    };
+    let s_mat = Vector3::new(1.0, 1.0, d);
+    let rotation = Rotation3::from_matrix_unchecked(u * Matrix3::from_diagonal(&s_mat) * vt);
+    let scale = if kind == Alignment::Sim3 && var_x > 1e-300 {
+        // c = tr(D S) / σx² (eq. 42).
+        svd.singular_values.component_mul(&s_mat).sum() / var_x
+    } else {
+        1.0
+    };
+    let translation = mu_y - rotation * mu_x * scale;
+    Ok(Similarity {
+        scale,
+        rotation,
+        translation,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn a_known_similarity_is_recovered(
+            axis in prop::array::uniform3(-2.0f64..2.0),
+            t in prop::array::uniform3(-5.0f64..5.0),
+            scale in 0.1f64..10.0,
+            pts in prop::collection::vec(prop::array::uniform3(-10.0f64..10.0), 4..30),
+        ) {
+            let truth = Similarity {
+                scale,
+                rotation: Rotation3::new(Vector3::from(axis)),
+                translation: Vector3::from(t),
+            };
+            let est: Vec<Point3<f64>> = pts.iter().map(|p| Point3::from(*p)).collect();
+            let reference: Vec<_> = est.iter().map(|p| truth.apply(p)).collect();
+            // Needs a non-degenerate (non-collinear) spread.
+            let mu = est.iter().map(|p| p.coords).sum::<Vector3<f64>>() / est.len() as f64;
+            let cov = est.iter().map(|p| (p.coords - mu) * (p.coords - mu).transpose()).sum::<Matrix3<f64>>();
+            prop_assume!(cov.symmetric_eigenvalues().min() > 1.0);
+            let s = align(&est, &reference, Alignment::Sim3).unwrap();
+            prop_assert!((s.scale - scale).abs() < 1e-9 * scale);
+            for (e, r) in est.iter().zip(&reference) {
+                prop_assert!((s.apply(e) - r).norm() < 1e-8 * (1.0 + r.coords.norm()));
+            }
+        }
+    }
+
+    #[test]
+    fn mismatched_and_non_finite_inputs_are_errors() {
+        let a = vec![Point3::origin(); 3];
+        assert!(align(&a, &a[..2], Alignment::Sim3).is_err());
+        let b = vec![Point3::new(f64::NAN, 0.0, 0.0); 3];
+        assert!(align(&a, &b, Alignment::Sim3).is_err());
+        assert!(align(&[], &[], Alignment::Sim3).is_err());
+    }
+
+    #[test]
+    fn a_camera_that_only_rotates_keeps_unit_scale() {
+        let a = vec![Point3::origin(); 5];
+        let s = align(&a, &a, Alignment::Sim3).unwrap();
+        assert_eq!(s.scale, 1.0);
+    }
+}

@@ -1,0 +1,151 @@
+//! Absolute trajectory error: per-pose translation error after alignment (RMSE as `evo_ape`
+//! reports it) and the rotation error of the aligned orientations.
+
+use monocle_geometry::WorldFromCamera;
+use nalgebra::Point3;
+
+use crate::align::{align, Alignment, Similarity};
+use crate::EvalError;
+
+/// Summary statistics of a list of errors.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ErrorStats {
+    /// Root mean square.
+    pub rmse: f64,
+    /// Mean.
+    pub mean: f64,
+    /// Median.
+    pub median: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+impl ErrorStats {
+    /// Statistics of `errors` (all zero when empty).
+    pub fn of(errors: &[f64]) -> Self {
+        if errors.is_empty() {
+            return Self::default();
+        }
+        let n = errors.len() as f64;
+        let mut sorted = errors.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        let mid = sorted.len() / 2;
+        let median = if sorted.len() % 2 == 0 {
+            0.5 * (sorted[mid - 1] + sorted[mid])
+        } else {
+            sorted[mid]
+        };
+        Self {
+            rmse: (errors.iter().map(|e| e * e).sum::<f64>() / n).sqrt(),
+            mean: errors.iter().sum::<f64>() / n,
+            median,
+            max: sorted[sorted.len() - 1],
+        }
+    }
+}
+
+/// The absolute trajectory error of an estimate against a reference.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrajectoryError {
+    /// The alignment applied to the estimate.
+    pub alignment: Similarity,
+    /// Translation errors (reference units).
+    pub translation: ErrorStats,
+    /// Rotation errors (radians) of the aligned orientations.
+    pub rotation: ErrorStats,
+    /// Per-pose translation errors.
+    pub per_pose: Vec<f64>,
+}
+
+/// ATE of `estimate` against `reference` (same length, pose `i` ↔ pose `i`) after `kind`
+/// alignment of the camera centres.
+pub fn absolute_trajectory_error(
+    estimate: &[WorldFromCamera],
+    reference: &[WorldFromCamera],
+    kind: Alignment,
+) -> Result<TrajectoryError, EvalError> {
+    let centres = |ps: &[WorldFromCamera]| -> Vec<Point3<f64>> {
+        ps.iter().map(|p| Point3::from(*p.translation())).collect()
+    };
+    let (e, r) = (centres(estimate), centres(reference));
+    let s = align(&e, &r, kind)?;
+    let per_pose: Vec<f64> = e
+        .iter()
+        .zip(&r)
+        .map(|(e, r)| (s.apply(e) - r).norm())
+        .collect();
+    let rot: Vec<f64> = estimate
+        .iter()
+        .zip(reference)
+        .map(|(e, r)| {
+            let aligned = s.rotation * e.rotation();
+            let d = aligned.inverse() * r.rotation();
+            // The angle from the antisymmetric part, robust near zero (acos is not).
+            let m = d.matrix();
+            let sin = 0.5
+                * nalgebra::Vector3::new(
+                    m[(2, 1)] - m[(1, 2)],
+                    m[(0, 2)] - m[(2, 0)],
+                    m[(1, 0)] - m[(0, 1)],
+                )
+                .norm();
+            let cos = 0.5 * (m.trace() - 1.0);
+            sin.atan2(cos)
+        })
+        .collect();
+    Ok(TrajectoryError {
+        alignment: s,
+        translation: ErrorStats::of(&per_pose),
+        rotation: ErrorStats::of(&rot),
+        per_pose,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use monocle_geometry::Pose;
+    use nalgebra::{Rotation3, Vector3};
+
+    fn path() -> Vec<WorldFromCamera> {
+        (0..20)
+            .map(|i| {
+                let t = i as f64;
+                Pose::from_parts(
+                    Rotation3::new(Vector3::new(0.0, 0.05 * t, 0.0)),
+                    Vector3::new(t, 0.1 * t * t, 0.0),
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_scaled_rotated_copy_has_zero_sim3_error_but_not_se3() {
+        let gt = path();
+        let g: Pose<monocle_geometry::World, monocle_geometry::World> = Pose::from_parts(
+            Rotation3::new(Vector3::new(0.3, 0.1, -0.2)),
+            Vector3::new(1.0, 2.0, 3.0),
+        );
+        let est: Vec<WorldFromCamera> = gt
+            .iter()
+            .map(|p| {
+                let q = g * *p;
+                Pose::from_parts(*q.rotation(), q.translation() * 0.5)
+            })
+            .collect();
+        let sim = absolute_trajectory_error(&est, &gt, Alignment::Sim3).unwrap();
+        assert!(sim.translation.rmse < 1e-9, "{:?}", sim.translation);
+        assert!(sim.rotation.max < 1e-9);
+        assert!((sim.alignment.scale - 2.0).abs() < 1e-9);
+        let se3 = absolute_trajectory_error(&est, &gt, Alignment::Se3).unwrap();
+        assert!(se3.translation.rmse > 1.0);
+    }
+
+    #[test]
+    fn stats_of_known_errors() {
+        let s = ErrorStats::of(&[3.0, 4.0]);
+        assert_eq!(s.median, 3.5);
+        assert!((s.rmse - (12.5f64).sqrt()).abs() < 1e-15);
+        assert_eq!(s.max, 4.0);
+    }
+}

@@ -1,0 +1,32 @@
+//! Trajectory evaluation: Umeyama alignment (Sim(3), SE(3) or none) and the absolute
+//! trajectory error, with the conventions of `evo_ape` (`-a` = SE(3), `-as` = Sim(3)).
+
+mod align;
+mod ate;
+
+pub use align::{align, Alignment, Similarity};
+pub use ate::{absolute_trajectory_error, ErrorStats, TrajectoryError};
+
+/// Bad evaluation input.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EvalError {
+    /// The trajectories differ in length.
+    #[error("{estimate} estimated poses for {reference} reference poses")]
+    LengthMismatch {
+        /// Estimated poses.
+        estimate: usize,
+        /// Reference poses.
+        reference: usize,
+    },
+    /// Too few poses to align.
+    #[error("alignment needs at least {needed} poses, got {got}")]
+    TooFew {
+        /// Needed.
+        needed: usize,
+        /// Given.
+        got: usize,
+    },
+    /// A NaN or infinity in a pose.
+    #[error("non-finite pose {0}")]
+    NonFinite(usize),
+}

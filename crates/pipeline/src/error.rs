@@ -1,0 +1,28 @@
+//! Errors of the pipeline.
+
+use crate::config::ConfigError;
+
+/// What stops the pipeline from processing a frame.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PipelineError {
+    /// The configuration is invalid.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// A frame of another size than the camera's.
+    #[error("frame {index} is {got_w}x{got_h}, the camera is {want_w}x{want_h}")]
+    ImageSize {
+        /// Frame index.
+        index: usize,
+        /// Frame width.
+        got_w: u32,
+        /// Frame height.
+        got_h: u32,
+        /// Camera width.
+        want_w: u32,
+        /// Camera height.
+        want_h: u32,
+    },
+    /// The image is too small for the tracker's pyramid and window.
+    #[error("images of {0}x{1} are too small to track (at least 64x64)")]
+    ImageTooSmall(u32, u32),
+}

@@ -1,0 +1,73 @@
+//! What the pipeline reports for each frame.
+
+use std::time::Duration;
+
+use monocle_geometry::WorldFromCamera;
+
+/// How a frame's pose was obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FrameStatus {
+    /// Waiting for enough parallax to initialise: the pose is the rotation tracked from the
+    /// reference frame at the reference's position, refined later if initialisation succeeds.
+    Bootstrapping,
+    /// The map was (re-)initialised on this frame.
+    Initialised,
+    /// Localised against the map.
+    Tracked,
+    /// Tracking was lost on this frame: the pose is extrapolated and the pipeline
+    /// re-bootstraps from here.
+    Lost,
+}
+
+impl FrameStatus {
+    /// A short lowercase name.
+    pub fn name(self) -> &'static str {
+        match self {
+            FrameStatus::Bootstrapping => "bootstrapping",
+            FrameStatus::Initialised => "initialised",
+            FrameStatus::Tracked => "tracked",
+            FrameStatus::Lost => "lost",
+        }
+    }
+}
+
+/// Wall time per stage of one frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StageTimes {
+    /// Image pyramid.
+    pub pyramid: Duration,
+    /// KLT tracking.
+    pub tracking: Duration,
+    /// P3P RANSAC and refinement (or two-view geometry while bootstrapping).
+    pub localisation: Duration,
+    /// Candidate promotion, thinning and detection.
+    pub mapping: Duration,
+    /// Windowed bundle adjustment.
+    pub ba: Duration,
+    /// The whole frame.
+    pub total: Duration,
+}
+
+/// The pipeline's output for one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameResult {
+    /// Index of the frame in the input.
+    pub index: usize,
+    /// Camera-to-world pose (world = first camera) as estimated now; later bundle adjustment
+    /// may refine it (see [`crate::VisualOdometry::trajectory`]).
+    pub pose: WorldFromCamera,
+    /// How the pose was obtained.
+    pub status: FrameStatus,
+    /// Points tracked into this frame by KLT (keypoints and candidates).
+    pub tracked: usize,
+    /// Localisation inliers (0 unless tracked).
+    pub inliers: usize,
+    /// Keypoints with a landmark after this frame.
+    pub keypoints: usize,
+    /// Candidates after this frame.
+    pub candidates: usize,
+    /// Landmarks triangulated on this frame.
+    pub new_landmarks: usize,
+    /// Time per stage.
+    pub times: StageTimes,
+}

@@ -1,0 +1,157 @@
+//! Tracking mode: KLT of every track, P3P RANSAC on the keypoints, motion-only refinement, then
+//! mapping and windowed BA. Too few inliers and the frame is lost: its pose is extrapolated
+//! and a new bootstrap starts from it.
+
+use std::time::Instant;
+
+use image::GrayImage;
+use monocle_geometry::estimators::solve_pnp_ransac;
+use monocle_geometry::triangulate::reprojection_error;
+use monocle_geometry::CameraFromWorld;
+use monocle_io::CameraModel;
+use monocle_optim::{motion_only, BaOptions, RobustLoss};
+use nalgebra::{Point2, Point3, Vector3};
+
+use crate::frame::{FrameResult, FrameStatus, StageTimes};
+use crate::tracks::CANDIDATE;
+use crate::vo::VisualOdometry;
+
+impl VisualOdometry {
+    pub(crate) fn tracking_step(
+        &mut self,
+        index: usize,
+        image: &GrayImage,
+        times: &mut StageTimes,
+    ) -> FrameResult {
+        let predicted = self.predict(index);
+        let t0 = Instant::now();
+        // Keypoints start where the predicted pose projects their landmarks.
+        let predicted_cw = predicted.inverse();
+        self.guesses.clear();
+        for i in 0..self.tracks.len() {
+            let prev = self.tracks.px[i];
+            let l = self.tracks.landmark[i];
+            let guess = if l == CANDIDATE {
+                prev
+            } else {
+                let x = predicted_cw.transform_point(&self.map.points[l as usize].position);
+                match self.camera.project(&x) {
+                    Some(p) if self.camera.contains(&p) => [p.x as f32, p.y as f32],
+                    _ => prev,
+                }
+            };
+            self.guesses.push(guess);
+        }
+        let tracked = self.track_all(true);
+        times.tracking = t0.elapsed();
+
+        let t1 = Instant::now();
+        let located = self.localise();
+        times.localisation = t1.elapsed();
+        let mut result = FrameResult {
+            index,
+            pose: predicted,
+            status: FrameStatus::Tracked,
+            tracked,
+            inliers: 0,
+            keypoints: 0,
+            candidates: 0,
+            new_landmarks: 0,
+            times: StageTimes::default(),
+        };
+        let Some((camera_from_world, inliers)) = located else {
+            // Lost: extrapolate, and bootstrap again from here.
+            self.poses.push(predicted);
+            self.reinitialisations += 1;
+            let speed = self.recent_speed(index);
+            self.restart(index, image, predicted, speed);
+            result.status = FrameStatus::Lost;
+            return result;
+        };
+        let pose = camera_from_world.inverse();
+        self.poses.push(pose);
+        self.record_frame(index);
+
+        let t2 = Instant::now();
+        result.new_landmarks = self.promote_candidates(index);
+        self.thin_keypoints();
+        let landmarks = self.tracks.count_landmarks();
+        if self.tracks.len() - landmarks < self.config.mapping.max_candidates / 2 {
+            self.detect_candidates(index, image);
+        }
+        times.mapping = t2.elapsed();
+
+        let t3 = Instant::now();
+        self.frames_since_ba += 1;
+        if self.config.ba.enabled && self.frames_since_ba >= self.config.ba.period {
+            self.frames_since_ba = 0;
+            self.windowed_ba();
+        }
+        times.ba = t3.elapsed();
+
+        result.pose = self.poses[index];
+        result.inliers = inliers;
+        result.keypoints = self.tracks.count_landmarks();
+        result.candidates = self.tracks.len() - result.keypoints;
+        result
+    }
+
+    /// P3P RANSAC on the keypoints and a motion-only refinement on the inliers; outlier
+    /// keypoints are dropped. `None` when too few inliers remain.
+    fn localise(&mut self) -> Option<(CameraFromWorld, usize)> {
+        let cfg = self.config.localisation.clone();
+        let mut idx = Vec::new();
+        let mut bearings: Vec<Vector3<f64>> = Vec::new();
+        let mut points: Vec<Point3<f64>> = Vec::new();
+        for i in 0..self.tracks.len() {
+            let l = self.tracks.landmark[i];
+            if l == CANDIDATE {
+                continue;
+            }
+            if let Some(f) = self.bearing(self.tracks.px[i]) {
+                idx.push(i);
+                bearings.push(f);
+                points.push(self.map.points[l as usize].position);
+            }
+        }
+        if idx.len() < cfg.min_inliers {
+            return None;
+        }
+        let params = self.ransac(cfg.ransac_threshold, cfg.ransac_iterations);
+        let pnp = solve_pnp_ransac(&bearings, &points, self.focal, &params, &mut self.rng).ok()?;
+        let inlier_points: Vec<Point3<f64>> = (0..idx.len()).filter(|&k| pnp.inliers[k]).map(|k| points[k]).collect();
+        let inlier_pixels: Vec<Point2<f64>> = (0..idx.len())
+            .filter(|&k| pnp.inliers[k])
+            .map(|k| {
+                let p = self.tracks.px[idx[k]];
+                Point2::new(p[0] as f64, p[1] as f64)
+            })
+            .collect();
+        let options = BaOptions {
+            loss: RobustLoss::Huber(cfg.huber),
+            max_iterations: 10,
+            outlier_threshold: cfg.ransac_threshold,
+            ..BaOptions::default()
+        };
+        let pose = motion_only(&self.camera, &pnp.camera_from_world, &inlier_points, &inlier_pixels, &options)
+            .map(|(p, _)| p)
+            .unwrap_or(pnp.camera_from_world);
+        let mut keep = vec![true; self.tracks.len()];
+        let mut inliers = 0;
+        for (k, &i) in idx.iter().enumerate() {
+            let px = self.tracks.px[i];
+            let e = reprojection_error(&self.camera, &pose, &points[k], &Point2::new(px[0] as f64, px[1] as f64));
+            if e.is_some_and(|e| e < cfg.ransac_threshold) {
+                inliers += 1;
+            } else {
+                keep[i] = false;
+            }
+        }
+        if inliers < cfg.min_inliers {
+            return None;
+        }
+        self.tracks.retain(&keep);
+        self.median_depth = Self::median_depth_of(&pose, points.iter());
+        Some((pose, inliers))
+    }
+}

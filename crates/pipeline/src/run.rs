@@ -1,0 +1,148 @@
+//! Driving the pipeline over a whole dataset: every frame in order, and what a run reports
+//! (poses, landmarks, counters, time per stage).
+
+use std::ops::Range;
+use std::sync::Arc;
+use std::time::Duration;
+
+use monocle_io::dataset::{prefetch, Dataset};
+use monocle_io::trajectory::StampedPose;
+use monocle_io::IoError;
+use nalgebra::Point3;
+
+use crate::error::PipelineError;
+use crate::frame::{FrameResult, FrameStatus, StageTimes};
+use crate::vo::VisualOdometry;
+use crate::{PipelineConfig, WorldFromCamera};
+
+/// What stops a run.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// Reading the dataset failed.
+    #[error(transparent)]
+    Io(#[from] IoError),
+    /// The pipeline refused the configuration or a frame.
+    #[error(transparent)]
+    Pipeline(#[from] PipelineError),
+    /// The frame range selects nothing.
+    #[error("frame range {start}..{end} selects no frame of a {len}-frame dataset")]
+    EmptyRange {
+        /// Range start.
+        start: usize,
+        /// Range end.
+        end: usize,
+        /// Frames in the dataset.
+        len: usize,
+    },
+}
+
+/// The outcome of a run.
+#[derive(Debug, Clone)]
+pub struct RunOutput {
+    /// The dataset frames that were processed.
+    pub range: Range<usize>,
+    /// Per processed frame, as reported when it was processed.
+    pub frames: Vec<FrameResult>,
+    /// Final poses (after every refinement), one per processed frame, with the dataset's
+    /// timestamps (or the frame index when it has none).
+    pub trajectory: Vec<StampedPose>,
+    /// Landmarks.
+    pub landmarks: Vec<Point3<f64>>,
+    /// Re-initialisations after tracking was lost.
+    pub reinitialisations: usize,
+}
+
+/// Milliseconds per frame of one stage: median, 90th percentile, total.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TimeStats {
+    /// Median, ms.
+    pub median_ms: f64,
+    /// 90th percentile, ms.
+    pub p90_ms: f64,
+    /// Sum, ms.
+    pub total_ms: f64,
+}
+
+impl TimeStats {
+    /// Statistics of per-frame durations.
+    pub fn of(times: impl Iterator<Item = Duration>) -> Self {
+        let mut ms: Vec<f64> = times.map(|d| d.as_secs_f64() * 1e3).collect();
+        if ms.is_empty() {
+            return Self::default();
+        }
+        ms.sort_by(f64::total_cmp);
+        let at = |q: f64| ms[((ms.len() - 1) as f64 * q).round() as usize];
+        Self {
+            median_ms: at(0.5),
+            p90_ms: at(0.9),
+            total_ms: ms.iter().sum(),
+        }
+    }
+}
+
+impl RunOutput {
+    /// The final poses without timestamps.
+    pub fn poses(&self) -> Vec<WorldFromCamera> {
+        self.trajectory.iter().map(|s| s.pose).collect()
+    }
+
+    /// Frames localised against the map (tracked or initialised).
+    pub fn frames_tracked(&self) -> usize {
+        self.frames
+            .iter()
+            .filter(|f| matches!(f.status, FrameStatus::Tracked | FrameStatus::Initialised))
+            .count()
+    }
+
+    /// Time statistics of one stage.
+    pub fn stage(&self, stage: impl Fn(&StageTimes) -> Duration) -> TimeStats {
+        TimeStats::of(self.frames.iter().map(|f| stage(&f.times)))
+    }
+}
+
+/// Runs a fresh pipeline over `range` of `dataset` (clamped to its length), calling
+/// `on_frame` after each frame (for progress).
+pub fn run_dataset(
+    dataset: Arc<dyn Dataset>,
+    range: Range<usize>,
+    config: &PipelineConfig,
+    mut on_frame: impl FnMut(&FrameResult),
+) -> Result<RunOutput, RunError> {
+    let end = range.end.min(dataset.len());
+    if range.start >= end {
+        return Err(RunError::EmptyRange {
+            start: range.start,
+            end: range.end,
+            len: dataset.len(),
+        });
+    }
+    let range = range.start..end;
+    let mut vo = VisualOdometry::new(dataset.camera().clone(), config.clone())?;
+    let mut frames = Vec::with_capacity(range.len());
+    for frame in prefetch(dataset.clone(), range.clone(), 4) {
+        let frame = frame?;
+        let result = vo.process(&frame.image)?;
+        on_frame(&result);
+        frames.push(result);
+    }
+    let stamps = dataset.timestamps();
+    let trajectory = vo
+        .trajectory()
+        .iter()
+        .enumerate()
+        .map(|(k, pose)| {
+            let i = range.start + k;
+            StampedPose {
+                timestamp: if dataset.has_timestamps() { stamps[i] } else { i as f64 },
+                pose: *pose,
+            }
+        })
+        .collect();
+    Ok(RunOutput {
+        range,
+        frames,
+        trajectory,
+        landmarks: vo.landmarks().map(|p| p.position).collect(),
+        reinitialisations: vo.reinitialisations(),
+    })
+}

@@ -1,0 +1,131 @@
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use clap::Args;
+use monocle_eval::{absolute_trajectory_error, Alignment};
+use monocle_io::dataset::{open_dataset, Dataset};
+use monocle_io::{ply, trajectory};
+use monocle_pipeline::{run_dataset, PipelineConfig, RunOutput, StageTimes, TimeStats};
+
+/// Arguments of `monocle run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Dataset folder (images/ + K.txt, a KITTI sequence, or a Malaga extract).
+    pub dataset: PathBuf,
+    /// Pipeline configuration (TOML; every key optional, see configs/default.toml).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Output folder for trajectory.tum, trajectory.kitti, map.ply and stats.json.
+    #[arg(long, default_value = "out/run")]
+    pub out: PathBuf,
+    /// Frames to process, `A..B` (end exclusive; either side may be omitted).
+    #[arg(long, value_parser = parse_range)]
+    pub frames: Option<Range<usize>>,
+    /// Seed of the random choices (overrides the config's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+}
+
+/// `A..B`, `A..` or `..B`.
+pub fn parse_range(s: &str) -> Result<Range<usize>, String> {
+    let (a, b) = s
+        .split_once("..")
+        .ok_or_else(|| format!("expected A..B, got `{s}`"))?;
+    let num = |t: &str, default: usize| -> Result<usize, String> {
+        if t.is_empty() {
+            Ok(default)
+        } else {
+            t.parse().map_err(|_| format!("`{t}` is not a frame number"))
+        }
+    };
+    let (a, b) = (num(a, 0)?, num(b, usize::MAX)?);
+    if a >= b {
+        return Err(format!("empty frame range `{s}`"));
+    }
+    Ok(a..b)
+}
+
+pub fn load_config(path: Option<&Path>, seed: Option<u64>) -> Result<PipelineConfig, Box<dyn std::error::Error>> {
+    let mut config = match path {
+        Some(p) => PipelineConfig::load(p)?,
+        None => PipelineConfig::default(),
+    };
+    if let Some(s) = seed {
+        config.seed = s;
+    }
+    Ok(config)
+}
+
+pub fn run(args: &RunArgs) -> Result<(), Box<dyn std::error::Error>> {
+    let config = load_config(args.config.as_deref(), args.seed)?;
+    let ds: Arc<dyn Dataset> = Arc::from(open_dataset(&args.dataset)?);
+    let summary = run_and_write(ds, args.frames.clone().unwrap_or(0..usize::MAX), &config, &args.out)?;
+    println!("{summary}");
+    Ok(())
+}
+
+/// Runs the pipeline, writes the four output files into `out` and returns the summary line.
+pub fn run_and_write(
+    ds: Arc<dyn Dataset>,
+    range: Range<usize>,
+    config: &PipelineConfig,
+    out: &Path,
+) -> Result<String, Box<dyn std::error::Error>> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let start = Instant::now();
+    let output = run_dataset(ds.clone(), range, config, |_| {})?;
+    let wall = start.elapsed().as_secs_f64();
+    trajectory::write_tum(&out.join("trajectory.tum"), &output.trajectory)?;
+    trajectory::write_kitti(&out.join("trajectory.kitti"), &output.poses())?;
+    ply::write_ply(&out.join("map.ply"), &output.landmarks, None)?;
+    let ate = ds
+        .ground_truth()
+        .map(|gt| absolute_trajectory_error(&output.poses(), &gt[output.range.clone()], Alignment::Sim3))
+        .transpose()?;
+    let stats = stats_json(&output, ate.as_ref().map(|a| (a.translation.rmse, a.rotation.rmse)));
+    std::fs::write(out.join("stats.json"), serde_json::to_string_pretty(&stats)? + "\n")
+        .map_err(|e| format!("{}: {e}", out.display()))?;
+    let total = output.stage(|t| t.total);
+    let mut line = format!(
+        "{} frames ({} tracked, {} re-initialisations), {} landmarks, {:.2} ms/frame median ({:.2} p90), {:.1} s",
+        output.frames.len(),
+        output.frames_tracked(),
+        output.reinitialisations,
+        output.landmarks.len(),
+        total.median_ms,
+        total.p90_ms,
+        wall
+    );
+    if let Some(a) = ate {
+        line += &format!(", ATE {:.4} (Sim(3)-aligned RMSE)", a.translation.rmse);
+    }
+    line += &format!(" -> {}", out.display());
+    Ok(line)
+}
+
+fn stats_json(output: &RunOutput, ate: Option<(f64, f64)>) -> serde_json::Value {
+    let stage = |f: fn(&StageTimes) -> std::time::Duration| {
+        let s: TimeStats = output.stage(f);
+        serde_json::json!({ "median_ms": s.median_ms, "p90_ms": s.p90_ms, "total_ms": s.total_ms })
+    };
+    let mut v = serde_json::json!({
+        "frames": output.frames.len(),
+        "frames_tracked": output.frames_tracked(),
+        "reinitialisations": output.reinitialisations,
+        "landmarks": output.landmarks.len(),
+        "ms_per_frame": stage(|t| t.total),
+        "stages": {
+            "pyramid": stage(|t| t.pyramid),
+            "tracking": stage(|t| t.tracking),
+            "localisation": stage(|t| t.localisation),
+            "mapping": stage(|t| t.mapping),
+            "ba": stage(|t| t.ba),
+        },
+    });
+    if let Some((t, r)) = ate {
+        v["ate_sim3"] = serde_json::json!({ "rmse": t, "rotation_rmse_rad": r });
+    }
+    v
+}
