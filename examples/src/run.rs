@@ -80,6 +80,21 @@ pub fn run_and_write(
     trajectory::write_tum(&out.join("trajectory.tum"), &output.trajectory)?;
     trajectory::write_kitti(&out.join("trajectory.kitti"), &output.poses())?;
     ply::write_ply(&out.join("map.ply"), &output.landmarks, None)?;
+    let mut csv = String::from("index,status,tracked,inliers,keypoints,candidates,new_landmarks,ms\n");
+    for f in &output.frames {
+        csv += &format!(
+            "{},{},{},{},{},{},{},{:.3}\n",
+            output.range.start + f.index,
+            f.status.name(),
+            f.tracked,
+            f.inliers,
+            f.keypoints,
+            f.candidates,
+            f.new_landmarks,
+            f.times.total.as_secs_f64() * 1e3
+        );
+    }
+    std::fs::write(out.join("frames.csv"), csv).map_err(|e| format!("{}: {e}", out.display()))?;
     let ate = ds
         .ground_truth()
         .map(|gt| absolute_trajectory_error(&output.poses(), &gt[output.range.clone()], Alignment::Sim3))

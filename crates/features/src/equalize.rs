@@ -1,6 +1,7 @@
 //! Histogram equalisation: global, and contrast-limited adaptive (CLAHE, Zuiderveld 1994).
 
 use image::GrayImage;
+use rayon::prelude::*;
 
 /// Global histogram equalisation: maps grey levels through the normalised cumulative histogram.
 pub fn equalize_histogram(img: &GrayImage) -> GrayImage {
@@ -74,19 +75,20 @@ pub fn clahe(img: &GrayImage, tiles_x: u32, tiles_y: u32, clip_limit: f32) -> Gr
             }
         }
     }
+    // The column blends are the same for every row: computed once.
+    let columns: Vec<(usize, usize, f32)> = (0..w).map(|x| tile_blend(x, w, tx)).collect();
     let mut out = GrayImage::new(w as u32, h as u32);
     let dst: &mut [u8] = &mut out;
-    for y in 0..h {
+    dst.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         let (j0, j1, ay) = tile_blend(y, h, ty);
-        for x in 0..w {
-            let (i0, i1, ax) = tile_blend(x, w, tx);
+        let (top_luts, bottom_luts) = (&luts[j0 * tx..(j0 + 1) * tx], &luts[j1 * tx..(j1 + 1) * tx]);
+        for (x, (d, &(i0, i1, ax))) in row.iter_mut().zip(&columns).enumerate() {
             let v = src[y * w + x] as usize;
-            let l = |i: usize, j: usize| luts[j * tx + i][v] as f32;
-            let top = l(i0, j0) * (1.0 - ax) + l(i1, j0) * ax;
-            let bottom = l(i0, j1) * (1.0 - ax) + l(i1, j1) * ax;
-            dst[y * w + x] = (top * (1.0 - ay) + bottom * ay).round() as u8;
+            let top = top_luts[i0][v] as f32 * (1.0 - ax) + top_luts[i1][v] as f32 * ax;
+            let bottom = bottom_luts[i0][v] as f32 * (1.0 - ax) + bottom_luts[i1][v] as f32 * ax;
+            *d = (top * (1.0 - ay) + bottom * ay).round() as u8;
         }
-    }
+    });
     out
 }
 

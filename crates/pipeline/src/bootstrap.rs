@@ -352,6 +352,8 @@ impl VisualOdometry {
             self.tracks.age[last] = k as u32;
             ids.push(Some(id));
         }
+        // Every bootstrap frame enters the window as a keyframe.
+        self.keyframe_keypoints = self.tracks.count_landmarks();
         for (j, row) in b.history.iter().enumerate() {
             let observations = corners
                 .iter()
@@ -366,7 +368,7 @@ impl VisualOdometry {
         let pose = self.poses[index];
         self.median_depth = Self::median_depth_of(&pose.inverse(), self.landmarks().map(|p| &p.position));
         self.detect_candidates(index, image);
-        self.frames_since_ba = 0;
+        self.keyframes_since_ba = 0;
         self.mode = Mode::Tracking;
         result.pose = pose;
         result.status = FrameStatus::Initialised;

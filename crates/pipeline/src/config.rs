@@ -49,7 +49,7 @@ impl Default for FeatureConfig {
             min_quality: 0.01,
             min_distance: 5.0,
             kappa: 0.04,
-            equalize: Equalize::None,
+            equalize: Equalize::Clahe,
         }
     }
 }
@@ -74,10 +74,10 @@ impl Default for TrackingConfig {
     fn default() -> Self {
         Self {
             window: 21,
-            levels: 4,
-            max_iterations: 30,
+            levels: 3,
+            max_iterations: 15,
             epsilon: 0.03,
-            max_forward_backward: 1.0,
+            max_forward_backward: 0.5,
         }
     }
 }
@@ -167,7 +167,7 @@ impl Default for MappingConfig {
             promote_age: 8,
             promote_pixels: 35.0,
             max_reprojection: 2.0,
-            max_depth_factor: 7.0,
+            max_depth_factor: 20.0,
             max_landmarks: 800,
             thinning_radius: 8.0,
             max_candidates: 1500,
@@ -175,15 +175,38 @@ impl Default for MappingConfig {
     }
 }
 
-/// Windowed bundle adjustment (s000 §4.2).
+/// Keyframe selection: the frames that enter the bundle-adjustment window.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct KeyframeConfig {
+    /// A frame becomes a keyframe when the median parallax of its landmarks since the last
+    /// keyframe exceeds this, degrees …
+    pub parallax_deg: f64,
+    /// … or when fewer than this fraction of the last keyframe's keypoints are still tracked …
+    pub min_tracked_fraction: f64,
+    /// … or after this many frames.
+    pub max_interval: usize,
+}
+
+impl Default for KeyframeConfig {
+    fn default() -> Self {
+        Self {
+            parallax_deg: 5.0,
+            min_tracked_fraction: 0.8,
+            max_interval: 20,
+        }
+    }
+}
+
+/// Windowed bundle adjustment over keyframes (s000 §4.2).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BaConfig {
     /// Run windowed BA at all.
     pub enabled: bool,
-    /// Every this many frames (s000: 5–10).
+    /// Every this many keyframes.
     pub period: usize,
-    /// Over the last this many frames (s000: 12–20).
+    /// Over the last this many keyframes (s000: 12–20 frames).
     pub window: usize,
     /// The oldest this many poses of the window stay fixed (s000: 2).
     pub fixed: usize,
@@ -197,9 +220,9 @@ impl Default for BaConfig {
     fn default() -> Self {
         Self {
             enabled: true,
-            period: 5,
-            window: 15,
-            fixed: 2,
+            period: 1,
+            window: 20,
+            fixed: 5,
             max_iterations: 15,
             huber: 1.0,
         }
@@ -222,6 +245,8 @@ pub struct PipelineConfig {
     pub localisation: LocalisationConfig,
     /// Mapping.
     pub mapping: MappingConfig,
+    /// Keyframe selection.
+    pub keyframes: KeyframeConfig,
     /// Windowed bundle adjustment.
     pub ba: BaConfig,
 }
@@ -365,6 +390,10 @@ impl PipelineConfig {
         positive("mapping.thinning_radius", m.thinning_radius as f64)?;
         at_least("mapping.max_candidates", m.max_candidates, 1)?;
         let a = &self.ba;
+        let k = &self.keyframes;
+        positive("keyframes.parallax_deg", k.parallax_deg)?;
+        fraction("keyframes.min_tracked_fraction", k.min_tracked_fraction)?;
+        at_least("keyframes.max_interval", k.max_interval, 1)?;
         at_least("ba.period", a.period, 1)?;
         at_least("ba.window", a.window, 2)?;
         if a.fixed >= a.window {

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use image::GrayImage;
 use monocle_geometry::estimators::solve_pnp_ransac;
-use monocle_geometry::triangulate::reprojection_error;
+use monocle_geometry::triangulate::{parallax_angle, reprojection_error};
 use monocle_geometry::CameraFromWorld;
 use monocle_io::CameraModel;
 use monocle_optim::{motion_only, BaOptions, RobustLoss};
@@ -32,7 +32,9 @@ impl VisualOdometry {
             let prev = self.tracks.px[i];
             let l = self.tracks.landmark[i];
             let guess = if l == CANDIDATE {
-                prev
+                // Candidates keep their last image motion.
+                let f = self.tracks.flow[i];
+                [prev[0] + f[0], prev[1] + f[1]]
             } else {
                 let x = predicted_cw.transform_point(&self.map.points[l as usize].position);
                 match self.camera.project(&x) {
@@ -70,22 +72,27 @@ impl VisualOdometry {
         };
         let pose = camera_from_world.inverse();
         self.poses.push(pose);
-        self.record_frame(index);
-
         let t2 = Instant::now();
-        result.new_landmarks = self.promote_candidates(index);
-        self.thin_keypoints();
-        let landmarks = self.tracks.count_landmarks();
-        if self.tracks.len() - landmarks < self.config.mapping.max_candidates / 2 {
+        // Mapping happens on keyframes only, so that every landmark is born with at least
+        // two observations in the window (its first one and this one) and enters the next
+        // bundle adjustment: a landmark triangulated between keyframes would keep poses that
+        // the adjustment then moves.
+        let keyframe = self.is_keyframe(index);
+        if keyframe {
+            result.new_landmarks = self.promote_candidates(index);
+            self.thin_keypoints();
             self.detect_candidates(index, image);
+            self.record_frame(index);
         }
         times.mapping = t2.elapsed();
 
         let t3 = Instant::now();
-        self.frames_since_ba += 1;
-        if self.config.ba.enabled && self.frames_since_ba >= self.config.ba.period {
-            self.frames_since_ba = 0;
-            self.windowed_ba();
+        if keyframe {
+            self.keyframes_since_ba += 1;
+            if self.config.ba.enabled && self.keyframes_since_ba >= self.config.ba.period {
+                self.keyframes_since_ba = 0;
+                self.windowed_ba(index);
+            }
         }
         times.ba = t3.elapsed();
 
@@ -94,6 +101,36 @@ impl VisualOdometry {
         result.keypoints = self.tracks.count_landmarks();
         result.candidates = self.tracks.len() - result.keypoints;
         result
+    }
+
+    /// Whether frame `index` (localised) enters the window: enough parallax or too few of the
+    /// last keyframe's keypoints left, or too long since it.
+    fn is_keyframe(&self, index: usize) -> bool {
+        let Some(last) = self.window.records.back() else {
+            return true;
+        };
+        let cfg = &self.config.keyframes;
+        if index - last.index >= cfg.max_interval {
+            return true;
+        }
+        let (c0, c1) = (*self.poses[last.index].translation(), *self.poses[index].translation());
+        let (c0, c1) = (Point3::from(c0), Point3::from(c1));
+        let mut still = 0;
+        let mut parallax = Vec::new();
+        for i in 0..self.tracks.len() {
+            let l = self.tracks.landmark[i];
+            if l == CANDIDATE || last.find(self.tracks.id[i]).is_none() {
+                continue;
+            }
+            still += 1;
+            parallax.push(parallax_angle(&c0, &c1, &self.map.points[l as usize].position));
+        }
+        if (still as f64) < cfg.min_tracked_fraction * self.keyframe_keypoints as f64 || parallax.is_empty() {
+            return true;
+        }
+        let mid = parallax.len() / 2;
+        let median = *parallax.select_nth_unstable_by(mid, f64::total_cmp).1;
+        median >= cfg.parallax_deg.to_radians()
     }
 
     /// P3P RANSAC on the keypoints and a motion-only refinement on the inliers; outlier

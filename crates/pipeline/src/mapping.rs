@@ -73,6 +73,14 @@ impl VisualOdometry {
                 }
                 continue;
             };
+            if std::env::var("MONOCLE_TRACE").ok().and_then(|v| v.parse::<u64>().ok()) == Some(id) {
+                let errs: Vec<_> = views
+                    .iter()
+                    .zip(&pixels)
+                    .map(|(v, px)| reprojection_error(&self.camera, v, &x, px))
+                    .collect();
+                eprintln!("promote {id} at {index}: first {first_frame} age {} x {x:?} errs {errs:?}", self.tracks.age[i]);
+            }
             let landmark = self.map.push(x, id);
             self.tracks.landmark[i] = landmark;
             promoted += 1;

@@ -25,6 +25,8 @@ pub(crate) struct Tracks {
     pub first_bearing: Vec<Vector3<f64>>,
     /// Frames tracked.
     pub age: Vec<u32>,
+    /// Displacement over the last frame, pixels (the guess of the next).
+    pub flow: Vec<[f32; 2]>,
 }
 
 /// Keeps `v[i]` where `keep[i]`.
@@ -56,6 +58,7 @@ impl Tracks {
         retain_by(&mut self.first_px, keep);
         retain_by(&mut self.first_bearing, keep);
         retain_by(&mut self.age, keep);
+        retain_by(&mut self.flow, keep);
     }
 
     /// Appends a new track.
@@ -67,6 +70,7 @@ impl Tracks {
         self.first_px.push(px);
         self.first_bearing.push(bearing);
         self.age.push(0);
+        self.flow.push([0.0, 0.0]);
     }
 
     pub fn count_landmarks(&self) -> usize {

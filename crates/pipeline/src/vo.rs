@@ -62,7 +62,9 @@ pub struct VisualOdometry {
     pub(crate) map: Map,
     pub(crate) window: Window,
     pub(crate) next_id: u64,
-    pub(crate) frames_since_ba: usize,
+    pub(crate) keyframes_since_ba: usize,
+    /// Keypoints when the last keyframe was recorded.
+    pub(crate) keyframe_keypoints: usize,
     pub(crate) reinitialisations: usize,
     /// Median landmark depth in the last localised frame.
     pub(crate) median_depth: f64,
@@ -120,7 +122,8 @@ impl VisualOdometry {
             map: Map::default(),
             window,
             next_id: 0,
-            frames_since_ba: 0,
+            keyframes_since_ba: 0,
+            keyframe_keypoints: 0,
             reinitialisations: 0,
             median_depth: 0.0,
             klt_out: Vec::new(),
@@ -237,8 +240,9 @@ impl VisualOdometry {
         }
     }
 
-    /// Pushes this frame's observations of every track into the window.
+    /// Pushes this frame's observations of every track into the window: a keyframe.
     pub(crate) fn record_frame(&mut self, index: usize) {
+        self.keyframe_keypoints = self.tracks.count_landmarks();
         let observations = self
             .tracks
             .id
@@ -274,6 +278,8 @@ impl VisualOdometry {
         let mut keep = vec![false; self.tracks.len()];
         for (i, t) in self.klt_out.iter().enumerate() {
             if t.status == monocle_tracking::TrackStatus::Tracked && self.bearing(t.position).is_some() {
+                let old = self.tracks.px[i];
+                self.tracks.flow[i] = [t.position[0] - old[0], t.position[1] - old[1]];
                 self.tracks.px[i] = t.position;
                 self.tracks.age[i] += 1;
                 keep[i] = true;

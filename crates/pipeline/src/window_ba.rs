@@ -4,13 +4,15 @@
 
 use std::collections::HashMap;
 
-use monocle_geometry::CameraFromWorld;
+use monocle_geometry::{CameraFromWorld, Pose, World};
 use monocle_optim::{bundle_adjust, BaOptions, BundleProblem, Observation, RobustLoss};
 
 use crate::vo::VisualOdometry;
 
 impl VisualOdometry {
-    pub(crate) fn windowed_ba(&mut self) {
+    /// Adjusts the window; `current` is the frame just processed. Frames between keyframes
+    /// follow the correction of the keyframe before them.
+    pub(crate) fn windowed_ba(&mut self, current: usize) {
         let cfg = self.config.ba.clone();
         let records = &self.window.records;
         if records.len() < cfg.fixed + 2 {
@@ -72,14 +74,57 @@ impl VisualOdometry {
             outlier_threshold: self.config.localisation.ransac_threshold,
             ..BaOptions::default()
         };
+        if std::env::var_os("MONOCLE_DEBUG").is_some() {
+            let mut worst: Vec<(f64, usize, u64)> = problem
+                .observations
+                .iter()
+                .zip(&obs_track)
+                .filter_map(|(o, &id)| {
+                    let e = monocle_geometry::triangulate::reprojection_error(
+                        &self.camera,
+                        &problem.cameras[o.camera],
+                        &problem.points[o.point],
+                        &o.pixel,
+                    )?;
+                    Some((e, o.camera, id))
+                })
+                .collect();
+            worst.sort_by(|a, b| b.0.total_cmp(&a.0));
+            eprintln!("worst {:?}", &worst[..worst.len().min(5)]);
+        }
         let Ok(summary) = bundle_adjust(&mut problem, &self.camera, &options) else {
             return;
         };
+        if std::env::var_os("MONOCLE_DEBUG").is_some() {
+            eprintln!(
+                "ba @{current}: {} kf {} pts {} obs rms {:.3} -> {:.3} outliers {} iters {} span {:.4} -> {:.4}",
+                problem.cameras.len(),
+                problem.points.len(),
+                problem.observations.len(),
+                summary.initial_rms,
+                summary.final_rms,
+                summary.num_outliers,
+                summary.iterations,
+                (problem.cameras[0].inverse().translation() - self.poses[records[records.len() - 1].index].translation()).norm(),
+                (problem.cameras[0].inverse().translation() - problem.cameras[problem.cameras.len() - 1].inverse().translation()).norm(),
+            );
+        }
         if !(summary.final_cost <= summary.initial_cost) {
             return;
         }
-        for (r, cam) in records.iter().zip(&problem.cameras) {
-            self.poses[r.index] = cam.inverse();
+        // world_new_from_world_old of each keyframe, applied to it and the frames after it.
+        let first_free = records.get(cfg.fixed).map_or(current + 1, |r| r.index);
+        let corrections: Vec<(usize, Pose<World, World>)> = records
+            .iter()
+            .zip(&problem.cameras)
+            .map(|(r, cam)| (r.index, cam.inverse() * self.poses[r.index].inverse()))
+            .collect();
+        let mut k = 0;
+        for f in first_free..=current {
+            while k + 1 < corrections.len() && corrections[k + 1].0 <= f {
+                k += 1;
+            }
+            self.poses[f] = corrections[k].1 * self.poses[f];
         }
         let mut outliers = vec![0usize; global.len()];
         let mut seen = vec![0usize; global.len()];
