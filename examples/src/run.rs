@@ -37,7 +37,8 @@ pub fn parse_range(s: &str) -> Result<Range<usize>, String> {
         if t.is_empty() {
             Ok(default)
         } else {
-            t.parse().map_err(|_| format!("`{t}` is not a frame number"))
+            t.parse()
+                .map_err(|_| format!("`{t}` is not a frame number"))
         }
     };
     let (a, b) = (num(a, 0)?, num(b, usize::MAX)?);
@@ -47,7 +48,10 @@ pub fn parse_range(s: &str) -> Result<Range<usize>, String> {
     Ok(a..b)
 }
 
-pub fn load_config(path: Option<&Path>, seed: Option<u64>) -> Result<PipelineConfig, Box<dyn std::error::Error>> {
+pub fn load_config(
+    path: Option<&Path>,
+    seed: Option<u64>,
+) -> Result<PipelineConfig, Box<dyn std::error::Error>> {
     let mut config = match path {
         Some(p) => PipelineConfig::load(p)?,
         None => PipelineConfig::default(),
@@ -61,7 +65,12 @@ pub fn load_config(path: Option<&Path>, seed: Option<u64>) -> Result<PipelineCon
 pub fn run(args: &RunArgs) -> Result<(), Box<dyn std::error::Error>> {
     let config = load_config(args.config.as_deref(), args.seed)?;
     let ds: Arc<dyn Dataset> = Arc::from(open_dataset(&args.dataset)?);
-    let summary = run_and_write(ds, args.frames.clone().unwrap_or(0..usize::MAX), &config, &args.out)?;
+    let summary = run_and_write(
+        ds,
+        args.frames.clone().unwrap_or(0..usize::MAX),
+        &config,
+        &args.out,
+    )?;
     println!("{summary}");
     Ok(())
 }
@@ -80,7 +89,8 @@ pub fn run_and_write(
     trajectory::write_tum(&out.join("trajectory.tum"), &output.trajectory)?;
     trajectory::write_kitti(&out.join("trajectory.kitti"), &output.poses())?;
     ply::write_ply(&out.join("map.ply"), &output.landmarks, None)?;
-    let mut csv = String::from("index,status,tracked,inliers,keypoints,candidates,new_landmarks,ms\n");
+    let mut csv =
+        String::from("index,status,tracked,inliers,keypoints,candidates,new_landmarks,ms\n");
     for f in &output.frames {
         csv += &format!(
             "{},{},{},{},{},{},{},{:.3}\n",
@@ -97,11 +107,19 @@ pub fn run_and_write(
     std::fs::write(out.join("frames.csv"), csv).map_err(|e| format!("{}: {e}", out.display()))?;
     let ate = ds
         .ground_truth()
-        .map(|gt| absolute_trajectory_error(&output.poses(), &gt[output.range.clone()], Alignment::Sim3))
+        .map(|gt| {
+            absolute_trajectory_error(&output.poses(), &gt[output.range.clone()], Alignment::Sim3)
+        })
         .transpose()?;
-    let stats = stats_json(&output, ate.as_ref().map(|a| (a.translation.rmse, a.rotation.rmse)));
-    std::fs::write(out.join("stats.json"), serde_json::to_string_pretty(&stats)? + "\n")
-        .map_err(|e| format!("{}: {e}", out.display()))?;
+    let stats = stats_json(
+        &output,
+        ate.as_ref().map(|a| (a.translation.rmse, a.rotation.rmse)),
+    );
+    std::fs::write(
+        out.join("stats.json"),
+        serde_json::to_string_pretty(&stats)? + "\n",
+    )
+    .map_err(|e| format!("{}: {e}", out.display()))?;
     let total = output.stage(|t| t.total);
     let mut line = format!(
         "{} frames ({} tracked, {} re-initialisations), {} landmarks, {:.2} ms/frame median ({:.2} p90), {:.1} s",

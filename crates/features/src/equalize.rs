@@ -81,12 +81,14 @@ pub fn clahe(img: &GrayImage, tiles_x: u32, tiles_y: u32, clip_limit: f32) -> Gr
     let dst: &mut [u8] = &mut out;
     dst.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         let (j0, j1, ay) = tile_blend(y, h, ty);
-        let (top_luts, bottom_luts) = (&luts[j0 * tx..(j0 + 1) * tx], &luts[j1 * tx..(j1 + 1) * tx]);
+        let (top_luts, bottom_luts) =
+            (&luts[j0 * tx..(j0 + 1) * tx], &luts[j1 * tx..(j1 + 1) * tx]);
         for (x, (d, &(i0, i1, ax))) in row.iter_mut().zip(&columns).enumerate() {
             let v = src[y * w + x] as usize;
             let top = top_luts[i0][v] as f32 * (1.0 - ax) + top_luts[i1][v] as f32 * ax;
             let bottom = bottom_luts[i0][v] as f32 * (1.0 - ax) + bottom_luts[i1][v] as f32 * ax;
-            *d = (top * (1.0 - ay) + bottom * ay).round() as u8;
+            // Non-negative: adding ½ and truncating rounds (cheaper than `round`).
+            *d = (top * (1.0 - ay) + bottom * ay + 0.5) as u8;
         }
     });
     out

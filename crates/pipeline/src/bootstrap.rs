@@ -7,9 +7,9 @@
 
 use image::GrayImage;
 use monocle_geometry::estimators::estimate_relative_pose;
+use monocle_geometry::ransac::Estimator;
 use monocle_geometry::rotation::{estimate_rotation, RotationEstimator};
 use monocle_geometry::triangulate::{refine_point, reprojection_error, triangulate_linear};
-use monocle_geometry::ransac::Estimator;
 use monocle_geometry::{CameraFromWorld, Pose, WorldFromCamera};
 use monocle_optim::{bundle_adjust, BaOptions, BundleProblem, Observation, RobustLoss};
 use nalgebra::{Point2, Point3, Vector3};
@@ -163,7 +163,8 @@ impl VisualOdometry {
             self.config.bootstrap.ransac_iterations,
         );
         let mut parallax = 0.0;
-        if let Ok(rot) = estimate_rotation(&b.ref_bearings, &f2, self.focal, &params, &mut self.rng) {
+        if let Ok(rot) = estimate_rotation(&b.ref_bearings, &f2, self.focal, &params, &mut self.rng)
+        {
             // world_from_ref · ref_from_current.
             let ref_from_current: Pose<monocle_geometry::Camera, monocle_geometry::Camera> =
                 Pose::from_parts(rot.rotation.inverse(), Vector3::zeros());
@@ -174,7 +175,9 @@ impl VisualOdometry {
                 f2: &f2,
                 focal: self.focal,
             };
-            let mut r: Vec<f64> = (0..f2.len()).map(|i| est.residual(&rot.rotation, i)).collect();
+            let mut r: Vec<f64> = (0..f2.len())
+                .map(|i| est.residual(&rot.rotation, i))
+                .collect();
             if !r.is_empty() {
                 let mid = r.len() / 2;
                 parallax = *r.select_nth_unstable_by(mid, f64::total_cmp).1;
@@ -263,7 +266,8 @@ impl VisualOdometry {
         let scale = b.speed.filter(|s| *s > 0.0).map_or(1.0, |s| s * k as f64);
         let world_from_ref = b.ref_pose;
         let mut ref_from_key = tv.ref_from_key;
-        ref_from_key = Pose::from_parts(*ref_from_key.rotation(), ref_from_key.translation() * scale);
+        ref_from_key =
+            Pose::from_parts(*ref_from_key.rotation(), ref_from_key.translation() * scale);
         let points: Vec<Point3<f64>> = tv
             .points
             .iter()
@@ -287,9 +291,15 @@ impl VisualOdometry {
                     self.config.localisation.ransac_threshold,
                     self.config.localisation.ransac_iterations,
                 );
-                monocle_geometry::estimators::solve_pnp_ransac(&bearings, &points, self.focal, &params, &mut self.rng)
-                    .map(|p| p.camera_from_world)
-                    .unwrap_or(fallback)
+                monocle_geometry::estimators::solve_pnp_ransac(
+                    &bearings,
+                    &points,
+                    self.focal,
+                    &params,
+                    &mut self.rng,
+                )
+                .map(|p| p.camera_from_world)
+                .unwrap_or(fallback)
             } else {
                 fallback
             };
@@ -346,7 +356,8 @@ impl VisualOdometry {
             let id = self.new_id();
             let landmark = self.map.push(problem.points[p], id);
             let f = self.bearing(b.history[0][c]).unwrap_or(b.ref_bearings[c]);
-            self.tracks.push(id, b.history[k][c], b.ref_index, f, landmark);
+            self.tracks
+                .push(id, b.history[k][c], b.ref_index, f, landmark);
             let last = self.tracks.len() - 1;
             self.tracks.first_px[last] = b.history[0][c];
             self.tracks.age[last] = k as u32;
@@ -358,7 +369,9 @@ impl VisualOdometry {
             let observations = corners
                 .iter()
                 .zip(&ids)
-                .filter_map(|(&c, id)| id.map(|id| (id, Point2::new(row[c][0] as f64, row[c][1] as f64))))
+                .filter_map(|(&c, id)| {
+                    id.map(|id| (id, Point2::new(row[c][0] as f64, row[c][1] as f64)))
+                })
                 .collect();
             self.window.push(FrameRecord {
                 index: b.ref_index + j,
@@ -366,7 +379,8 @@ impl VisualOdometry {
             });
         }
         let pose = self.poses[index];
-        self.median_depth = Self::median_depth_of(&pose.inverse(), self.landmarks().map(|p| &p.position));
+        self.median_depth =
+            Self::median_depth_of(&pose.inverse(), self.landmarks().map(|p| &p.position));
         self.detect_candidates(index, image);
         self.keyframes_since_ba = 0;
         self.mode = Mode::Tracking;
@@ -383,7 +397,13 @@ impl VisualOdometry {
 impl VisualOdometry {
     /// Drops every track and the window and starts a bootstrap with frame `index` (already
     /// posed at `pose`) as the reference.
-    pub(crate) fn restart(&mut self, index: usize, image: &GrayImage, pose: WorldFromCamera, speed: Option<f64>) {
+    pub(crate) fn restart(
+        &mut self,
+        index: usize,
+        image: &GrayImage,
+        pose: WorldFromCamera,
+        speed: Option<f64>,
+    ) {
         self.window.records.clear();
         let mut b = Bootstrap::start(index, pose, speed);
         self.seed_reference(&mut b, index, image);

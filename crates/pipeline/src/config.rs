@@ -68,6 +68,9 @@ pub struct TrackingConfig {
     pub epsilon: f32,
     /// Forward–backward rejection threshold, pixels (s000: 2.7–3).
     pub max_forward_backward: f32,
+    /// Pyramid levels of the forward–backward check's backward pass (0 = all; it starts at
+    /// the original point, so one level suffices for a good track).
+    pub backward_levels: u32,
 }
 
 impl Default for TrackingConfig {
@@ -78,6 +81,7 @@ impl Default for TrackingConfig {
             max_iterations: 15,
             epsilon: 0.03,
             max_forward_backward: 0.5,
+            backward_levels: 1,
         }
     }
 }
@@ -223,7 +227,7 @@ impl Default for BaConfig {
             period: 1,
             window: 20,
             fixed: 5,
-            max_iterations: 15,
+            max_iterations: 5,
             huber: 1.0,
         }
     }

@@ -23,6 +23,6 @@ pub use config::{ConfigError, PipelineConfig};
 pub use error::PipelineError;
 pub use frame::{FrameResult, FrameStatus, StageTimes};
 pub use map::MapPoint;
-pub use run::{run_dataset, RunError, RunOutput, TimeStats};
 pub use monocle_geometry::WorldFromCamera;
+pub use run::{run_dataset, RunError, RunOutput, TimeStats};
 pub use vo::VisualOdometry;

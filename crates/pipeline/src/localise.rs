@@ -113,7 +113,10 @@ impl VisualOdometry {
         if index - last.index >= cfg.max_interval {
             return true;
         }
-        let (c0, c1) = (*self.poses[last.index].translation(), *self.poses[index].translation());
+        let (c0, c1) = (
+            *self.poses[last.index].translation(),
+            *self.poses[index].translation(),
+        );
         let (c0, c1) = (Point3::from(c0), Point3::from(c1));
         let mut still = 0;
         let mut parallax = Vec::new();
@@ -123,9 +126,15 @@ impl VisualOdometry {
                 continue;
             }
             still += 1;
-            parallax.push(parallax_angle(&c0, &c1, &self.map.points[l as usize].position));
+            parallax.push(parallax_angle(
+                &c0,
+                &c1,
+                &self.map.points[l as usize].position,
+            ));
         }
-        if (still as f64) < cfg.min_tracked_fraction * self.keyframe_keypoints as f64 || parallax.is_empty() {
+        if (still as f64) < cfg.min_tracked_fraction * self.keyframe_keypoints as f64
+            || parallax.is_empty()
+        {
             return true;
         }
         let mid = parallax.len() / 2;
@@ -156,7 +165,10 @@ impl VisualOdometry {
         }
         let params = self.ransac(cfg.ransac_threshold, cfg.ransac_iterations);
         let pnp = solve_pnp_ransac(&bearings, &points, self.focal, &params, &mut self.rng).ok()?;
-        let inlier_points: Vec<Point3<f64>> = (0..idx.len()).filter(|&k| pnp.inliers[k]).map(|k| points[k]).collect();
+        let inlier_points: Vec<Point3<f64>> = (0..idx.len())
+            .filter(|&k| pnp.inliers[k])
+            .map(|k| points[k])
+            .collect();
         let inlier_pixels: Vec<Point2<f64>> = (0..idx.len())
             .filter(|&k| pnp.inliers[k])
             .map(|k| {
@@ -170,14 +182,25 @@ impl VisualOdometry {
             outlier_threshold: cfg.ransac_threshold,
             ..BaOptions::default()
         };
-        let pose = motion_only(&self.camera, &pnp.camera_from_world, &inlier_points, &inlier_pixels, &options)
-            .map(|(p, _)| p)
-            .unwrap_or(pnp.camera_from_world);
+        let pose = motion_only(
+            &self.camera,
+            &pnp.camera_from_world,
+            &inlier_points,
+            &inlier_pixels,
+            &options,
+        )
+        .map(|(p, _)| p)
+        .unwrap_or(pnp.camera_from_world);
         let mut keep = vec![true; self.tracks.len()];
         let mut inliers = 0;
         for (k, &i) in idx.iter().enumerate() {
             let px = self.tracks.px[i];
-            let e = reprojection_error(&self.camera, &pose, &points[k], &Point2::new(px[0] as f64, px[1] as f64));
+            let e = reprojection_error(
+                &self.camera,
+                &pose,
+                &points[k],
+                &Point2::new(px[0] as f64, px[1] as f64),
+            );
             if e.is_some_and(|e| e < cfg.ransac_threshold) {
                 inliers += 1;
             } else {

@@ -3,7 +3,9 @@
 //! the window, rejected by depth and reprojection (s000 §1.2, §1.6); keypoints thinned by
 //! radius above the cap.
 
-use monocle_geometry::triangulate::{bearing_angle, refine_point, reprojection_error, triangulate_linear};
+use monocle_geometry::triangulate::{
+    bearing_angle, refine_point, reprojection_error, triangulate_linear,
+};
 use monocle_geometry::CameraFromWorld;
 use nalgebra::{Point2, Point3, Vector3};
 
@@ -22,7 +24,7 @@ impl VisualOdometry {
         let mut views: Vec<CameraFromWorld> = Vec::new();
         let mut rays: Vec<Vector3<f64>> = Vec::new();
         let mut pixels: Vec<Point2<f64>> = Vec::new();
-        for i in 0..self.tracks.len() {
+        for (i, keep_i) in keep.iter_mut().enumerate() {
             if self.tracks.landmark[i] != CANDIDATE {
                 continue;
             }
@@ -39,7 +41,8 @@ impl VisualOdometry {
             let (p, q) = (self.tracks.px[i], self.tracks.first_px[i]);
             let moved = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt() as f64;
             let by_angle = angle >= alpha;
-            let by_age = self.tracks.age[i] as usize >= cfg.promote_age && moved >= cfg.promote_pixels;
+            let by_age =
+                self.tracks.age[i] as usize >= cfg.promote_age && moved >= cfg.promote_pixels;
             if !(by_angle || by_age) {
                 continue;
             }
@@ -69,18 +72,10 @@ impl VisualOdometry {
             let Some(x) = self.triangulate_checked(&views, &rays, &pixels, max_depth) else {
                 // With enough parallax and still no sane point, the track is wrong (s000 §1.6).
                 if by_angle {
-                    keep[i] = false;
+                    *keep_i = false;
                 }
                 continue;
             };
-            if std::env::var("MONOCLE_TRACE").ok().and_then(|v| v.parse::<u64>().ok()) == Some(id) {
-                let errs: Vec<_> = views
-                    .iter()
-                    .zip(&pixels)
-                    .map(|(v, px)| reprojection_error(&self.camera, v, &x, px))
-                    .collect();
-                eprintln!("promote {id} at {index}: first {first_frame} age {} x {x:?} errs {errs:?}", self.tracks.age[i]);
-            }
             let landmark = self.map.push(x, id);
             self.tracks.landmark[i] = landmark;
             promoted += 1;
@@ -142,7 +137,10 @@ impl VisualOdometry {
         let mut kept = 0;
         for &i in &order {
             let p = self.tracks.px[i];
-            let (cx, cy) = (((p[0] / r).max(0.0) as usize).min(gw - 1), ((p[1] / r).max(0.0) as usize).min(gh - 1));
+            let (cx, cy) = (
+                ((p[0] / r).max(0.0) as usize).min(gw - 1),
+                ((p[1] / r).max(0.0) as usize).min(gh - 1),
+            );
             let mut near = false;
             'search: for y in cy.saturating_sub(1)..(cy + 2).min(gh) {
                 for x in cx.saturating_sub(1)..(cx + 2).min(gw) {

@@ -133,7 +133,11 @@ pub fn run_dataset(
         .map(|(k, pose)| {
             let i = range.start + k;
             StampedPose {
-                timestamp: if dataset.has_timestamps() { stamps[i] } else { i as f64 },
+                timestamp: if dataset.has_timestamps() {
+                    stamps[i]
+                } else {
+                    i as f64
+                },
                 pose: *pose,
             }
         })

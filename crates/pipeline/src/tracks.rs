@@ -62,7 +62,14 @@ impl Tracks {
     }
 
     /// Appends a new track.
-    pub fn push(&mut self, id: u64, px: [f32; 2], frame: usize, bearing: Vector3<f64>, landmark: u32) {
+    pub fn push(
+        &mut self,
+        id: u64,
+        px: [f32; 2],
+        frame: usize,
+        bearing: Vector3<f64>,
+        landmark: u32,
+    ) {
         self.px.push(px);
         self.id.push(id);
         self.landmark.push(landmark);
@@ -86,7 +93,13 @@ mod tests {
     fn retain_keeps_the_arrays_aligned() {
         let mut t = Tracks::default();
         for i in 0..5 {
-            t.push(i, [i as f32, 0.0], 0, Vector3::z(), if i % 2 == 0 { CANDIDATE } else { i as u32 });
+            t.push(
+                i,
+                [i as f32, 0.0],
+                0,
+                Vector3::z(),
+                if i % 2 == 0 { CANDIDATE } else { i as u32 },
+            );
         }
         t.retain(&[true, false, true, true, false]);
         assert_eq!(t.id, vec![0, 2, 3]);

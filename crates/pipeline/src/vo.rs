@@ -78,7 +78,10 @@ impl VisualOdometry {
     pub fn new(camera: Camera, config: PipelineConfig) -> Result<Self, PipelineError> {
         config.validate()?;
         if camera.width() < 64 || camera.height() < 64 {
-            return Err(PipelineError::ImageTooSmall(camera.width(), camera.height()));
+            return Err(PipelineError::ImageTooSmall(
+                camera.width(),
+                camera.height(),
+            ));
         }
         let k = camera.intrinsics();
         let t = &config.tracking;
@@ -88,6 +91,7 @@ impl VisualOdometry {
             max_iterations: t.max_iterations,
             epsilon: t.epsilon,
             max_forward_backward: Some(t.max_forward_backward),
+            backward_levels: t.backward_levels,
             ..KltParams::default()
         };
         let f = &config.features;
@@ -162,7 +166,8 @@ impl VisualOdometry {
                 &equalized
             }
         };
-        self.current.rebuild(image, self.config.tracking.levels as usize);
+        self.current
+            .rebuild(image, self.config.tracking.levels as usize);
         times.pyramid = start.elapsed();
         let mut result = match std::mem::replace(&mut self.mode, Mode::Tracking) {
             Mode::Bootstrapping(mut b) => {
@@ -180,7 +185,7 @@ impl VisualOdometry {
     }
 
     /// Every frame's pose so far (camera-to-world, world = first camera), including the
-    /// refinements of bundle adjustment after the frame was reported.
+    /// refinements of bundle adjustment after the frame was reported..
     pub fn trajectory(&self) -> &[WorldFromCamera] {
         &self.poses
     }
@@ -227,7 +232,9 @@ impl VisualOdometry {
 
     /// Speed (translation per frame) over the last frames, if there are two.
     pub(crate) fn recent_speed(&self, index: usize) -> Option<f64> {
-        (index >= 2).then(|| (self.poses[index - 1].translation() - self.poses[index - 2].translation()).norm())
+        (index >= 2).then(|| {
+            (self.poses[index - 1].translation() - self.poses[index - 2].translation()).norm()
+        })
     }
 
     pub(crate) fn ransac(&self, threshold: f64, max_iterations: usize) -> RansacParams {
@@ -277,7 +284,9 @@ impl VisualOdometry {
         }
         let mut keep = vec![false; self.tracks.len()];
         for (i, t) in self.klt_out.iter().enumerate() {
-            if t.status == monocle_tracking::TrackStatus::Tracked && self.bearing(t.position).is_some() {
+            if t.status == monocle_tracking::TrackStatus::Tracked
+                && self.bearing(t.position).is_some()
+            {
                 let old = self.tracks.px[i];
                 self.tracks.flow[i] = [t.position[0] - old[0], t.position[1] - old[1]];
                 self.tracks.px[i] = t.position;
@@ -334,7 +343,10 @@ impl VisualOdometry {
         pose: &CameraFromWorld,
         points: impl Iterator<Item = &'a Point3<f64>>,
     ) -> f64 {
-        let mut d: Vec<f64> = points.map(|p| pose.transform_point(p).z).filter(|z| *z > 0.0).collect();
+        let mut d: Vec<f64> = points
+            .map(|p| pose.transform_point(p).z)
+            .filter(|z| *z > 0.0)
+            .collect();
         if d.is_empty() {
             return 0.0;
         }

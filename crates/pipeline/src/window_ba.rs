@@ -1,22 +1,69 @@
-//! Windowed bundle adjustment over the frames of the window and the landmarks they see twice
-//! or more; the oldest poses stay fixed (gauge and scale, s000 §4.2). Observations flagged as
-//! outliers detach their keypoint; landmarks that are mostly outliers are rejected.
+//! Windowed bundle adjustment over the keyframes of the window and the landmarks they see
+//! twice or more; the oldest keyframes stay fixed (gauge and scale, s000 §4.2). Observations
+//! flagged as outliers detach their keypoint; landmarks that are mostly outliers are rejected.
+//!
+//! The adjustment runs synchronously on the keyframe and is applied at once. (Deferring it to a
+//! background thread and applying it a few frames later was tried: carrying the keyframe's
+//! correction to the frames tracked meanwhile destabilised the map on parking, and on two cores
+//! the overlap bought under 1 ms of median frame time.)
 
 use std::collections::HashMap;
 
 use monocle_geometry::{CameraFromWorld, Pose, World};
-use monocle_optim::{bundle_adjust, BaOptions, BundleProblem, Observation, RobustLoss};
+use monocle_io::Camera;
+use monocle_optim::{bundle_adjust, BaOptions, BaSummary, BundleProblem, Observation, RobustLoss};
 
 use crate::vo::VisualOdometry;
 
+/// One windowed adjustment: the problem and how to map it back into the state.
+#[derive(Debug)]
+pub(crate) struct WindowJob {
+    problem: BundleProblem,
+    /// Frame index of each camera.
+    frames: Vec<usize>,
+    /// Landmark index of each point.
+    landmarks: Vec<u32>,
+    /// Track id of each observation.
+    tracks: Vec<u64>,
+    /// Cameras held fixed (the first ones).
+    fixed: usize,
+}
+
+/// A solved job.
+#[derive(Debug)]
+pub(crate) struct WindowResult {
+    job: WindowJob,
+    summary: Option<BaSummary>,
+}
+
+fn solve(mut job: WindowJob, camera: &Camera, options: &BaOptions) -> WindowResult {
+    let summary = bundle_adjust(&mut job.problem, camera, options).ok();
+    WindowResult { job, summary }
+}
+
 impl VisualOdometry {
-    /// Adjusts the window; `current` is the frame just processed. Frames between keyframes
-    /// follow the correction of the keyframe before them.
+    fn ba_options(&self) -> BaOptions {
+        BaOptions {
+            loss: RobustLoss::Huber(self.config.ba.huber),
+            max_iterations: self.config.ba.max_iterations,
+            outlier_threshold: self.config.localisation.ransac_threshold,
+            ..BaOptions::default()
+        }
+    }
+
+    /// Adjusts the window and applies the result; `current` is the frame just processed.
     pub(crate) fn windowed_ba(&mut self, current: usize) {
-        let cfg = self.config.ba.clone();
+        if let Some(job) = self.window_job() {
+            let result = solve(job, &self.camera, &self.ba_options());
+            self.apply_ba(result, current);
+        }
+    }
+
+    fn window_job(&self) -> Option<WindowJob> {
+        let fixed = self.config.ba.fixed;
         let records = &self.window.records;
-        if records.len() < cfg.fixed + 2 {
-            return;
+        if records.len() < fixed + 2 {
+            return None;
         }
         // Landmarks seen at least twice in the window, in first-seen order.
         let mut count: HashMap<u32, usize> = HashMap::new();
@@ -34,19 +81,19 @@ impl VisualOdometry {
         }
         let mut local: HashMap<u32, usize> = HashMap::new();
         let mut points = Vec::new();
-        let mut global = Vec::new();
+        let mut landmarks = Vec::new();
         for &l in &order {
             if count[&l] >= 2 {
                 local.insert(l, points.len());
                 points.push(self.map.points[l as usize].position);
-                global.push(l);
+                landmarks.push(l);
             }
         }
         if points.is_empty() {
-            return;
+            return None;
         }
         let mut observations = Vec::new();
-        let mut obs_track = Vec::new();
+        let mut tracks = Vec::new();
         for (c, r) in records.iter().enumerate() {
             for &(id, px) in &r.observations {
                 if let Some(&p) = self.map.of_track(id).and_then(|l| local.get(&l)) {
@@ -55,82 +102,65 @@ impl VisualOdometry {
                         point: p,
                         pixel: px,
                     });
-                    obs_track.push(id);
+                    tracks.push(id);
                 }
             }
         }
-        let cameras: Vec<CameraFromWorld> = records.iter().map(|r| self.poses[r.index].inverse()).collect();
-        let fixed_cameras = (0..cameras.len()).map(|c| c < cfg.fixed).collect();
-        let mut problem = BundleProblem {
-            cameras,
-            points,
-            observations,
-            fixed_cameras,
-            fixed_points: vec![],
-        };
-        let options = BaOptions {
-            loss: RobustLoss::Huber(cfg.huber),
-            max_iterations: cfg.max_iterations,
-            outlier_threshold: self.config.localisation.ransac_threshold,
-            ..BaOptions::default()
-        };
-        if std::env::var_os("MONOCLE_DEBUG").is_some() {
-            let mut worst: Vec<(f64, usize, u64)> = problem
-                .observations
-                .iter()
-                .zip(&obs_track)
-                .filter_map(|(o, &id)| {
-                    let e = monocle_geometry::triangulate::reprojection_error(
-                        &self.camera,
-                        &problem.cameras[o.camera],
-                        &problem.points[o.point],
-                        &o.pixel,
-                    )?;
-                    Some((e, o.camera, id))
-                })
-                .collect();
-            worst.sort_by(|a, b| b.0.total_cmp(&a.0));
-            eprintln!("worst {:?}", &worst[..worst.len().min(5)]);
-        }
-        let Ok(summary) = bundle_adjust(&mut problem, &self.camera, &options) else {
+        let cameras: Vec<CameraFromWorld> = records
+            .iter()
+            .map(|r| self.poses[r.index].inverse())
+            .collect();
+        let fixed_cameras = (0..cameras.len()).map(|c| c < fixed).collect();
+        Some(WindowJob {
+            problem: BundleProblem {
+                cameras,
+                points,
+                observations,
+                fixed_cameras,
+                fixed_points: vec![],
+            },
+            frames: records.iter().map(|r| r.index).collect(),
+            landmarks,
+            tracks,
+            fixed,
+        })
+    }
+
+    fn apply_ba(&mut self, result: WindowResult, current: usize) {
+        let WindowResult { job, summary } = result;
+        let Some(summary) = summary else {
             return;
         };
-        if std::env::var_os("MONOCLE_DEBUG").is_some() {
-            eprintln!(
-                "ba @{current}: {} kf {} pts {} obs rms {:.3} -> {:.3} outliers {} iters {} span {:.4} -> {:.4}",
-                problem.cameras.len(),
-                problem.points.len(),
-                problem.observations.len(),
-                summary.initial_rms,
-                summary.final_rms,
-                summary.num_outliers,
-                summary.iterations,
-                (problem.cameras[0].inverse().translation() - self.poses[records[records.len() - 1].index].translation()).norm(),
-                (problem.cameras[0].inverse().translation() - problem.cameras[problem.cameras.len() - 1].inverse().translation()).norm(),
-            );
-        }
         if !(summary.final_cost <= summary.initial_cost) {
             return;
         }
-        // world_new_from_world_old of each keyframe, applied to it and the frames after it.
-        let first_free = records.get(cfg.fixed).map_or(current + 1, |r| r.index);
-        let corrections: Vec<(usize, Pose<World, World>)> = records
+        // world_new_from_world_old of each keyframe, applied to it and the frames after it
+        // up to the next keyframe (the last one's up to `current`).
+        let first_free = job.frames.get(job.fixed).map_or(current + 1, |&f| f);
+        let corrections: Vec<(usize, Pose<World, World>)> = job
+            .frames
             .iter()
-            .zip(&problem.cameras)
-            .map(|(r, cam)| (r.index, cam.inverse() * self.poses[r.index].inverse()))
+            .zip(&job.problem.cameras)
+            .map(|(&f, cam)| (f, cam.inverse() * self.poses[f].inverse()))
             .collect();
         let mut k = 0;
-        for f in first_free..=current {
+        for f in first_free..=current.min(self.poses.len() - 1) {
             while k + 1 < corrections.len() && corrections[k + 1].0 <= f {
                 k += 1;
             }
             self.poses[f] = corrections[k].1 * self.poses[f];
         }
-        let mut outliers = vec![0usize; global.len()];
-        let mut seen = vec![0usize; global.len()];
-        let last = records.len() - 1;
+        let mut outliers = vec![0usize; job.landmarks.len()];
+        let mut seen = vec![0usize; job.landmarks.len()];
+        let last = job.frames.len() - 1;
         let mut detach = Vec::new();
-        for ((o, &out), &id) in problem.observations.iter().zip(&summary.outliers).zip(&obs_track) {
+        for ((o, &out), &id) in job
+            .problem
+            .observations
+            .iter()
+            .zip(&summary.outliers)
+            .zip(&job.tracks)
+        {
             seen[o.point] += 1;
             if out {
                 outliers[o.point] += 1;
@@ -139,9 +169,9 @@ impl VisualOdometry {
                 }
             }
         }
-        for (p, &l) in global.iter().enumerate() {
+        for (p, &l) in job.landmarks.iter().enumerate() {
             let mp = &mut self.map.points[l as usize];
-            mp.position = problem.points[p];
+            mp.position = job.problem.points[p];
             if 2 * outliers[p] > seen[p] {
                 mp.bad = true;
                 detach.push(mp.track);
@@ -149,7 +179,12 @@ impl VisualOdometry {
         }
         if !detach.is_empty() {
             detach.sort_unstable();
-            let keep: Vec<bool> = self.tracks.id.iter().map(|id| detach.binary_search(id).is_err()).collect();
+            let keep: Vec<bool> = self
+                .tracks
+                .id
+                .iter()
+                .map(|id| detach.binary_search(id).is_err())
+                .collect();
             self.tracks.retain(&keep);
         }
     }

@@ -20,6 +20,10 @@ pub struct KltParams {
     /// Reject tracks whose forward–backward round trip exceeds this (pixels); `None` skips
     /// the backward pass.
     pub max_forward_backward: Option<f32>,
+    /// Pyramid levels of the backward pass (0 = as many as the forward pass). The backward
+    /// pass starts at the original point, so a good track needs no coarse search: fewer
+    /// levels halve its cost, while a drifted track still fails to return.
+    pub backward_levels: u32,
     /// Reject windows whose structure tensor's smaller eigenvalue, per pixel of the window,
     /// is below this (OpenCV's `minEigThreshold`, in grey levels²).
     pub min_eigenvalue: f32,
@@ -33,6 +37,7 @@ impl Default for KltParams {
             max_iterations: 30,
             epsilon: 0.01,
             max_forward_backward: Some(1.0),
+            backward_levels: 0,
             min_eigenvalue: 1e-2,
         }
     }
@@ -378,7 +383,14 @@ pub fn track_into(
         };
         if status == TrackStatus::Tracked {
             if let Some(max_fb) = params.max_forward_backward {
-                let (back, back_status, _) = track_one(next, prev, q, *p, params, s, target);
+                let backward = KltParams {
+                    levels: match params.backward_levels {
+                        0 => params.levels,
+                        l => l.min(params.levels),
+                    },
+                    ..*params
+                };
+                let (back, back_status, _) = track_one(next, prev, q, *p, &backward, s, target);
                 let fb = ((back[0] - p[0]).powi(2) + (back[1] - p[1]).powi(2)).sqrt();
                 t.forward_backward = fb;
                 if back_status != TrackStatus::Tracked || !(fb <= max_fb) {
