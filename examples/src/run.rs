@@ -155,6 +155,7 @@ fn stats_json(output: &RunOutput, ate: Option<(f64, f64)>) -> serde_json::Value 
             "localisation": stage(|t| t.localisation),
             "mapping": stage(|t| t.mapping),
             "ba": stage(|t| t.ba),
+            "other": stage(|t| t.total.saturating_sub(t.pyramid + t.tracking + t.localisation + t.mapping + t.ba)),
         },
     });
     if let Some((t, r)) = ate {

@@ -51,7 +51,9 @@ pub struct TrajectoryError {
     pub alignment: Similarity,
     /// Translation errors (reference units).
     pub translation: ErrorStats,
-    /// Rotation errors (radians) of the aligned orientations.
+    /// Rotation errors (radians) of the orientations relative to the first pose of each
+    /// trajectory, `∠((R_e0ᵀ R_ei)ᵀ (R_r0ᵀ R_ri))`: free of the alignment, whose rotation is
+    /// undetermined about a straight path.
     pub rotation: ErrorStats,
     /// Per-pose translation errors.
     pub per_pose: Vec<f64>,
@@ -74,12 +76,15 @@ pub fn absolute_trajectory_error(
         .zip(&r)
         .map(|(e, r)| (s.apply(e) - r).norm())
         .collect();
+    let (e0, r0) = match (estimate.first(), reference.first()) {
+        (Some(e), Some(r)) => (*e.rotation(), *r.rotation()),
+        _ => Default::default(),
+    };
     let rot: Vec<f64> = estimate
         .iter()
         .zip(reference)
         .map(|(e, r)| {
-            let aligned = s.rotation * e.rotation();
-            let d = aligned.inverse() * r.rotation();
+            let d = (e0.inverse() * e.rotation()).inverse() * (r0.inverse() * r.rotation());
             // The angle from the antisymmetric part, robust near zero (acos is not).
             let m = d.matrix();
             let sin = 0.5

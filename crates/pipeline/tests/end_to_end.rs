@@ -1,0 +1,164 @@
+//! The pipeline end to end: every sim motion against its exact ground truth, the real
+//! sequences from `MONOCLE_DATA` against the bars, determinism and bad input.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use image::GrayImage;
+use monocle_eval::{absolute_trajectory_error, Alignment, TrajectoryError};
+use monocle_io::dataset::{open_dataset, Dataset};
+use monocle_io::trajectory::tum_string;
+use monocle_pipeline::{run_dataset, FrameStatus, PipelineConfig, PipelineError, RunOutput, VisualOdometry};
+use monocle_sim::{Motion, SimConfig, SimSequence};
+
+fn run(ds: Arc<dyn Dataset>) -> (RunOutput, TrajectoryError) {
+    let out = run_dataset(ds.clone(), 0..usize::MAX, &PipelineConfig::default(), |_| {}).unwrap();
+    let gt = ds.ground_truth().expect("ground truth");
+    let ate = absolute_trajectory_error(&out.poses(), gt, Alignment::Sim3).unwrap();
+    (out, ate)
+}
+
+fn sim(motion: Motion, frames: usize) -> Arc<dyn Dataset> {
+    Arc::new(
+        SimSequence::new(&SimConfig {
+            motion,
+            frames,
+            ..SimConfig::default()
+        })
+        .unwrap(),
+    )
+}
+
+fn path_length(ds: &dyn Dataset) -> f64 {
+    let gt = ds.ground_truth().unwrap();
+    gt.windows(2).map(|w| (w[1].translation() - w[0].translation()).norm()).sum()
+}
+
+/// Every frame posed, no re-initialisation, and the Sim(3)-aligned ATE below `fraction` of
+/// the path length (and the rotation error below `max_rot` rad).
+fn check_motion(motion: Motion, fraction: f64, max_rot: f64) {
+    let ds = sim(motion, 150);
+    let (out, ate) = run(ds.clone());
+    let length = path_length(&*ds);
+    eprintln!(
+        "{motion}: {} frames, {} tracked, {} re-inits, path {length:.2}, ATE {:.4} ({:.3} %), rot {:.5} rad",
+        out.frames.len(),
+        out.frames_tracked(),
+        out.reinitialisations,
+        ate.translation.rmse,
+        100.0 * ate.translation.rmse / length.max(1e-12),
+        ate.rotation.rmse
+    );
+    assert_eq!(out.trajectory.len(), 150, "every frame posed");
+    assert_eq!(out.reinitialisations, 0);
+    assert!(ate.translation.rmse <= fraction * length, "ATE {} over a {length} path", ate.translation.rmse);
+    assert!(ate.rotation.rmse <= max_rot, "rotation RMSE {}", ate.rotation.rmse);
+}
+
+#[test]
+fn forward_motion_is_recovered() {
+    check_motion(Motion::Forward, 0.003, 0.005);
+}
+
+#[test]
+fn sideways_motion_is_recovered() {
+    check_motion(Motion::Sideways, 0.001, 0.005);
+}
+
+#[test]
+fn stop_and_go_motion_is_recovered() {
+    check_motion(Motion::StopAndGo, 0.002, 0.005);
+}
+
+#[test]
+fn handheld_motion_is_recovered() {
+    check_motion(Motion::Handheld, 0.002, 0.005);
+}
+
+/// Pure rotation has no baseline to triangulate from: the pipeline never initialises a map,
+/// but tracks the rotation and keeps the camera in place.
+#[test]
+fn pure_rotation_is_tracked_without_a_map() {
+    let ds = sim(Motion::Rotation, 150);
+    let (out, ate) = run(ds);
+    eprintln!("rotation: ATE {:.5}, rotation RMSE {:.5} rad", ate.translation.rmse, ate.rotation.rmse);
+    assert_eq!(out.trajectory.len(), 150);
+    assert!(out.frames.iter().all(|f| f.status == FrameStatus::Bootstrapping));
+    assert!(ate.rotation.rmse < 2e-3, "rotation RMSE {}", ate.rotation.rmse);
+    let moved = out.poses().iter().map(|p| p.translation().norm()).fold(0.0, f64::max);
+    assert!(moved < 1e-9, "a rotating camera stays in place, moved {moved}");
+}
+
+#[test]
+fn the_same_input_gives_the_same_trajectory_bit_for_bit() {
+    let ds = sim(Motion::Handheld, 60);
+    let config = PipelineConfig::default();
+    let a = run_dataset(ds.clone(), 0..usize::MAX, &config, |_| {}).unwrap();
+    let b = run_dataset(ds, 0..usize::MAX, &config, |_| {}).unwrap();
+    assert_eq!(tum_string(&a.trajectory), tum_string(&b.trajectory));
+    assert_eq!(a.landmarks, b.landmarks);
+}
+
+#[test]
+fn a_frame_of_the_wrong_size_is_an_error_not_a_panic() {
+    let ds = sim(Motion::Forward, 2);
+    let mut vo = VisualOdometry::new(ds.camera().clone(), PipelineConfig::default()).unwrap();
+    vo.process(&ds.frame(0).unwrap().image).unwrap();
+    let e = vo.process(&GrayImage::new(320, 240)).unwrap_err();
+    assert!(matches!(e, PipelineError::ImageSize { index: 1, .. }), "{e}");
+    // Blank frames (nothing to track) are posed, not errors.
+    for _ in 0..5 {
+        let r = vo.process(&GrayImage::new(640, 480)).unwrap();
+        assert_eq!(r.status, FrameStatus::Bootstrapping);
+    }
+    assert_eq!(vo.trajectory().len(), 6);
+}
+
+#[test]
+fn an_invalid_config_is_refused() {
+    let ds = sim(Motion::Forward, 1);
+    let mut config = PipelineConfig::default();
+    config.mapping.max_reprojection = f64::NAN;
+    let e = VisualOdometry::new(ds.camera().clone(), config).unwrap_err();
+    assert!(e.to_string().contains("mapping.max_reprojection"), "{e}");
+}
+
+fn data_dir() -> Option<PathBuf> {
+    let dir = std::env::var_os("MONOCLE_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
+    if dir.is_dir() {
+        return Some(dir);
+    }
+    assert!(std::env::var_os("CI").is_none(), "MONOCLE_DATA folder {} is missing under CI", dir.display());
+    eprintln!("skipped: no data folder at {} (set MONOCLE_DATA)", dir.display());
+    None
+}
+
+/// The bars: Sim(3)-aligned ATE ≤ 0.25 m on parking and ≤ 0.10 m on the first 51
+/// KITTI 06 frames, every frame posed, with the default config for both.
+fn check_real(name: &str, bar: f64) {
+    let Some(dir) = data_dir() else { return };
+    let ds: Arc<dyn Dataset> = Arc::from(open_dataset(&dir.join(name)).unwrap());
+    let n = ds.len();
+    let (out, ate) = run(ds);
+    eprintln!(
+        "{name}: {} frames, {} tracked, {} re-inits, ATE {:.4} m",
+        n,
+        out.frames_tracked(),
+        out.reinitialisations,
+        ate.translation.rmse
+    );
+    assert_eq!(out.trajectory.len(), n);
+    assert!(ate.translation.rmse <= bar, "{name}: ATE {} > {bar}", ate.translation.rmse);
+}
+
+#[test]
+fn parking_meets_the_bar() {
+    check_real("parking", 0.25);
+}
+
+#[test]
+fn kitti06_first51_meets_the_bar() {
+    check_real("kitti06_first51", 0.10);
+}
