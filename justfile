@@ -2,10 +2,9 @@
 
 data := env_var_or_default("MONOCLE_DATA", justfile_directory() + "/../shared/data")
 
-# Render a synthetic sequence and describe it (the main job until the pipeline lands).
-demo out="out/forward":
-    cargo run --release -p monocle -- render --motion forward --frames 200 {{out}}
-    cargo run --release -p monocle -- info {{out}}
+# Render a synthetic sequence, run the VO on it and print its error (the README's main command).
+demo out="out/demo":
+    cargo run --release -p monocle -- demo --out {{out}}
 
 # The test suite, exactly as CI runs it.
 test:
@@ -20,13 +19,13 @@ lint:
     cargo fmt --all --check
     cargo clippy --workspace --all-targets -- -D warnings
 
-# Describe the VAMR parking sequence.
+# Run the VO on the VAMR parking sequence.
 parking:
-    cargo run --release -p monocle -- info {{data}}/parking
+    cargo run --release -p monocle -- run {{data}}/parking --out out/parking
 
-# Describe the first 51 frames of KITTI 06.
+# Run the VO on the first 51 frames of KITTI 06.
 kitti:
-    cargo run --release -p monocle -- info {{data}}/kitti06_first51
+    cargo run --release -p monocle -- run {{data}}/kitti06_first51 --out out/kitti06_first51
 
 # Geometry solvers against OpenCV on the same correspondences, in one run
 # (needs `pip install opencv-python-headless`).

@@ -1,6 +1,5 @@
-//! Opens a KITTI sequence ($MONOCLE_DATA/kitti06_first51, or an official sequences/NN folder), prints the camera, and checks every frame against the camera size. The
-//! pipeline example of this dataset composes the same loader with `monocle-pipeline` once that
-//! crate lands; until then this shows the io side of the composition.
+//! Runs the visual odometry on a KITTI odometry sequence (default $MONOCLE_DATA/kitti06_first51) frame by frame, printing the
+//! pose every 50 frames, and its Sim(3)-aligned error against the ground truth.
 //!
 //! `cargo run --release --example kitti -- [PATH]`
 
@@ -8,5 +7,5 @@
 mod common;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    common::describe("kitti06_first51")
+    common::run_example("kitti06_first51")
 }

@@ -1,6 +1,5 @@
-//! Opens the Malaga extract (its folder, or its *_Images folder), prints the camera, and checks every frame against the camera size. The
-//! pipeline example of this dataset composes the same loader with `monocle-pipeline` once that
-//! crate lands; until then this shows the io side of the composition.
+//! Runs the visual odometry on a Malaga urban extract (default $MONOCLE_DATA/malaga) frame by frame, printing the
+//! pose every 50 frames, and its Sim(3)-aligned error against the ground truth.
 //!
 //! `cargo run --release --example malaga -- [PATH]`
 
@@ -8,5 +7,5 @@
 mod common;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    common::describe("malaga")
+    common::run_example("malaga")
 }

@@ -213,3 +213,147 @@ fn ba_solves_a_rendered_bal_problem_and_rejects_a_broken_one() {
     assert!(!out.status.success());
     assert!(text_of(&out).1.contains("window.bal"));
 }
+
+/// `monocle run` on a rendered sequence writes the four outputs with one line per frame,
+/// byte-identical on a second run, and prints the summary with the error.
+#[test]
+fn run_writes_trajectory_map_and_stats_deterministically() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    let out = monocle(&[
+        "render",
+        "--motion",
+        "sideways",
+        "--frames",
+        "40",
+        seq.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text_of(&out).1);
+    let run = |name: &str| {
+        let o = dir.path().join(name);
+        let out = monocle(&["run", seq.to_str().unwrap(), "--out", o.to_str().unwrap()]);
+        let (stdout, stderr) = text(&out);
+        assert!(out.status.success(), "{stderr}");
+        assert!(
+            stdout.contains("40 frames") && stdout.contains("ATE"),
+            "{stdout}"
+        );
+        o
+    };
+    let (a, b) = (run("a"), run("b"));
+    let tum = std::fs::read_to_string(a.join("trajectory.tum")).unwrap();
+    assert_eq!(tum.lines().count(), 40);
+    // Timestamps of the rendered sequence: frame i at i / fps.
+    assert!(
+        tum.starts_with("0 ") || tum.starts_with("0.0"),
+        "{}",
+        &tum[..40.min(tum.len())]
+    );
+    let kitti = std::fs::read_to_string(a.join("trajectory.kitti")).unwrap();
+    assert_eq!(kitti.lines().count(), 40);
+    assert!(kitti.lines().all(|l| l.split_whitespace().count() == 12));
+    let stats: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("stats.json")).unwrap()).unwrap();
+    assert_eq!(stats["frames"], 40);
+    assert!(stats["ms_per_frame"]["median_ms"].as_f64().unwrap() > 0.0);
+    assert!(
+        stats["ate_sim3"]["rmse"].as_f64().unwrap() < 0.02,
+        "{stats}"
+    );
+    let ply = std::fs::read(a.join("map.ply")).unwrap();
+    assert!(ply.starts_with(b"ply\n"));
+    for f in ["trajectory.tum", "trajectory.kitti", "map.ply"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f} differs"
+        );
+    }
+    // A frame range keeps the dataset's frame numbering in the outputs.
+    let o = dir.path().join("range");
+    let out = monocle(&[
+        "run",
+        seq.to_str().unwrap(),
+        "--frames",
+        "10..30",
+        "--out",
+        o.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text_of(&out).1);
+    assert_eq!(
+        std::fs::read_to_string(o.join("trajectory.tum"))
+            .unwrap()
+            .lines()
+            .count(),
+        20
+    );
+}
+
+/// Bad input exits non-zero with a message naming the problem, and never panics.
+#[test]
+fn run_rejects_bad_input_clearly() {
+    let dir = tempfile::tempdir().unwrap();
+    let fails = |args: &[&str], needle: &str| {
+        let out = monocle(args);
+        let (_, stderr) = text(&out);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        assert!(stderr.contains(needle), "{args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    };
+    let missing = dir.path().join("nope");
+    fails(&["run", missing.to_str().unwrap()], "nope");
+    let empty = dir.path().join("empty");
+    std::fs::create_dir_all(empty.join("images")).unwrap();
+    std::fs::write(empty.join("K.txt"), "500 0 320\n0 500 240\n0 0 1\n").unwrap();
+    fails(&["run", empty.to_str().unwrap()], "image");
+    let seq = dir.path().join("seq");
+    assert!(monocle(&["render", "--frames", "3", seq.to_str().unwrap()])
+        .status
+        .success());
+    let cfg = dir.path().join("bad.toml");
+    std::fs::write(&cfg, "[mapping]\nmax_reprojection = -1.0\n").unwrap();
+    fails(
+        &[
+            "run",
+            seq.to_str().unwrap(),
+            "--config",
+            cfg.to_str().unwrap(),
+        ],
+        "mapping.max_reprojection",
+    );
+    std::fs::write(&cfg, "[mapping]\nalpha = 2.0\n").unwrap();
+    fails(
+        &[
+            "run",
+            seq.to_str().unwrap(),
+            "--config",
+            cfg.to_str().unwrap(),
+        ],
+        "alpha",
+    );
+    fails(
+        &["run", seq.to_str().unwrap(), "--frames", "5..2"],
+        "frame range",
+    );
+    fails(
+        &["run", seq.to_str().unwrap(), "--frames", "10..20"],
+        "selects no frame",
+    );
+}
+
+/// `monocle demo` renders, runs and reports the error against the exact ground truth.
+#[test]
+fn demo_runs_on_a_rendered_sequence() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = monocle(&[
+        "demo",
+        "--frames",
+        "40",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stdout.contains("ATE"), "{stdout}");
+    assert!(dir.path().join("trajectory.tum").is_file());
+}

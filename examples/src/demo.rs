@@ -10,9 +10,9 @@ use crate::run::{load_config, run_and_write};
 /// Arguments of `monocle demo`.
 #[derive(Debug, Args)]
 pub struct DemoArgs {
-    /// Output folder (default: a temporary folder, removed afterwards).
-    #[arg(long)]
-    out: Option<PathBuf>,
+    /// Output folder for the run's trajectory, map and stats.
+    #[arg(long, default_value = "out/demo")]
+    out: PathBuf,
     /// Camera motion of the rendered sequence.
     #[arg(long, default_value = "forward")]
     motion: Motion,
@@ -22,6 +22,9 @@ pub struct DemoArgs {
     /// Pipeline configuration (TOML).
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Keep the rendered sequence in OUT/dataset (it goes to a temporary folder otherwise).
+    #[arg(long)]
+    keep_dataset: bool,
 }
 
 pub fn run(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
@@ -31,23 +34,30 @@ pub fn run(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
         frames: args.frames,
         ..SimConfig::default()
     };
-    let temp;
-    let out = match &args.out {
-        Some(p) => p.clone(),
-        None => {
-            temp = tempfile::tempdir()?;
-            temp.path().to_path_buf()
-        }
+    let temp = tempfile::tempdir()?;
+    let dataset_dir = if args.keep_dataset {
+        args.out.join("dataset")
+    } else {
+        temp.path().join("dataset")
     };
     println!(
-        "rendering {} {} frames ({}x{}) ...",
-        sim.frames, sim.motion, sim.width, sim.height
+        "rendering {} {} frames ({}x{}) into {} ...",
+        sim.frames,
+        sim.motion,
+        sim.width,
+        sim.height,
+        dataset_dir.display()
     );
     let seq = SimSequence::new(&sim)?;
-    let dataset_dir = out.join("dataset");
+    let length: f64 = seq
+        .poses()
+        .windows(2)
+        .map(|w| (w[1].translation() - w[0].translation()).norm())
+        .sum();
     seq.write_dataset(&dataset_dir)?;
     let ds: Arc<dyn Dataset> = Arc::from(monocle_io::open_dataset(&dataset_dir)?);
-    let line = run_and_write(ds, 0..usize::MAX, &config, &out.join("run"))?;
+    let line = run_and_write(ds, 0..usize::MAX, &config, &args.out)?;
     println!("{line}");
+    println!("ground-truth path length {length:.2}; the ATE above is after Sim(3) alignment (evo_ape -as)");
     Ok(())
 }

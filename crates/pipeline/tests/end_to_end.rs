@@ -8,11 +8,19 @@ use image::GrayImage;
 use monocle_eval::{absolute_trajectory_error, Alignment, TrajectoryError};
 use monocle_io::dataset::{open_dataset, Dataset};
 use monocle_io::trajectory::tum_string;
-use monocle_pipeline::{run_dataset, FrameStatus, PipelineConfig, PipelineError, RunOutput, VisualOdometry};
+use monocle_pipeline::{
+    run_dataset, FrameStatus, PipelineConfig, PipelineError, RunOutput, VisualOdometry,
+};
 use monocle_sim::{Motion, SimConfig, SimSequence};
 
 fn run(ds: Arc<dyn Dataset>) -> (RunOutput, TrajectoryError) {
-    let out = run_dataset(ds.clone(), 0..usize::MAX, &PipelineConfig::default(), |_| {}).unwrap();
+    let out = run_dataset(
+        ds.clone(),
+        0..usize::MAX,
+        &PipelineConfig::default(),
+        |_| {},
+    )
+    .unwrap();
     let gt = ds.ground_truth().expect("ground truth");
     let ate = absolute_trajectory_error(&out.poses(), gt, Alignment::Sim3).unwrap();
     (out, ate)
@@ -31,7 +39,9 @@ fn sim(motion: Motion, frames: usize) -> Arc<dyn Dataset> {
 
 fn path_length(ds: &dyn Dataset) -> f64 {
     let gt = ds.ground_truth().unwrap();
-    gt.windows(2).map(|w| (w[1].translation() - w[0].translation()).norm()).sum()
+    gt.windows(2)
+        .map(|w| (w[1].translation() - w[0].translation()).norm())
+        .sum()
 }
 
 /// Every frame posed, no re-initialisation, and the Sim(3)-aligned ATE below `fraction` of
@@ -51,8 +61,16 @@ fn check_motion(motion: Motion, fraction: f64, max_rot: f64) {
     );
     assert_eq!(out.trajectory.len(), 150, "every frame posed");
     assert_eq!(out.reinitialisations, 0);
-    assert!(ate.translation.rmse <= fraction * length, "ATE {} over a {length} path", ate.translation.rmse);
-    assert!(ate.rotation.rmse <= max_rot, "rotation RMSE {}", ate.rotation.rmse);
+    assert!(
+        ate.translation.rmse <= fraction * length,
+        "ATE {} over a {length} path",
+        ate.translation.rmse
+    );
+    assert!(
+        ate.rotation.rmse <= max_rot,
+        "rotation RMSE {}",
+        ate.rotation.rmse
+    );
 }
 
 #[test]
@@ -81,12 +99,29 @@ fn handheld_motion_is_recovered() {
 fn pure_rotation_is_tracked_without_a_map() {
     let ds = sim(Motion::Rotation, 150);
     let (out, ate) = run(ds);
-    eprintln!("rotation: ATE {:.5}, rotation RMSE {:.5} rad", ate.translation.rmse, ate.rotation.rmse);
+    eprintln!(
+        "rotation: ATE {:.5}, rotation RMSE {:.5} rad",
+        ate.translation.rmse, ate.rotation.rmse
+    );
     assert_eq!(out.trajectory.len(), 150);
-    assert!(out.frames.iter().all(|f| f.status == FrameStatus::Bootstrapping));
-    assert!(ate.rotation.rmse < 2e-3, "rotation RMSE {}", ate.rotation.rmse);
-    let moved = out.poses().iter().map(|p| p.translation().norm()).fold(0.0, f64::max);
-    assert!(moved < 1e-9, "a rotating camera stays in place, moved {moved}");
+    assert!(out
+        .frames
+        .iter()
+        .all(|f| f.status == FrameStatus::Bootstrapping));
+    assert!(
+        ate.rotation.rmse < 2e-3,
+        "rotation RMSE {}",
+        ate.rotation.rmse
+    );
+    let moved = out
+        .poses()
+        .iter()
+        .map(|p| p.translation().norm())
+        .fold(0.0, f64::max);
+    assert!(
+        moved < 1e-9,
+        "a rotating camera stays in place, moved {moved}"
+    );
 }
 
 #[test]
@@ -105,7 +140,10 @@ fn a_frame_of_the_wrong_size_is_an_error_not_a_panic() {
     let mut vo = VisualOdometry::new(ds.camera().clone(), PipelineConfig::default()).unwrap();
     vo.process(&ds.frame(0).unwrap().image).unwrap();
     let e = vo.process(&GrayImage::new(320, 240)).unwrap_err();
-    assert!(matches!(e, PipelineError::ImageSize { index: 1, .. }), "{e}");
+    assert!(
+        matches!(e, PipelineError::ImageSize { index: 1, .. }),
+        "{e}"
+    );
     // Blank frames (nothing to track) are posed, not errors.
     for _ in 0..5 {
         let r = vo.process(&GrayImage::new(640, 480)).unwrap();
@@ -130,8 +168,15 @@ fn data_dir() -> Option<PathBuf> {
     if dir.is_dir() {
         return Some(dir);
     }
-    assert!(std::env::var_os("CI").is_none(), "MONOCLE_DATA folder {} is missing under CI", dir.display());
-    eprintln!("skipped: no data folder at {} (set MONOCLE_DATA)", dir.display());
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "MONOCLE_DATA folder {} is missing under CI",
+        dir.display()
+    );
+    eprintln!(
+        "skipped: no data folder at {} (set MONOCLE_DATA)",
+        dir.display()
+    );
     None
 }
 
@@ -150,7 +195,11 @@ fn check_real(name: &str, bar: f64) {
         ate.translation.rmse
     );
     assert_eq!(out.trajectory.len(), n);
-    assert!(ate.translation.rmse <= bar, "{name}: ATE {} > {bar}", ate.translation.rmse);
+    assert!(
+        ate.translation.rmse <= bar,
+        "{name}: ATE {} > {bar}",
+        ate.translation.rmse
+    );
 }
 
 #[test]
