@@ -7,7 +7,9 @@ use clap::Args;
 use monocle_eval::{absolute_trajectory_error, Alignment};
 use monocle_io::dataset::{open_dataset, Dataset};
 use monocle_io::{ply, trajectory};
-use monocle_pipeline::{run_dataset, PipelineConfig, RunOutput, StageTimes, TimeStats};
+use monocle_pipeline::{
+    run_dataset_from, FrameSource, PipelineConfig, RunOutput, StageTimes, TimeStats,
+};
 
 /// Arguments of `monocle run`.
 #[derive(Debug, Args)]
@@ -26,6 +28,11 @@ pub struct RunArgs {
     /// Seed of the random choices (overrides the config's).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Benchmark: decode every frame first (so the times cover the pipeline alone), and also
+    /// time a baseline on the same frames in the same run (building each frame's image
+    /// pyramid, the least any KLT-based VO does per frame); prints both and their ratio.
+    #[arg(long)]
+    pub bench: bool,
 }
 
 /// `A..B`, `A..` or `..B`.
@@ -65,26 +72,67 @@ pub fn load_config(
 pub fn run(args: &RunArgs) -> Result<(), Box<dyn std::error::Error>> {
     let config = load_config(args.config.as_deref(), args.seed)?;
     let ds: Arc<dyn Dataset> = Arc::from(open_dataset(&args.dataset)?);
-    let summary = run_and_write(
-        ds,
-        args.frames.clone().unwrap_or(0..usize::MAX),
-        &config,
-        &args.out,
-    )?;
+    let range = args.frames.clone().unwrap_or(0..usize::MAX);
+    let source = if args.bench {
+        FrameSource::Preload
+    } else {
+        FrameSource::Prefetch
+    };
+    let (summary, output) = run_and_write_from(ds.clone(), range, &config, &args.out, source)?;
     println!("{summary}");
+    if args.bench {
+        println!("{}", bench_line(&*ds, &output, &config)?);
+    }
     Ok(())
 }
 
-/// Runs the pipeline, writes the four output files into `out` and returns the summary line.
+/// The pipeline's median frame time against a baseline timed on the same frames now.
+fn bench_line(
+    ds: &dyn Dataset,
+    output: &RunOutput,
+    config: &PipelineConfig,
+) -> Result<String, Box<dyn std::error::Error>> {
+    let mut pyramid = monocle_tracking::Pyramid::default();
+    let mut times = Vec::with_capacity(output.range.len());
+    for i in output.range.clone() {
+        let image = ds.frame(i)?.image;
+        let start = Instant::now();
+        pyramid.rebuild(&image, config.tracking.levels as usize);
+        times.push(start.elapsed());
+    }
+    let baseline = TimeStats::of(times.into_iter());
+    let vo = output.stage(|t| t.total);
+    Ok(format!(
+        "bench: pipeline {:.2} ms/frame median ({:.2} p90) = {:.1}x the baseline of one {}-level pyramid per frame ({:.3} ms median), both timed in this run on preloaded frames",
+        vo.median_ms,
+        vo.p90_ms,
+        vo.median_ms / baseline.median_ms.max(1e-9),
+        config.tracking.levels,
+        baseline.median_ms
+    ))
+}
+
+/// Runs the pipeline, writes the output files into `out` and returns the summary line.
 pub fn run_and_write(
     ds: Arc<dyn Dataset>,
     range: Range<usize>,
     config: &PipelineConfig,
     out: &Path,
 ) -> Result<String, Box<dyn std::error::Error>> {
+    run_and_write_from(ds, range, config, out, FrameSource::Prefetch).map(|r| r.0)
+}
+
+/// [`run_and_write`] with a choice of frame source; also returns the run.
+pub fn run_and_write_from(
+    ds: Arc<dyn Dataset>,
+    range: Range<usize>,
+    config: &PipelineConfig,
+    out: &Path,
+    source: FrameSource,
+) -> Result<(String, RunOutput), Box<dyn std::error::Error>> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let start = Instant::now();
-    let output = run_dataset(ds.clone(), range, config, |_| {})?;
+    let output = run_dataset_from(ds.clone(), range, config, source, |_| {})?;
     let wall = start.elapsed().as_secs_f64();
     trajectory::write_tum(&out.join("trajectory.tum"), &output.trajectory)?;
     trajectory::write_kitti(&out.join("trajectory.kitti"), &output.poses())?;
@@ -135,7 +183,7 @@ pub fn run_and_write(
         line += &format!(", ATE {:.4} (Sim(3)-aligned RMSE)", a.translation.rmse);
     }
     line += &format!(" -> {}", out.display());
-    Ok(line)
+    Ok((line, output))
 }
 
 fn stats_json(output: &RunOutput, ate: Option<(f64, f64)>) -> serde_json::Value {

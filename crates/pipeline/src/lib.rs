@@ -24,5 +24,5 @@ pub use error::PipelineError;
 pub use frame::{FrameResult, FrameStatus, StageTimes};
 pub use map::MapPoint;
 pub use monocle_geometry::WorldFromCamera;
-pub use run::{run_dataset, RunError, RunOutput, TimeStats};
+pub use run::{run_dataset, run_dataset_from, FrameSource, RunError, RunOutput, TimeStats};
 pub use vo::VisualOdometry;

@@ -100,12 +100,34 @@ impl RunOutput {
     }
 }
 
+/// How frames reach the pipeline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FrameSource {
+    /// Decoded a few frames ahead on a background thread, concurrently with the pipeline (the
+    /// fastest wall time; the decoder competes with the pipeline for the cores).
+    Prefetch,
+    /// All decoded first, then processed: the per-frame times cover the pipeline alone, as a
+    /// benchmark wants them.
+    Preload,
+}
+
 /// Runs a fresh pipeline over `range` of `dataset` (clamped to its length), calling
 /// `on_frame` after each frame (for progress).
 pub fn run_dataset(
     dataset: Arc<dyn Dataset>,
     range: Range<usize>,
     config: &PipelineConfig,
+    on_frame: impl FnMut(&FrameResult),
+) -> Result<RunOutput, RunError> {
+    run_dataset_from(dataset, range, config, FrameSource::Prefetch, on_frame)
+}
+
+/// [`run_dataset`] with a choice of how frames are read.
+pub fn run_dataset_from(
+    dataset: Arc<dyn Dataset>,
+    range: Range<usize>,
+    config: &PipelineConfig,
+    source: FrameSource,
     mut on_frame: impl FnMut(&FrameResult),
 ) -> Result<RunOutput, RunError> {
     let end = range.end.min(dataset.len());
@@ -119,11 +141,27 @@ pub fn run_dataset(
     let range = range.start..end;
     let mut vo = VisualOdometry::new(dataset.camera().clone(), config.clone())?;
     let mut frames = Vec::with_capacity(range.len());
-    for frame in prefetch(dataset.clone(), range.clone(), 4) {
-        let frame = frame?;
-        let result = vo.process(&frame.image)?;
+    let mut step = |image: &image::GrayImage| -> Result<(), RunError> {
+        let result = vo.process(image)?;
         on_frame(&result);
         frames.push(result);
+        Ok(())
+    };
+    match source {
+        FrameSource::Prefetch => {
+            for frame in prefetch(dataset.clone(), range.clone(), 4) {
+                step(&frame?.image)?;
+            }
+        }
+        FrameSource::Preload => {
+            let images = range
+                .clone()
+                .map(|i| dataset.frame(i).map(|f| f.image))
+                .collect::<Result<Vec<_>, _>>()?;
+            for image in &images {
+                step(image)?;
+            }
+        }
     }
     let stamps = dataset.timestamps();
     let trajectory = vo
