@@ -42,3 +42,9 @@ soak cases="1000":
 bench-tracking:
     MONOCLE_DATA={{data}} cargo bench -p monocle-features -p monocle-tracking
     python3 scripts/bench_opencv_tracking.py
+
+# Bundle adjustment against Ceres on the same rendered BAL problems, in one run
+# (needs `apt-get install libceres-dev` and g++).
+bench-ba:
+    cargo bench -p monocle-optim
+    python3 scripts/bench_ceres_ba.py

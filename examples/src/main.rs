@@ -2,6 +2,7 @@
 
 mod ba;
 mod demo;
+mod eval;
 mod info;
 mod render;
 mod run;
@@ -35,6 +36,9 @@ enum Command {
     /// Render a synthetic sequence, run the visual odometry on it and print the trajectory
     /// error against its exact ground truth.
     Demo(demo::DemoArgs),
+    /// Evaluate a trajectory against a reference: ATE after Umeyama alignment, RPE per frame
+    /// and over windows, KITTI-devkit segment errors, the scale. Reads TUM, KITTI and EuRoC.
+    Eval(eval::EvalArgs),
 }
 
 fn main() -> ExitCode {
@@ -45,6 +49,7 @@ fn main() -> ExitCode {
         Command::Ba(args) => ba::run(&args),
         Command::Run(args) => run::run(&args),
         Command::Demo(args) => demo::run(&args),
+        Command::Eval(args) => eval::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

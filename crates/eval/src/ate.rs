@@ -5,6 +5,7 @@ use monocle_geometry::WorldFromCamera;
 use nalgebra::Point3;
 
 use crate::align::{align, Alignment, Similarity};
+use crate::rpe::angle;
 use crate::EvalError;
 
 /// Summary statistics of a list of errors.
@@ -84,18 +85,7 @@ pub fn absolute_trajectory_error(
         .iter()
         .zip(reference)
         .map(|(e, r)| {
-            let d = (e0.inverse() * e.rotation()).inverse() * (r0.inverse() * r.rotation());
-            // The angle from the antisymmetric part, robust near zero (acos is not).
-            let m = d.matrix();
-            let sin = 0.5
-                * nalgebra::Vector3::new(
-                    m[(2, 1)] - m[(1, 2)],
-                    m[(0, 2)] - m[(2, 0)],
-                    m[(1, 0)] - m[(0, 1)],
-                )
-                .norm();
-            let cos = 0.5 * (m.trace() - 1.0);
-            sin.atan2(cos)
+            angle(&((e0.inverse() * e.rotation()).inverse() * (r0.inverse() * r.rotation())))
         })
         .collect();
     Ok(TrajectoryError {

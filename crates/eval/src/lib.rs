@@ -2,10 +2,14 @@
 //! trajectory error, with the conventions of `evo_ape` (`-a` = SE(3), `-as` = Sim(3)).
 
 mod align;
+mod associate;
 mod ate;
+mod rpe;
 
 pub use align::{align, Alignment, Similarity};
+pub use associate::associate;
 pub use ate::{absolute_trajectory_error, ErrorStats, TrajectoryError};
+pub use rpe::{relative_pose_error, segment_errors, RelativeError, SegmentError};
 
 /// Bad evaluation input.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -159,6 +159,82 @@ pub fn parse_kitti(path: &Path, text: &str) -> Result<Vec<WorldFromCamera>, IoEr
     Ok(out)
 }
 
+/// Reads a EuRoC ground-truth CSV (`timestamp[ns], p_x, p_y, p_z, q_w, q_x, q_y, q_z, …`,
+/// body-to-world); timestamps become seconds and extra columns are ignored.
+pub fn read_euroc(path: &Path) -> Result<Vec<StampedPose>, IoError> {
+    parse_euroc(path, &read_text(path)?)
+}
+
+/// Parses EuRoC CSV text; `path` names the source in errors.
+pub fn parse_euroc(path: &Path, text: &str) -> Result<Vec<StampedPose>, IoError> {
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let v = parse_numbers(path, i + 1, &line.replace(',', " "))?;
+        if v.len() < 8 {
+            return Err(IoError::parse(
+                path,
+                i + 1,
+                format!(
+                    "a EuRoC line needs at least 8 numbers (timestamp px py pz qw qx qy qz), found {}",
+                    v.len()
+                ),
+            ));
+        }
+        let q = Quaternion::new(v[4], v[5], v[6], v[7]);
+        let n = q.norm();
+        if (n - 1.0).abs() > 1e-3 {
+            return Err(IoError::parse(
+                path,
+                i + 1,
+                format!("quaternion norm is {n}, not 1"),
+            ));
+        }
+        out.push(StampedPose {
+            timestamp: v[0] * 1e-9,
+            pose: WorldFromCamera::from_parts(
+                UnitQuaternion::new_normalize(q).to_rotation_matrix(),
+                Vector3::new(v[1], v[2], v[3]),
+            ),
+        });
+    }
+    Ok(out)
+}
+
+/// A trajectory file of any supported format: `.csv` is EuRoC; otherwise 12 numbers per line
+/// is KITTI (stamped by line index) and 8 is TUM. The boolean says whether the file carries
+/// its own timestamps.
+pub fn read_trajectory(path: &Path) -> Result<(Vec<StampedPose>, bool), IoError> {
+    let text = read_text(path)?;
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("csv"))
+    {
+        return Ok((parse_euroc(path, &text)?, true));
+    }
+    let first = text
+        .lines()
+        .map(str::trim)
+        .find(|l| !l.is_empty() && !l.starts_with('#'))
+        .unwrap_or("");
+    if first.split_whitespace().count() == 12 {
+        let poses = parse_kitti(path, &text)?;
+        let stamped = poses
+            .into_iter()
+            .enumerate()
+            .map(|(i, pose)| StampedPose {
+                timestamp: i as f64,
+                pose,
+            })
+            .collect();
+        return Ok((stamped, false));
+    }
+    Ok((parse_tum(path, &text)?, true))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -214,5 +290,15 @@ mod tests {
         .unwrap_err();
         assert!(e.to_string().contains("a.tum:3"), "{e}");
         assert!(parse_tum(Path::new("a.tum"), "0 0 0 0 0 0 0 3\n").is_err());
+    }
+
+    #[test]
+    fn euroc_csv_reads_nanoseconds_and_ignores_extra_columns() {
+        let text = "#timestamp, p_x, p_y, p_z, q_w, q_x, q_y, q_z, v_x\n1403636579758555392,4.68,-1.78,0.78,0.534,-0.153,-0.827,-0.082,0.1\n";
+        let p = parse_euroc(Path::new("data.csv"), text).unwrap();
+        assert_eq!(p.len(), 1);
+        assert!((p[0].timestamp - 1_403_636_579.758_555_4).abs() < 1e-6);
+        assert_eq!(p[0].pose.translation().x, 4.68);
+        assert!(parse_euroc(Path::new("data.csv"), "1,2,3\n").is_err());
     }
 }

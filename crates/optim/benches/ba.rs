@@ -1,10 +1,15 @@
-//! Bundle adjustment on synthetic problems: a sliding window (10 frames, 1000 landmarks,
-//! ~5000 observations) and a larger BAL-sized problem (60 cameras, 6000 points) on the sparse
-//! path; and a BAL problem rendered by the sim crate (forward motion, 30 frames, 3000 points)
-//! through the BAL reader. Each iteration solves from the same perturbed start.
+//! Bundle adjustment on synthetic problems: a sliding window (10 frames, 1000 landmarks, seen
+//! by every frame) and a larger BAL-sized problem (60 cameras, 6000 points) on the sparse path;
+//! and two BAL problems rendered by the sim crate (forward motion) through the BAL reader: a
+//! window of 10 frames x 1000 points (~5000 observations) and 30 frames x 3000 points. Each
+//! iteration solves from the same perturbed start. The rendered problems' starts are written to
+//! `target/bench-data/optim/*.bal`, so that `scripts/bench_ceres_ba.py` solves the same
+//! problems with Ceres in the same run.
+
+use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use monocle_optim::bal::parse_bal;
+use monocle_optim::bal::{bal_string, parse_bal};
 use monocle_optim::synthetic::{perturb, window, K};
 use monocle_optim::{
     bundle_adjust, bundle_adjust_cameras, BaOptions, BaSummary, BundleProblem, LinearSolver,
@@ -48,29 +53,38 @@ fn benches(c: &mut Criterion) {
             )
         });
     }
-    let seq = monocle_sim::SimSequence::new(&monocle_sim::SimConfig {
-        frames: 30,
-        ..Default::default()
-    })
-    .unwrap();
-    let mut bal = parse_bal("rendered", &seq.bal_text(3000, 0.5, 1).unwrap()).unwrap();
-    bal.problem.fixed_cameras = (0..bal.problem.cameras.len()).map(|i| i < 2).collect();
-    perturb(&mut bal.problem, 3);
-    let options = BaOptions {
-        loss: RobustLoss::Huber(1.0),
-        max_iterations: 10,
-        ..BaOptions::default()
-    };
-    let mut check = bal.problem.clone();
-    let s = bundle_adjust_cameras(&mut check, &bal.intrinsics, &options).unwrap();
-    report("ba_rendered_bal_30x3000", &check, &s);
-    c.bench_function("ba_rendered_bal_30x3000", |b| {
-        b.iter_batched(
-            || bal.problem.clone(),
-            |mut p| bundle_adjust_cameras(&mut p, &bal.intrinsics, &options).unwrap(),
-            criterion::BatchSize::LargeInput,
-        )
-    });
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target/bench-data/optim");
+    let _ = std::fs::create_dir_all(&dir);
+    for (name, frames, points) in [
+        ("ba_rendered_window_10x1000", 10, 1000),
+        ("ba_rendered_bal_30x3000", 30, 3000),
+    ] {
+        let seq = monocle_sim::SimSequence::new(&monocle_sim::SimConfig {
+            frames,
+            ..Default::default()
+        })
+        .unwrap();
+        let mut bal = parse_bal("rendered", &seq.bal_text(points, 0.5, 1).unwrap()).unwrap();
+        bal.problem.fixed_cameras = (0..bal.problem.cameras.len()).map(|i| i < 2).collect();
+        perturb(&mut bal.problem, 3);
+        let _ = std::fs::write(dir.join(format!("{name}.bal")), bal_string(&bal));
+        let options = BaOptions {
+            loss: RobustLoss::Huber(1.0),
+            max_iterations: 10,
+            ..BaOptions::default()
+        };
+        let mut check = bal.problem.clone();
+        let s = bundle_adjust_cameras(&mut check, &bal.intrinsics, &options).unwrap();
+        report(name, &check, &s);
+        eprintln!("{name}: cost {:.6} -> {:.6}", s.initial_cost, s.final_cost);
+        c.bench_function(name, |b| {
+            b.iter_batched(
+                || bal.problem.clone(),
+                |mut p| bundle_adjust_cameras(&mut p, &bal.intrinsics, &options).unwrap(),
+                criterion::BatchSize::LargeInput,
+            )
+        });
+    }
 }
 
 criterion_group! {
