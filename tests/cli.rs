@@ -262,6 +262,17 @@ fn run_writes_trajectory_map_and_stats_deterministically() {
     );
     let ply = std::fs::read(a.join("map.ply")).unwrap();
     assert!(ply.starts_with(b"ply\n"));
+    // With ground truth: eval.json, the plots (PNG) and the self-contained report.
+    let eval: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("eval.json")).unwrap()).unwrap();
+    assert_eq!(eval["ate"]["rmse"], stats["ate_sim3"]["rmse"]);
+    for png in ["trajectory.png", "error.png", "counts.png"] {
+        let bytes = std::fs::read(a.join(png)).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG"), "{png}");
+    }
+    let html = std::fs::read_to_string(a.join("report.html")).unwrap();
+    assert_eq!(html.matches("data:image/png;base64,").count(), 3);
+    assert!(html.contains("Accuracy") && html.contains("[mapping]"));
     for f in ["trajectory.tum", "trajectory.kitti", "map.ply"] {
         assert_eq!(
             std::fs::read(a.join(f)).unwrap(),
@@ -287,6 +298,40 @@ fn run_writes_trajectory_map_and_stats_deterministically() {
             .count(),
         20
     );
+}
+
+/// `--viz DIR --viz-every N` writes one screencast PNG per N frames.
+#[test]
+fn run_writes_the_screencast_view() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    assert!(monocle(&[
+        "render",
+        "--motion",
+        "forward",
+        "--frames",
+        "12",
+        seq.to_str().unwrap()
+    ])
+    .status
+    .success());
+    let viz = dir.path().join("viz");
+    let out = monocle(&[
+        "run",
+        seq.to_str().unwrap(),
+        "--out",
+        dir.path().join("out").to_str().unwrap(),
+        "--viz",
+        viz.to_str().unwrap(),
+        "--viz-every",
+        "5",
+        "--quiet",
+    ]);
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stdout.contains("viz: 3 frames"), "{stdout}");
+    let frame = image::open(viz.join("frame_000002.png")).unwrap();
+    assert_eq!((frame.width(), frame.height()), (1280, 800));
 }
 
 /// Bad input exits non-zero with a message naming the problem, and never panics.

@@ -56,7 +56,8 @@ pub fn run(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
         .sum();
     seq.write_dataset(&dataset_dir)?;
     let ds: Arc<dyn Dataset> = Arc::from(monocle_io::open_dataset(&dataset_dir)?);
-    let line = run_and_write(ds, 0..usize::MAX, &config, &args.out)?;
+    let label = format!("rendered {} sequence ({} frames)", sim.motion, sim.frames);
+    let line = run_and_write(ds, 0..usize::MAX, &config, &args.out, &label)?;
     println!("{line}");
     println!("ground-truth path length {length:.2}; the ATE above is after Sim(3) alignment (evo_ape -as)");
     Ok(())

@@ -33,6 +33,13 @@ pub struct RunArgs {
     /// pyramid, the least any KLT-based VO does per frame); prints both and their ratio.
     #[arg(long)]
     pub bench: bool,
+    /// Write the VAMR screencast view of every N-th frame into this folder (and run.mp4 when
+    /// ffmpeg is on PATH).
+    #[arg(long)]
+    pub viz: Option<PathBuf>,
+    /// With --viz: draw every N-th frame.
+    #[arg(long, default_value_t = 1)]
+    pub viz_every: usize,
 }
 
 /// `A..B`, `A..` or `..B`.
@@ -78,8 +85,25 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn std::error::Error>> {
     } else {
         FrameSource::Prefetch
     };
-    let (summary, output) = run_and_write_from(ds.clone(), range, &config, &args.out, source)?;
+    let label = args.dataset.display().to_string();
+    let mut viz = args
+        .viz
+        .as_deref()
+        .map(|d| crate::viz::Viz::new(d, args.viz_every))
+        .transpose()?;
+    let (summary, output) = run_and_write_from(
+        ds.clone(),
+        range,
+        &config,
+        &args.out,
+        source,
+        &label,
+        viz.as_mut(),
+    )?;
     println!("{summary}");
+    if let Some(v) = &viz {
+        println!("viz: {}", v.finish());
+    }
     if args.bench {
         println!("{}", bench_line(&*ds, &output, &config)?);
     }
@@ -118,8 +142,9 @@ pub fn run_and_write(
     range: Range<usize>,
     config: &PipelineConfig,
     out: &Path,
+    label: &str,
 ) -> Result<String, Box<dyn std::error::Error>> {
-    run_and_write_from(ds, range, config, out, FrameSource::Prefetch).map(|r| r.0)
+    run_and_write_from(ds, range, config, out, FrameSource::Prefetch, label, None).map(|r| r.0)
 }
 
 /// [`run_and_write`] with a choice of frame source; also returns the run.
@@ -129,10 +154,40 @@ pub fn run_and_write_from(
     config: &PipelineConfig,
     out: &Path,
     source: FrameSource,
+    label: &str,
+    mut viz: Option<&mut crate::viz::Viz>,
 ) -> Result<(String, RunOutput), Box<dyn std::error::Error>> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let start = Instant::now();
-    let output = run_dataset_from(ds.clone(), range, config, source, |_| {})?;
+    let frames = range.end.min(ds.len()).saturating_sub(range.start);
+    let bar = if crate::QUIET.load(std::sync::atomic::Ordering::Relaxed) {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(frames as u64)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}  {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let mut viz_error = None;
+    let output = run_dataset_from(ds.clone(), range, config, source, |r, vo, image| {
+        bar.inc(1);
+        if let Some(v) = viz.as_deref_mut() {
+            if let Err(e) = v.frame(r, vo, image) {
+                viz_error.get_or_insert(e.to_string());
+            }
+        }
+        if r.index % 10 == 0 {
+            bar.set_message(format!("{} keypoints", r.keypoints));
+        }
+    });
+    bar.finish_and_clear();
+    let output = output?;
+    if let Some(e) = viz_error {
+        return Err(format!("--viz: {e}").into());
+    }
     let wall = start.elapsed().as_secs_f64();
     trajectory::write_tum(&out.join("trajectory.tum"), &output.trajectory)?;
     trajectory::write_kitti(&out.join("trajectory.kitti"), &output.poses())?;
@@ -168,6 +223,7 @@ pub fn run_and_write_from(
         serde_json::to_string_pretty(&stats)? + "\n",
     )
     .map_err(|e| format!("{}: {e}", out.display()))?;
+    crate::report::write_all(out, label, &*ds, &output, config, &stats)?;
     let total = output.stage(|t| t.total);
     let mut line = format!(
         "{} frames ({} tracked, {} re-initialisations), {} landmarks, {:.2} ms/frame median ({:.2} p90), {:.1} s",

@@ -201,6 +201,12 @@ impl VisualOdometry {
         }
         self.poses.push(result.pose);
         if f2.len() < cfg.min_inliers || k >= cfg.max_frames {
+            tracing::debug!(
+                frame = index,
+                reference = b.ref_index,
+                corners = f2.len(),
+                "bootstrap: new reference frame"
+            );
             // Start over from this frame, at the pose just estimated.
             b.ref_pose = result.pose;
             self.seed_reference(b, index, image);
@@ -384,6 +390,13 @@ impl VisualOdometry {
         self.detect_candidates(index, image);
         self.keyframes_since_ba = 0;
         self.mode = Mode::Tracking;
+        tracing::info!(
+            frame = index,
+            reference = b.ref_index,
+            landmarks = self.tracks.count_landmarks(),
+            scale,
+            "map initialised"
+        );
         result.pose = pose;
         result.status = FrameStatus::Initialised;
         result.inliers = self.tracks.count_landmarks();

@@ -25,4 +25,4 @@ pub use frame::{FrameResult, FrameStatus, StageTimes};
 pub use map::MapPoint;
 pub use monocle_geometry::WorldFromCamera;
 pub use run::{run_dataset, run_dataset_from, FrameSource, RunError, RunOutput, TimeStats};
-pub use vo::VisualOdometry;
+pub use vo::{TrackView, VisualOdometry};

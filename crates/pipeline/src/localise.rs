@@ -63,6 +63,11 @@ impl VisualOdometry {
         };
         let Some((camera_from_world, inliers)) = located else {
             // Lost: extrapolate, and bootstrap again from here.
+            tracing::warn!(
+                frame = index,
+                tracked,
+                "tracking lost: too few localisation inliers; re-initialising"
+            );
             self.poses.push(predicted);
             self.reinitialisations += 1;
             let speed = self.recent_speed(index);

@@ -112,12 +112,13 @@ pub enum FrameSource {
 }
 
 /// Runs a fresh pipeline over `range` of `dataset` (clamped to its length), calling
-/// `on_frame` after each frame (for progress).
+/// `on_frame` after each frame with its result, the pipeline and the image (for progress and
+/// display).
 pub fn run_dataset(
     dataset: Arc<dyn Dataset>,
     range: Range<usize>,
     config: &PipelineConfig,
-    on_frame: impl FnMut(&FrameResult),
+    on_frame: impl FnMut(&FrameResult, &VisualOdometry, &image::GrayImage),
 ) -> Result<RunOutput, RunError> {
     run_dataset_from(dataset, range, config, FrameSource::Prefetch, on_frame)
 }
@@ -128,7 +129,7 @@ pub fn run_dataset_from(
     range: Range<usize>,
     config: &PipelineConfig,
     source: FrameSource,
-    mut on_frame: impl FnMut(&FrameResult),
+    mut on_frame: impl FnMut(&FrameResult, &VisualOdometry, &image::GrayImage),
 ) -> Result<RunOutput, RunError> {
     let end = range.end.min(dataset.len());
     if range.start >= end {
@@ -143,7 +144,7 @@ pub fn run_dataset_from(
     let mut frames = Vec::with_capacity(range.len());
     let mut step = |image: &image::GrayImage| -> Result<(), RunError> {
         let result = vo.process(image)?;
-        on_frame(&result);
+        on_frame(&result, &vo, image);
         frames.push(result);
         Ok(())
     };

@@ -20,6 +20,17 @@ use crate::frame::{FrameResult, FrameStatus, StageTimes};
 use crate::map::{FrameRecord, Map, MapPoint, Window};
 use crate::tracks::Tracks;
 
+/// One current track, for display.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackView {
+    /// Pixel in the current frame.
+    pub pixel: Point2<f64>,
+    /// Pixel in the previous frame (equal to `pixel` for a track born on this frame).
+    pub previous: Point2<f64>,
+    /// The keypoint's landmark; `None` for a candidate.
+    pub landmark: Option<Point3<f64>>,
+}
+
 /// Where the pipeline is.
 #[derive(Debug)]
 pub(crate) enum Mode {
@@ -193,6 +204,22 @@ impl VisualOdometry {
     /// Every landmark triangulated so far that bundle adjustment did not reject.
     pub fn landmarks(&self) -> impl Iterator<Item = &MapPoint> {
         self.map.points.iter().filter(|p| !p.bad)
+    }
+
+    /// The current tracks, for display: pixel, pixel in the previous frame, and the
+    /// landmark for keypoints (`None` for candidates).
+    pub fn tracks(&self) -> impl Iterator<Item = TrackView> + '_ {
+        (0..self.tracks.len()).map(move |i| {
+            let p = self.tracks.px[i];
+            let f = self.tracks.flow[i];
+            let l = self.tracks.landmark[i];
+            TrackView {
+                pixel: Point2::new(p[0] as f64, p[1] as f64),
+                previous: Point2::new((p[0] - f[0]) as f64, (p[1] - f[1]) as f64),
+                landmark: (l != crate::tracks::CANDIDATE)
+                    .then(|| self.map.points[l as usize].position),
+            }
+        })
     }
 
     /// How many times tracking was lost and the map re-initialised.

@@ -131,6 +131,16 @@ impl VisualOdometry {
         let Some(summary) = summary else {
             return;
         };
+        tracing::debug!(
+            frame = current,
+            keyframes = job.frames.len(),
+            points = job.landmarks.len(),
+            observations = job.problem.observations.len(),
+            rms_before = summary.initial_rms,
+            rms_after = summary.final_rms,
+            outliers = summary.num_outliers,
+            "windowed BA"
+        );
         if !(summary.final_cost <= summary.initial_cost) {
             return;
         }

@@ -18,7 +18,7 @@ fn run(ds: Arc<dyn Dataset>) -> (RunOutput, TrajectoryError) {
         ds.clone(),
         0..usize::MAX,
         &PipelineConfig::default(),
-        |_| {},
+        |_, _, _| {},
     )
     .unwrap();
     let gt = ds.ground_truth().expect("ground truth");
@@ -128,8 +128,8 @@ fn pure_rotation_is_tracked_without_a_map() {
 fn the_same_input_gives_the_same_trajectory_bit_for_bit() {
     let ds = sim(Motion::Handheld, 60);
     let config = PipelineConfig::default();
-    let a = run_dataset(ds.clone(), 0..usize::MAX, &config, |_| {}).unwrap();
-    let b = run_dataset(ds, 0..usize::MAX, &config, |_| {}).unwrap();
+    let a = run_dataset(ds.clone(), 0..usize::MAX, &config, |_, _, _| {}).unwrap();
+    let b = run_dataset(ds, 0..usize::MAX, &config, |_, _, _| {}).unwrap();
     assert_eq!(tum_string(&a.trajectory), tum_string(&b.trajectory));
     assert_eq!(a.landmarks, b.landmarks);
 }

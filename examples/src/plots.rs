@@ -1,0 +1,175 @@
+//! PNG plots of a run (plotters, bitmap backend): the top-down trajectory against the aligned
+//! ground truth with equal axes, the trajectory error over time, and the keypoint and candidate
+//! counts over time. Text needs a TrueType font: the first of a few common system fonts found
+//! is used, and without one the plots are drawn without labels.
+
+use std::path::Path;
+use std::sync::OnceLock;
+
+use nalgebra::Point3;
+use plotters::prelude::*;
+
+type PlotResult = Result<(), Box<dyn std::error::Error>>;
+
+const FONTS: [&str; 4] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
+    "/System/Library/Fonts/Supplemental/Arial.ttf",
+];
+
+/// Registers a system font once; whether text can be drawn.
+pub fn has_font() -> bool {
+    static FONT: OnceLock<bool> = OnceLock::new();
+    *FONT.get_or_init(|| {
+        FONTS.iter().any(|p| {
+            std::fs::read(p).ok().is_some_and(|bytes| {
+                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+                plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok()
+            })
+        })
+    })
+}
+
+/// The two axes (of x, y, z) along which the reference moves most: the top-down view. The
+/// camera's y points down, so y needs twice the spread of another axis to be shown (a
+/// vehicle's path is then seen from above, in x and z).
+fn plane_axes(points: &[Point3<f64>]) -> (usize, usize) {
+    let spread = |k: usize| {
+        let (lo, hi) = points
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p[k]), b.max(p[k]))
+            });
+        hi - lo
+    };
+    let weight = |k: usize| if k == 1 { 0.5 } else { 1.0 };
+    let mut axes = [0usize, 2, 1];
+    axes.sort_by(|&a, &b| (weight(b) * spread(b)).total_cmp(&(weight(a) * spread(a))));
+    let (a, b) = (axes[0].min(axes[1]), axes[0].max(axes[1]));
+    (a, b)
+}
+
+/// The top-down trajectory (estimate aligned to the reference), equal axes.
+pub fn trajectory(path: &Path, estimate: &[Point3<f64>], reference: &[Point3<f64>]) -> PlotResult {
+    let (w, h) = (900u32, 700u32);
+    let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let all: Vec<Point3<f64>> = estimate.iter().chain(reference).copied().collect();
+    let (a, b) = plane_axes(if reference.is_empty() {
+        estimate
+    } else {
+        reference
+    });
+    let range = |k: usize| {
+        all.iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p[k]), hi.max(p[k]))
+            })
+    };
+    let ((x0, x1), (y0, y1)) = (range(a), range(b));
+    // Equal axes: widen the narrower range to the plot's aspect ratio.
+    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let aspect = (w as f64 - 80.0) / (h as f64 - 80.0);
+    let half_y = (0.5 * (y1 - y0)).max(0.5 * (x1 - x0) / aspect).max(1e-3) * 1.05;
+    let half_x = half_y * aspect;
+    let names = ["x", "y", "z"];
+    let mut builder = ChartBuilder::on(&root);
+    builder.margin(15);
+    if has_font() {
+        builder
+            .caption(
+                "trajectory (top-down, estimate Sim(3)-aligned)",
+                ("sans-serif", 22),
+            )
+            .x_label_area_size(35)
+            .y_label_area_size(50);
+    }
+    let mut chart =
+        builder.build_cartesian_2d(cx - half_x..cx + half_x, cy - half_y..cy + half_y)?;
+    if has_font() {
+        chart
+            .configure_mesh()
+            .x_desc(names[a])
+            .y_desc(names[b])
+            .draw()?;
+    }
+    let line = |pts: &[Point3<f64>]| pts.iter().map(|p| (p[a], p[b])).collect::<Vec<_>>();
+    for (pts, color, name) in [
+        (reference, BLACK, "ground truth"),
+        (estimate, RED, "monocle"),
+    ] {
+        if pts.is_empty() {
+            continue;
+        }
+        let s = chart.draw_series(LineSeries::new(line(pts), color.stroke_width(2)))?;
+        if has_font() {
+            s.label(name)
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color));
+        }
+    }
+    if has_font() {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// One or more series over the frame index.
+pub fn series(
+    path: &Path,
+    title: &str,
+    y_label: &str,
+    lines: &[(&str, RGBColor, Vec<f64>)],
+) -> PlotResult {
+    let root = BitMapBackend::new(path, (900, 400)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let n = lines.iter().map(|l| l.2.len()).max().unwrap_or(0).max(2);
+    let top = lines
+        .iter()
+        .flat_map(|l| l.2.iter().copied())
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, f64::max)
+        .max(1e-9)
+        * 1.05;
+    let mut builder = ChartBuilder::on(&root);
+    builder.margin(15);
+    if has_font() {
+        builder
+            .caption(title, ("sans-serif", 22))
+            .x_label_area_size(35)
+            .y_label_area_size(60);
+    }
+    let mut chart = builder.build_cartesian_2d(0.0..(n - 1) as f64, 0.0..top)?;
+    if has_font() {
+        chart
+            .configure_mesh()
+            .x_desc("frame")
+            .y_desc(y_label)
+            .draw()?;
+    }
+    for (name, color, values) in lines {
+        let s = chart.draw_series(LineSeries::new(
+            values.iter().enumerate().map(|(i, v)| (i as f64, *v)),
+            color.stroke_width(2),
+        ))?;
+        if has_font() {
+            let c = *color;
+            s.label(*name)
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c));
+        }
+    }
+    if has_font() && lines.len() > 1 {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()?;
+    }
+    root.present()?;
+    Ok(())
+}

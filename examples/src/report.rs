@@ -1,0 +1,169 @@
+//! What `monocle run` writes beside the trajectory: `eval.json` (when there is ground truth),
+//! the plots, and `report.html`, one self-contained page with the images embedded.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use base64::Engine as _;
+use monocle_eval::{absolute_trajectory_error, Alignment};
+use monocle_io::dataset::Dataset;
+use monocle_pipeline::{PipelineConfig, RunOutput};
+use nalgebra::Point3;
+use plotters::style::RGBColor;
+
+use crate::eval::evaluate;
+use crate::plots;
+
+type Res<T> = Result<T, Box<dyn std::error::Error>>;
+
+fn write(path: &Path, bytes: impl AsRef<[u8]>) -> Res<()> {
+    std::fs::write(path, bytes).map_err(|e| format!("{}: {e}", path.display()).into())
+}
+
+/// Writes `eval.json` (with ground truth), `trajectory.png`, `error.png` (with ground truth),
+/// `counts.png` and `report.html` into `out`.
+pub fn write_all(
+    out: &Path,
+    dataset_path: &str,
+    ds: &dyn Dataset,
+    output: &RunOutput,
+    config: &PipelineConfig,
+    stats: &serde_json::Value,
+) -> Res<()> {
+    let poses = output.poses();
+    let mut images: Vec<(&str, &str)> = Vec::new();
+    let mut accuracy = String::new();
+    let estimate: Vec<Point3<f64>> = poses
+        .iter()
+        .map(|p| Point3::from(*p.translation()))
+        .collect();
+    if let Some(gt) = ds.ground_truth() {
+        let gt = &gt[output.range.clone()];
+        let ev = evaluate(&poses, gt, Alignment::Sim3)?;
+        write(
+            &out.join("eval.json"),
+            serde_json::to_string_pretty(&ev.json)? + "\n",
+        )?;
+        accuracy = ev.text;
+        let ate = absolute_trajectory_error(&poses, gt, Alignment::Sim3)?;
+        let aligned: Vec<Point3<f64>> = estimate.iter().map(|p| ate.alignment.apply(p)).collect();
+        let reference: Vec<Point3<f64>> =
+            gt.iter().map(|p| Point3::from(*p.translation())).collect();
+        plots::trajectory(&out.join("trajectory.png"), &aligned, &reference)?;
+        plots::series(
+            &out.join("error.png"),
+            "position error after Sim(3) alignment",
+            "error",
+            &[("error", RGBColor(200, 30, 30), ate.per_pose.clone())],
+        )?;
+        images.push(("trajectory.png", "Top-down trajectory: estimate (red, Sim(3)-aligned) and ground truth (black), equal axes"));
+        images.push(("error.png", "Position error per frame after alignment"));
+    } else {
+        plots::trajectory(&out.join("trajectory.png"), &estimate, &[])?;
+        images.push(("trajectory.png", "Top-down trajectory (no ground truth)"));
+    }
+    let keypoints: Vec<f64> = output.frames.iter().map(|f| f.keypoints as f64).collect();
+    let candidates: Vec<f64> = output.frames.iter().map(|f| f.candidates as f64).collect();
+    plots::series(
+        &out.join("counts.png"),
+        "keypoints with landmarks and candidates",
+        "count",
+        &[
+            ("keypoints", RGBColor(20, 150, 40), keypoints),
+            ("candidates", RGBColor(200, 30, 30), candidates),
+        ],
+    )?;
+    images.push((
+        "counts.png",
+        "Keypoints (green) and candidates (red) per frame",
+    ));
+    write(
+        &out.join("report.html"),
+        html(
+            out,
+            dataset_path,
+            ds,
+            output,
+            config,
+            stats,
+            &accuracy,
+            &images,
+        )?,
+    )?;
+    Ok(())
+}
+
+fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+#[allow(clippy::too_many_arguments)]
+fn html(
+    out: &Path,
+    dataset_path: &str,
+    ds: &dyn Dataset,
+    output: &RunOutput,
+    config: &PipelineConfig,
+    stats: &serde_json::Value,
+    accuracy: &str,
+    images: &[(&str, &str)],
+) -> Res<String> {
+    let mut h = String::from(
+        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>monocle report</title>\n<style>body{font-family:sans-serif;max-width:960px;margin:2em auto;color:#222}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:4px 10px;text-align:right}th:first-child,td:first-child{text-align:left}pre{background:#f4f4f4;padding:1em;overflow-x:auto}img{max-width:100%;border:1px solid #ddd}</style></head><body>\n",
+    );
+    writeln!(h, "<h1>monocle run report</h1>")?;
+    writeln!(
+        h,
+        "<h2>Dataset</h2><p><code>{}</code> — {} layout, frames {}..{} of {}, {}x{}, {}</p>",
+        escape(dataset_path),
+        ds.layout(),
+        output.range.start,
+        output.range.end,
+        ds.len(),
+        ds.camera().width(),
+        ds.camera().height(),
+        escape(&ds.camera().describe())
+    )?;
+    writeln!(
+        h,
+        "<p>{} frames, {} localised, {} re-initialisations, {} landmarks.</p>",
+        output.frames.len(),
+        output.frames_tracked(),
+        output.reinitialisations,
+        output.landmarks.len()
+    )?;
+    writeln!(h, "<h2>Time per frame (ms)</h2><table><tr><th>stage</th><th>median</th><th>p90</th><th>total</th></tr>")?;
+    let row = |h: &mut String, name: &str, v: &serde_json::Value| {
+        let f = |k: &str| v[k].as_f64().unwrap_or(0.0);
+        let _ = writeln!(
+            h,
+            "<tr><td>{name}</td><td>{:.2}</td><td>{:.2}</td><td>{:.0}</td></tr>",
+            f("median_ms"),
+            f("p90_ms"),
+            f("total_ms")
+        );
+    };
+    for stage in ["pyramid", "tracking", "localisation", "mapping", "ba"] {
+        row(&mut h, stage, &stats["stages"][stage]);
+    }
+    row(&mut h, "whole frame", &stats["ms_per_frame"]);
+    writeln!(h, "</table>")?;
+    if !accuracy.is_empty() {
+        writeln!(h, "<h2>Accuracy</h2><pre>{}</pre>", escape(accuracy))?;
+    }
+    writeln!(h, "<h2>Plots</h2>")?;
+    for (file, caption) in images {
+        let bytes = std::fs::read(out.join(file)).map_err(|e| format!("{file}: {e}"))?;
+        let b64 = base64::engine::general_purpose::STANDARD.encode(bytes);
+        writeln!(h, "<figure><img alt=\"{file}\" src=\"data:image/png;base64,{b64}\"><figcaption>{}</figcaption></figure>", escape(caption))?;
+    }
+    writeln!(
+        h,
+        "<h2>Configuration</h2><pre>{}</pre>",
+        escape(&config.to_toml_string())
+    )?;
+    writeln!(h, "</body></html>")?;
+    Ok(h)
+}
