@@ -20,16 +20,25 @@ fn write(path: &Path, bytes: impl AsRef<[u8]>) -> Res<()> {
     std::fs::write(path, bytes).map_err(|e| format!("{}: {e}", path.display()).into())
 }
 
+/// What a report is about.
+pub struct Run<'a> {
+    /// The output folder.
+    pub out: &'a Path,
+    /// How to name the dataset.
+    pub dataset_path: &'a str,
+    pub ds: &'a dyn Dataset,
+    pub output: &'a RunOutput,
+    pub config: &'a PipelineConfig,
+    /// The run's `stats.json`.
+    pub stats: &'a serde_json::Value,
+}
+
 /// Writes `eval.json` (with ground truth), `trajectory.png`, `error.png` (with ground truth),
-/// `counts.png` and `report.html` into `out`.
-pub fn write_all(
-    out: &Path,
-    dataset_path: &str,
-    ds: &dyn Dataset,
-    output: &RunOutput,
-    config: &PipelineConfig,
-    stats: &serde_json::Value,
-) -> Res<()> {
+/// `counts.png` and `report.html` into `run.out`.
+pub fn write_all(run: &Run) -> Res<()> {
+    let Run {
+        out, ds, output, ..
+    } = *run;
     let poses = output.poses();
     let mut images: Vec<(&str, &str)> = Vec::new();
     let mut accuracy = String::new();
@@ -77,19 +86,7 @@ pub fn write_all(
         "counts.png",
         "Keypoints (green) and candidates (red) per frame",
     ));
-    write(
-        &out.join("report.html"),
-        html(
-            out,
-            dataset_path,
-            ds,
-            output,
-            config,
-            stats,
-            &accuracy,
-            &images,
-        )?,
-    )?;
+    write(&out.join("report.html"), html(run, &accuracy, &images)?)?;
     Ok(())
 }
 
@@ -99,17 +96,15 @@ fn escape(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
-#[allow(clippy::too_many_arguments)]
-fn html(
-    out: &Path,
-    dataset_path: &str,
-    ds: &dyn Dataset,
-    output: &RunOutput,
-    config: &PipelineConfig,
-    stats: &serde_json::Value,
-    accuracy: &str,
-    images: &[(&str, &str)],
-) -> Res<String> {
+fn html(run: &Run, accuracy: &str, images: &[(&str, &str)]) -> Res<String> {
+    let Run {
+        out,
+        dataset_path,
+        ds,
+        output,
+        config,
+        stats,
+    } = *run;
     let mut h = String::from(
         "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>monocle report</title>\n<style>body{font-family:sans-serif;max-width:960px;margin:2em auto;color:#222}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:4px 10px;text-align:right}th:first-child,td:first-child{text-align:left}pre{background:#f4f4f4;padding:1em;overflow-x:auto}img{max-width:100%;border:1px solid #ddd}</style></head><body>\n",
     );

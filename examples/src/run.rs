@@ -223,7 +223,14 @@ pub fn run_and_write_from(
         serde_json::to_string_pretty(&stats)? + "\n",
     )
     .map_err(|e| format!("{}: {e}", out.display()))?;
-    crate::report::write_all(out, label, &*ds, &output, config, &stats)?;
+    crate::report::write_all(&crate::report::Run {
+        out,
+        dataset_path: label,
+        ds: &*ds,
+        output: &output,
+        config,
+        stats: &stats,
+    })?;
     let total = output.stage(|t| t.total);
     let mut line = format!(
         "{} frames ({} tracked, {} re-initialisations), {} landmarks, {:.2} ms/frame median ({:.2} p90), {:.1} s",
