@@ -211,3 +211,80 @@ fn parking_meets_the_bar() {
 fn kitti06_first51_meets_the_bar() {
     check_real("kitti06_first51", 0.10);
 }
+
+/// Distorted cameras go through the same pipeline: bearings and projections come from the
+/// camera model.
+#[test]
+fn a_fisheye_camera_is_tracked() {
+    let ds: Arc<dyn Dataset> = Arc::new(
+        SimSequence::new(&SimConfig {
+            motion: Motion::Handheld,
+            frames: 100,
+            camera: monocle_sim::CameraPreset::Fisheye,
+            ..SimConfig::default()
+        })
+        .unwrap(),
+    );
+    let length = path_length(&*ds);
+    let (out, ate) = run(ds);
+    eprintln!("fisheye: ATE {:.4} over {length:.2}", ate.translation.rmse);
+    assert_eq!(out.reinitialisations, 0);
+    assert!(
+        ate.translation.rmse <= 0.003 * length,
+        "ATE {}",
+        ate.translation.rmse
+    );
+}
+
+/// A blackout (six blank frames) loses tracking; the pipeline re-initialises by itself,
+/// poses every frame, and after the blackout tracks again with a trajectory whose shape
+/// matches the ground truth.
+#[test]
+fn tracking_lost_in_a_blackout_recovers() {
+    let seq = SimSequence::new(&SimConfig {
+        motion: Motion::Forward,
+        frames: 120,
+        ..SimConfig::default()
+    })
+    .unwrap();
+    let mut vo = VisualOdometry::new(seq.camera().clone(), PipelineConfig::default()).unwrap();
+    let mut statuses = Vec::new();
+    for i in 0..120 {
+        let image = if (50..56).contains(&i) {
+            GrayImage::new(640, 480)
+        } else {
+            seq.frame(i).unwrap().image
+        };
+        statuses.push(vo.process(&image).unwrap().status);
+    }
+    assert_eq!(vo.trajectory().len(), 120);
+    assert!(vo.reinitialisations() >= 1, "{statuses:?}");
+    assert!(
+        statuses[50..56].contains(&FrameStatus::Lost),
+        "{statuses:?}"
+    );
+    let first_tracked_after = (56..120).find(|&i| statuses[i] == FrameStatus::Tracked);
+    assert!(first_tracked_after.is_some_and(|i| i < 80), "{statuses:?}");
+    // The part after the re-initialisation on its own: a new map, so its own alignment.
+    let start = first_tracked_after.unwrap();
+    let gt = &seq.poses()[start..];
+    let est = &vo.trajectory()[start..];
+    let ate = absolute_trajectory_error(est, gt, Alignment::Sim3).unwrap();
+    let length: f64 = gt
+        .windows(2)
+        .map(|w| (w[1].translation() - w[0].translation()).norm())
+        .sum();
+    eprintln!(
+        "after the blackout (from frame {start}): ATE {:.4} over {length:.2}",
+        ate.translation.rmse
+    );
+    assert!(
+        ate.translation.rmse <= 0.005 * length,
+        "ATE {}",
+        ate.translation.rmse
+    );
+    assert!(vo
+        .trajectory()
+        .iter()
+        .all(|p| p.translation().iter().all(|v| v.is_finite())));
+}
