@@ -235,6 +235,10 @@ fn track_one(
             return (p, TrackStatus::Textureless, f32::INFINITY);
         }
         let inv = 1.0 / det;
+        // Coarse levels only seed the finer ones, whose own iterations remove what is left:
+        // their stopping threshold scales with the level's pixel size.
+        let eps = params.epsilon * (1u32 << l) as f32;
+        let eps2 = eps * eps;
         let mut previous = [0.0f32; 2];
         for iteration in 0..params.max_iterations {
             // A window that has left the level entirely cannot come back.
@@ -262,7 +266,7 @@ fn track_one(
             if !(d[0].is_finite() && d[1].is_finite()) {
                 return (p, TrackStatus::OutOfBounds, f32::INFINITY);
             }
-            if dx * dx + dy * dy < params.epsilon * params.epsilon {
+            if dx * dx + dy * dy < eps2 {
                 break;
             }
             // Oscillating between two positions (as OpenCV checks): settle in the middle.
