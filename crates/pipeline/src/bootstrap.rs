@@ -162,13 +162,19 @@ impl VisualOdometry {
             self.config.bootstrap.ransac_threshold,
             self.config.bootstrap.ransac_iterations,
         );
+        // Re-initialising after a loss, the camera keeps the velocity it had (so the trajectory
+        // does not stall while a new map is found); otherwise it stays at the reference.
+        if b.speed.is_some() {
+            result.pose = self.predict(index);
+        }
         let mut parallax = 0.0;
         if let Ok(rot) = estimate_rotation(&b.ref_bearings, &f2, self.focal, &params, &mut self.rng)
         {
             // world_from_ref · ref_from_current.
             let ref_from_current: Pose<monocle_geometry::Camera, monocle_geometry::Camera> =
                 Pose::from_parts(rot.rotation.inverse(), Vector3::zeros());
-            result.pose = b.ref_pose * ref_from_current.cast();
+            let rotated: WorldFromCamera = b.ref_pose * ref_from_current.cast();
+            result.pose = Pose::from_parts(*rotated.rotation(), *result.pose.translation());
             // Median rotation-compensated displacement, pixels: the parallax available.
             let est = RotationEstimator {
                 f1: &b.ref_bearings,

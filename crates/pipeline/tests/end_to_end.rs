@@ -287,4 +287,21 @@ fn tracking_lost_in_a_blackout_recovers() {
         .trajectory()
         .iter()
         .all(|p| p.translation().iter().all(|v| v.is_finite())));
+    // The whole run under one alignment: the new map continues the old one (placed at the
+    // extrapolated pose, scaled by the speed before the loss).
+    let whole = absolute_trajectory_error(vo.trajectory(), seq.poses(), Alignment::Sim3).unwrap();
+    let total: f64 = seq
+        .poses()
+        .windows(2)
+        .map(|w| (w[1].translation() - w[0].translation()).norm())
+        .sum();
+    eprintln!(
+        "whole run with the blackout: ATE {:.4} over {total:.2}",
+        whole.translation.rmse
+    );
+    assert!(
+        whole.translation.rmse <= 0.015 * total,
+        "ATE {}",
+        whole.translation.rmse
+    );
 }
