@@ -19,7 +19,7 @@ fn rows_per_task(pixels: usize) -> usize {
 }
 
 /// One level of a [`Pyramid`]: the image as f32 and its Scharr gradients (per pixel, /32),
-/// each stored with a replicated border of [`PAD`] pixels.
+/// each stored with a replicated border of `PAD` (28) pixels.
 #[derive(Debug, Clone, Default)]
 pub struct Level {
     /// Width (without the border).
