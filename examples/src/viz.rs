@@ -47,7 +47,7 @@ impl Viz {
             return Ok(());
         }
         let mut canvas = RgbImage::from_pixel(W, H, Rgb([255, 255, 255]));
-        draw_image_panel(&mut canvas, r, vo, image);
+        draw_image_panel(&mut canvas, vo, image);
         let poses = vo.trajectory();
         let centres: Vec<(f64, f64)> = poses
             .iter()
@@ -116,12 +116,7 @@ impl Viz {
 }
 
 /// The image, scaled to fit the top-left panel, with the tracks drawn on it.
-fn draw_image_panel(
-    canvas: &mut RgbImage,
-    r: &FrameResult,
-    vo: &VisualOdometry,
-    image: &GrayImage,
-) {
+fn draw_image_panel(canvas: &mut RgbImage, vo: &VisualOdometry, image: &GrayImage) {
     let (pw, ph) = (W / 2, TOP);
     let s = (pw as f64 / image.width() as f64).min(ph as f64 / image.height() as f64);
     let (w, h) = (
@@ -157,7 +152,6 @@ fn draw_image_panel(
             }
         }
     }
-    let _ = r;
 }
 
 fn put(canvas: &mut RgbImage, x: i64, y: i64, c: Rgb<u8>) {
