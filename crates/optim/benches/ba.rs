@@ -1,5 +1,6 @@
 //! Bundle adjustment on synthetic problems: a sliding window (10 frames, 1000 landmarks, seen
-//! by every frame) and a larger BAL-sized problem (60 cameras, 6000 points) on the sparse path;
+//! by every frame, and the same with tracks of 5 frames: ~5000 observations) and a larger
+//! BAL-sized problem (60 cameras, 6000 points) on the sparse path;
 //! and two BAL problems rendered by the sim crate (forward motion) through the BAL reader: a
 //! window of 10 frames x 1000 points (~5000 observations) and 30 frames x 3000 points. Each
 //! iteration solves from the same perturbed start. The rendered problems' starts are written to
@@ -10,7 +11,7 @@ use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use monocle_optim::bal::{bal_string, parse_bal};
-use monocle_optim::synthetic::{perturb, window, K};
+use monocle_optim::synthetic::{perturb, window_with_tracks, K};
 use monocle_optim::{
     bundle_adjust, bundle_adjust_cameras, BaOptions, BaSummary, BundleProblem, LinearSolver,
     RobustLoss,
@@ -30,11 +31,30 @@ fn report(name: &str, p: &BundleProblem, s: &BaSummary) {
 }
 
 fn benches(c: &mut Criterion) {
-    for (name, cams, points, solver) in [
-        ("ba_window_10x1000", 10, 1000, LinearSolver::Dense),
-        ("ba_large_60x6000_sparse", 60, 6000, LinearSolver::Sparse),
+    for (name, cams, points, track, solver) in [
+        (
+            "ba_window_10x1000",
+            10,
+            1000,
+            usize::MAX,
+            LinearSolver::Dense,
+        ),
+        (
+            "ba_window_10x1000_tracks5",
+            10,
+            1000,
+            5,
+            LinearSolver::Dense,
+        ),
+        (
+            "ba_large_60x6000_sparse",
+            60,
+            6000,
+            usize::MAX,
+            LinearSolver::Sparse,
+        ),
     ] {
-        let (mut start, _, _) = window(1, cams, points, 0.5);
+        let (mut start, _, _) = window_with_tracks(1, cams, points, 0.5, track);
         perturb(&mut start, 2);
         let options = BaOptions {
             loss: RobustLoss::Huber(1.0),

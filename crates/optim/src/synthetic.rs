@@ -30,6 +30,19 @@ pub fn window(
     n_points: usize,
     sigma: f64,
 ) -> (BundleProblem, Vec<CameraFromWorld>, Vec<Point3<f64>>) {
+    window_with_tracks(seed, n_cams, n_points, sigma, usize::MAX)
+}
+
+/// As [`window`], but each point is observed only by a run of at most `track_len` consecutive
+/// cameras starting at a random one, as tracked features are (e.g. 10 cameras, 1000 points
+/// and runs of 5 give about 5000 observations).
+pub fn window_with_tracks(
+    seed: u64,
+    n_cams: usize,
+    n_points: usize,
+    sigma: f64,
+    track_len: usize,
+) -> (BundleProblem, Vec<CameraFromWorld>, Vec<Point3<f64>>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let cameras: Vec<CameraFromWorld> = (0..n_cams)
         .map(|i| {
@@ -51,7 +64,17 @@ pub fn window(
         .collect();
     let mut observations = Vec::new();
     for (j, x) in points.iter().enumerate() {
-        for (i, c) in cameras.iter().enumerate() {
+        let first = if track_len >= n_cams {
+            0
+        } else {
+            rng.gen_range(0..=n_cams - track_len)
+        };
+        for (i, c) in cameras
+            .iter()
+            .enumerate()
+            .skip(first)
+            .take(track_len.max(2))
+        {
             let p = c.transform_point(x);
             if let Some((px, _)) = K.project_with_jacobian(&p) {
                 if px.x >= 0.0 && px.x < 640.0 && px.y >= 0.0 && px.y < 480.0 {
