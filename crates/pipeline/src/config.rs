@@ -225,8 +225,8 @@ impl Default for BaConfig {
         Self {
             enabled: true,
             period: 1,
-            window: 20,
-            fixed: 5,
+            window: 25,
+            fixed: 7,
             max_iterations: 5,
             huber: 1.0,
         }
