@@ -11,12 +11,13 @@ use monocle_geometry::ransac::Estimator;
 use monocle_geometry::rotation::{estimate_rotation, RotationEstimator};
 use monocle_geometry::triangulate::{refine_point, reprojection_error, triangulate_linear};
 use monocle_geometry::{CameraFromWorld, Pose, WorldFromCamera};
-use monocle_optim::{bundle_adjust, BaOptions, BundleProblem, Observation, RobustLoss};
-use nalgebra::{Point2, Point3, Vector3};
+use monocle_optim::{bundle_adjust, BaOptions, BundleProblem, Observation};
+use nalgebra::{Point3, Vector3};
 use std::time::Instant;
 
 use crate::frame::{FrameResult, FrameStatus, StageTimes};
 use crate::map::FrameRecord;
+use crate::tracks::{pixel, retain_by, upper_median};
 use crate::vo::{Mode, VisualOdometry};
 
 /// The bootstrap's state: a reference frame and its corners tracked since.
@@ -55,17 +56,9 @@ impl Bootstrap {
 
     fn retain(&mut self, keep: &[bool]) {
         for row in &mut self.history {
-            let mut i = 0;
-            row.retain(|_| {
-                i += 1;
-                keep[i - 1]
-            });
+            retain_by(row, keep);
         }
-        let mut i = 0;
-        self.ref_bearings.retain(|_| {
-            i += 1;
-            keep[i - 1]
-        });
+        retain_by(&mut self.ref_bearings, keep);
     }
 }
 
@@ -184,10 +177,7 @@ impl VisualOdometry {
             let mut r: Vec<f64> = (0..f2.len())
                 .map(|i| est.residual(&rot.rotation, i))
                 .collect();
-            if !r.is_empty() {
-                let mid = r.len() / 2;
-                parallax = *r.select_nth_unstable_by(mid, f64::total_cmp).1;
-            }
+            parallax = upper_median(&mut r).unwrap_or(0.0);
         }
         let cfg = self.config.bootstrap.clone();
         // parallax ≤ baseline / depth (radians): no chance below a fraction of the ratio.
@@ -244,8 +234,7 @@ impl VisualOdometry {
                 continue;
             };
             let x = refine_point(&poses, &bearings, &x, 3);
-            let px = Point2::new(px2[i][0] as f64, px2[i][1] as f64);
-            let reproj = reprojection_error(&self.camera, &second, &x, &px);
+            let reproj = reprojection_error(&self.camera, &second, &x, &pixel(px2[i]));
             let depth_ok = x.z > 0.0 && second.transform_point(&x).z > 0.0;
             if depth_ok && reproj.is_some_and(|e| e < self.config.mapping.max_reprojection) {
                 points.push((i, x));
@@ -277,9 +266,11 @@ impl VisualOdometry {
         let k = b.history.len() - 1;
         let scale = b.speed.filter(|s| *s > 0.0).map_or(1.0, |s| s * k as f64);
         let world_from_ref = b.ref_pose;
-        let mut ref_from_key = tv.ref_from_key;
-        ref_from_key =
-            Pose::from_parts(*ref_from_key.rotation(), ref_from_key.translation() * scale);
+        let ref_from_key: Pose<monocle_geometry::Camera, monocle_geometry::Camera> =
+            Pose::from_parts(
+                *tv.ref_from_key.rotation(),
+                tv.ref_from_key.translation() * scale,
+            );
         let points: Vec<Point3<f64>> = tv
             .points
             .iter()
@@ -324,7 +315,7 @@ impl VisualOdometry {
                 observations.push(Observation {
                     camera: j,
                     point: p,
-                    pixel: Point2::new(row[c][0] as f64, row[c][1] as f64),
+                    pixel: pixel(row[c]),
                 });
             }
         }
@@ -339,10 +330,8 @@ impl VisualOdometry {
             fixed_points: vec![],
         };
         let options = BaOptions {
-            loss: RobustLoss::Huber(self.config.ba.huber),
-            max_iterations: self.config.ba.max_iterations,
             outlier_threshold: self.config.mapping.max_reprojection,
-            ..BaOptions::default()
+            ..self.ba_options()
         };
         let outliers = match bundle_adjust(&mut problem, &self.camera, &options) {
             Ok(summary) => summary.outliers,
@@ -381,9 +370,7 @@ impl VisualOdometry {
             let observations = corners
                 .iter()
                 .zip(&ids)
-                .filter_map(|(&c, id)| {
-                    id.map(|id| (id, Point2::new(row[c][0] as f64, row[c][1] as f64)))
-                })
+                .filter_map(|(&c, id)| id.map(|id| (id, pixel(row[c]))))
                 .collect();
             self.window.push(FrameRecord {
                 index: b.ref_index + j,
@@ -391,8 +378,6 @@ impl VisualOdometry {
             });
         }
         let pose = self.poses[index];
-        self.median_depth =
-            Self::median_depth_of(&pose.inverse(), self.landmarks().map(|p| &p.position));
         self.detect_candidates(index, image);
         self.keyframes_since_ba = 0;
         self.mode = Mode::Tracking;

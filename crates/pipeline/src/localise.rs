@@ -13,7 +13,7 @@ use monocle_optim::{motion_only, BaOptions, RobustLoss};
 use nalgebra::{Point2, Point3, Vector3};
 
 use crate::frame::{FrameResult, FrameStatus, StageTimes};
-use crate::tracks::CANDIDATE;
+use crate::tracks::{pixel, upper_median, CANDIDATE};
 use crate::vo::VisualOdometry;
 
 impl VisualOdometry {
@@ -44,7 +44,7 @@ impl VisualOdometry {
             };
             self.guesses.push(guess);
         }
-        let tracked = self.track_all(true);
+        let tracked = self.track_all();
         times.tracking = t0.elapsed();
 
         let t1 = Instant::now();
@@ -61,7 +61,7 @@ impl VisualOdometry {
             new_landmarks: 0,
             times: StageTimes::default(),
         };
-        let Some((camera_from_world, inliers)) = located else {
+        let Some((camera_from_world, inliers, median_depth)) = located else {
             // Lost: extrapolate, and bootstrap again from here.
             tracing::warn!(
                 frame = index,
@@ -84,7 +84,7 @@ impl VisualOdometry {
         // the adjustment then moves.
         let keyframe = self.is_keyframe(index);
         if keyframe {
-            result.new_landmarks = self.promote_candidates(index);
+            result.new_landmarks = self.promote_candidates(index, median_depth);
             self.thin_keypoints();
             self.detect_candidates(index, image);
             self.record_frame(index);
@@ -142,14 +142,13 @@ impl VisualOdometry {
         {
             return true;
         }
-        let mid = parallax.len() / 2;
-        let median = *parallax.select_nth_unstable_by(mid, f64::total_cmp).1;
-        median >= cfg.parallax_deg.to_radians()
+        upper_median(&mut parallax).is_some_and(|m| m >= cfg.parallax_deg.to_radians())
     }
 
     /// P3P RANSAC on the keypoints and a motion-only refinement on the inliers; outlier
-    /// keypoints are dropped. `None` when too few inliers remain.
-    fn localise(&mut self) -> Option<(CameraFromWorld, usize)> {
+    /// keypoints are dropped. The pose, its inliers and the median depth of the keypoints'
+    /// landmarks; `None` when too few inliers remain.
+    fn localise(&mut self) -> Option<(CameraFromWorld, usize, f64)> {
         let cfg = self.config.localisation.clone();
         let mut idx = Vec::new();
         let mut bearings: Vec<Vector3<f64>> = Vec::new();
@@ -176,10 +175,7 @@ impl VisualOdometry {
             .collect();
         let inlier_pixels: Vec<Point2<f64>> = (0..idx.len())
             .filter(|&k| pnp.inliers[k])
-            .map(|k| {
-                let p = self.tracks.px[idx[k]];
-                Point2::new(p[0] as f64, p[1] as f64)
-            })
+            .map(|k| pixel(self.tracks.px[idx[k]]))
             .collect();
         let options = BaOptions {
             loss: RobustLoss::Huber(cfg.huber),
@@ -199,13 +195,7 @@ impl VisualOdometry {
         let mut keep = vec![true; self.tracks.len()];
         let mut inliers = 0;
         for (k, &i) in idx.iter().enumerate() {
-            let px = self.tracks.px[i];
-            let e = reprojection_error(
-                &self.camera,
-                &pose,
-                &points[k],
-                &Point2::new(px[0] as f64, px[1] as f64),
-            );
+            let e = reprojection_error(&self.camera, &pose, &points[k], &pixel(self.tracks.px[i]));
             if e.is_some_and(|e| e < cfg.ransac_threshold) {
                 inliers += 1;
             } else {
@@ -216,7 +206,6 @@ impl VisualOdometry {
             return None;
         }
         self.tracks.retain(&keep);
-        self.median_depth = Self::median_depth_of(&pose, points.iter());
-        Some((pose, inliers))
+        Some((pose, inliers, Self::median_depth_of(&pose, points.iter())))
     }
 }

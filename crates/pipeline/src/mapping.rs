@@ -9,16 +9,17 @@ use monocle_geometry::triangulate::{
 use monocle_geometry::CameraFromWorld;
 use nalgebra::{Point2, Point3, Vector3};
 
-use crate::tracks::CANDIDATE;
+use crate::tracks::{pixel, CANDIDATE};
 use crate::vo::VisualOdometry;
 
 impl VisualOdometry {
-    /// Promotes the candidates that qualify; returns how many became landmarks.
-    pub(crate) fn promote_candidates(&mut self, index: usize) -> usize {
+    /// Promotes the candidates that qualify; returns how many became landmarks. New points
+    /// deeper than `max_depth_factor` × `median_depth` (of this frame's landmarks) are refused.
+    pub(crate) fn promote_candidates(&mut self, index: usize, median_depth: f64) -> usize {
         let cfg = self.config.mapping.clone();
         let alpha = cfg.min_bearing_angle_deg.to_radians();
         let current = self.poses[index].inverse();
-        let max_depth = cfg.max_depth_factor * self.median_depth;
+        let max_depth = cfg.max_depth_factor * median_depth;
         let mut keep = vec![true; self.tracks.len()];
         let mut promoted = 0;
         let mut views: Vec<CameraFromWorld> = Vec::new();
@@ -53,13 +54,13 @@ impl VisualOdometry {
             pixels.clear();
             views.push(first);
             rays.push(f0);
-            pixels.push(Point2::new(q[0] as f64, q[1] as f64));
+            pixels.push(pixel(q));
             for r in &self.window.records {
                 if r.index == first_frame || r.index == index {
                     continue;
                 }
                 if let Some(px) = r.find(id) {
-                    if let Some(b) = self.camera_bearing(&px) {
+                    if let Some(b) = self.bearing_at(&px) {
                         views.push(self.poses[r.index].inverse());
                         rays.push(b);
                         pixels.push(px);
@@ -68,7 +69,7 @@ impl VisualOdometry {
             }
             views.push(current);
             rays.push(f);
-            pixels.push(Point2::new(p[0] as f64, p[1] as f64));
+            pixels.push(pixel(p));
             let Some(x) = self.triangulate_checked(&views, &rays, &pixels, max_depth) else {
                 // With enough parallax and still no sane point, the track is wrong (s000 §1.6).
                 if by_angle {
@@ -82,10 +83,6 @@ impl VisualOdometry {
         }
         self.tracks.retain(&keep);
         promoted
-    }
-
-    fn camera_bearing(&self, px: &Point2<f64>) -> Option<Vector3<f64>> {
-        self.bearing([px.x as f32, px.y as f32])
     }
 
     /// Multi-view triangulation refined on the bearings; `None` unless the point is in front

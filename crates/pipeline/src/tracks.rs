@@ -2,7 +2,7 @@
 //! contiguous slice: keypoints P (a landmark each) and candidates C with their first
 //! observation F and the frame of T.
 
-use nalgebra::Vector3;
+use nalgebra::{Point2, Vector3};
 
 /// Marks a track without a landmark: a candidate.
 pub(crate) const CANDIDATE: u32 = u32::MAX;
@@ -29,8 +29,13 @@ pub(crate) struct Tracks {
     pub flow: Vec<[f32; 2]>,
 }
 
+/// A track's `[f32; 2]` pixel as the geometry crates take it.
+pub(crate) fn pixel(p: [f32; 2]) -> Point2<f64> {
+    Point2::new(p[0] as f64, p[1] as f64)
+}
+
 /// Keeps `v[i]` where `keep[i]`.
-fn retain_by<T>(v: &mut Vec<T>, keep: &[bool]) {
+pub(crate) fn retain_by<T>(v: &mut Vec<T>, keep: &[bool]) {
     let mut i = 0;
     v.retain(|_| {
         i += 1;
@@ -44,8 +49,14 @@ impl Tracks {
     }
 
     pub fn clear(&mut self) {
-        let keep = vec![false; self.len()];
-        self.retain(&keep);
+        self.px.clear();
+        self.id.clear();
+        self.landmark.clear();
+        self.first_frame.clear();
+        self.first_px.clear();
+        self.first_bearing.clear();
+        self.age.clear();
+        self.flow.clear();
     }
 
     /// Keeps the tracks where `keep` is true, in order.
@@ -83,6 +94,16 @@ impl Tracks {
     pub fn count_landmarks(&self) -> usize {
         self.landmark.iter().filter(|&&l| l != CANDIDATE).count()
     }
+}
+
+/// The upper median (element `len / 2` in order) of `values`, reordering them; `None` when
+/// empty.
+pub(crate) fn upper_median(values: &mut [f64]) -> Option<f64> {
+    if values.is_empty() {
+        return None;
+    }
+    let mid = values.len() / 2;
+    Some(*values.select_nth_unstable_by(mid, f64::total_cmp).1)
 }
 
 #[cfg(test)]

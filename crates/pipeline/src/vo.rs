@@ -18,7 +18,7 @@ use crate::config::{Equalize, PipelineConfig};
 use crate::error::PipelineError;
 use crate::frame::{FrameResult, FrameStatus, StageTimes};
 use crate::map::{FrameRecord, Map, MapPoint, Window};
-use crate::tracks::Tracks;
+use crate::tracks::{pixel, upper_median, Tracks};
 
 /// One current track, for display.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -77,8 +77,6 @@ pub struct VisualOdometry {
     /// Keypoints when the last keyframe was recorded.
     pub(crate) keyframe_keypoints: usize,
     pub(crate) reinitialisations: usize,
-    /// Median landmark depth in the last localised frame.
-    pub(crate) median_depth: f64,
     // Per-frame scratch, reused.
     pub(crate) klt_out: Vec<Track>,
     pub(crate) guesses: Vec<[f32; 2]>,
@@ -140,7 +138,6 @@ impl VisualOdometry {
             keyframes_since_ba: 0,
             keyframe_keypoints: 0,
             reinitialisations: 0,
-            median_depth: 0.0,
             klt_out: Vec::new(),
             guesses: Vec::new(),
             config,
@@ -196,7 +193,7 @@ impl VisualOdometry {
     }
 
     /// Every frame's pose so far (camera-to-world, world = first camera), including the
-    /// refinements of bundle adjustment after the frame was reported..
+    /// refinements of bundle adjustment after the frame was reported.
     pub fn trajectory(&self) -> &[WorldFromCamera] {
         &self.poses
     }
@@ -214,8 +211,8 @@ impl VisualOdometry {
             let f = self.tracks.flow[i];
             let l = self.tracks.landmark[i];
             TrackView {
-                pixel: Point2::new(p[0] as f64, p[1] as f64),
-                previous: Point2::new((p[0] - f[0]) as f64, (p[1] - f[1]) as f64),
+                pixel: pixel(p),
+                previous: pixel([p[0] - f[0], p[1] - f[1]]),
                 landmark: (l != crate::tracks::CANDIDATE)
                     .then(|| self.map.points[l as usize].position),
             }
@@ -232,11 +229,14 @@ impl VisualOdometry {
         &self.config
     }
 
-    /// The unit bearing of a pixel, if the camera model covers it.
+    /// The unit bearing of a track's pixel, if the camera model covers it.
     pub(crate) fn bearing(&self, px: [f32; 2]) -> Option<Vector3<f64>> {
-        self.camera
-            .unproject(&Point2::new(px[0] as f64, px[1] as f64))
-            .map(|b| b.into_inner())
+        self.bearing_at(&pixel(px))
+    }
+
+    /// The unit bearing of a pixel, if the camera model covers it.
+    pub(crate) fn bearing_at(&self, px: &Point2<f64>) -> Option<Vector3<f64>> {
+        self.camera.unproject(px).map(|b| b.into_inner())
     }
 
     pub(crate) fn new_id(&mut self) -> u64 {
@@ -282,7 +282,7 @@ impl VisualOdometry {
             .id
             .iter()
             .zip(&self.tracks.px)
-            .map(|(&id, p)| (id, Point2::new(p[0] as f64, p[1] as f64)))
+            .map(|(&id, &p)| (id, pixel(p)))
             .collect();
         self.window.push(FrameRecord {
             index,
@@ -290,16 +290,15 @@ impl VisualOdometry {
         });
     }
 
-    /// One KLT step of every track from the previous pyramid to the current one; lost tracks
-    /// are removed. `guesses` (one per track) or the previous pixels seed the search.
-    pub(crate) fn track_all(&mut self, use_guesses: bool) -> usize {
+    /// One KLT step of every track from the previous pyramid to the current one, seeded by
+    /// `guesses` (one per track); lost tracks are removed.
+    pub(crate) fn track_all(&mut self) -> usize {
         let points = std::mem::take(&mut self.tracks.px);
-        let guesses = use_guesses.then_some(self.guesses.as_slice());
         let ok = monocle_tracking::track_into(
             &self.previous,
             &self.current,
             &points,
-            guesses,
+            Some(&self.guesses),
             &self.klt,
             &mut self.klt_out,
         )
@@ -374,10 +373,6 @@ impl VisualOdometry {
             .map(|p| pose.transform_point(p).z)
             .filter(|z| *z > 0.0)
             .collect();
-        if d.is_empty() {
-            return 0.0;
-        }
-        let mid = d.len() / 2;
-        *d.select_nth_unstable_by(mid, f64::total_cmp).1
+        upper_median(&mut d).unwrap_or(0.0)
     }
 }

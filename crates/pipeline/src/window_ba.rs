@@ -10,7 +10,6 @@
 use std::collections::HashMap;
 
 use monocle_geometry::{CameraFromWorld, Pose, World};
-use monocle_io::Camera;
 use monocle_optim::{bundle_adjust, BaOptions, BaSummary, BundleProblem, Observation, RobustLoss};
 
 use crate::vo::VisualOdometry;
@@ -29,20 +28,9 @@ pub(crate) struct WindowJob {
     fixed: usize,
 }
 
-/// A solved job.
-#[derive(Debug)]
-pub(crate) struct WindowResult {
-    job: WindowJob,
-    summary: Option<BaSummary>,
-}
-
-fn solve(mut job: WindowJob, camera: &Camera, options: &BaOptions) -> WindowResult {
-    let summary = bundle_adjust(&mut job.problem, camera, options).ok();
-    WindowResult { job, summary }
-}
-
 impl VisualOdometry {
-    fn ba_options(&self) -> BaOptions {
+    /// The LM settings of bundle adjustment in the pipeline.
+    pub(crate) fn ba_options(&self) -> BaOptions {
         BaOptions {
             loss: RobustLoss::Huber(self.config.ba.huber),
             max_iterations: self.config.ba.max_iterations,
@@ -53,9 +41,10 @@ impl VisualOdometry {
 
     /// Adjusts the window and applies the result; `current` is the frame just processed.
     pub(crate) fn windowed_ba(&mut self, current: usize) {
-        if let Some(job) = self.window_job() {
-            let result = solve(job, &self.camera, &self.ba_options());
-            self.apply_ba(result, current);
+        if let Some(mut job) = self.window_job() {
+            if let Ok(summary) = bundle_adjust(&mut job.problem, &self.camera, &self.ba_options()) {
+                self.apply_ba(&job, &summary, current);
+            }
         }
     }
 
@@ -65,17 +54,20 @@ impl VisualOdometry {
         if records.len() < fixed + 2 {
             return None;
         }
-        // Landmarks seen at least twice in the window, in first-seen order.
+        // Every observation of a usable landmark, in record order, and the landmarks seen at
+        // least twice, in first-seen order.
+        let mut seen = Vec::new();
         let mut count: HashMap<u32, usize> = HashMap::new();
         let mut order: Vec<u32> = Vec::new();
-        for r in records {
-            for &(id, _) in &r.observations {
+        for (c, r) in records.iter().enumerate() {
+            for &(id, px) in &r.observations {
                 if let Some(l) = self.map.of_track(id) {
-                    let c = count.entry(l).or_insert(0);
-                    if *c == 0 {
+                    let n = count.entry(l).or_insert(0);
+                    if *n == 0 {
                         order.push(l);
                     }
-                    *c += 1;
+                    *n += 1;
+                    seen.push((c, l, id, px));
                 }
             }
         }
@@ -94,16 +86,14 @@ impl VisualOdometry {
         }
         let mut observations = Vec::new();
         let mut tracks = Vec::new();
-        for (c, r) in records.iter().enumerate() {
-            for &(id, px) in &r.observations {
-                if let Some(&p) = self.map.of_track(id).and_then(|l| local.get(&l)) {
-                    observations.push(Observation {
-                        camera: c,
-                        point: p,
-                        pixel: px,
-                    });
-                    tracks.push(id);
-                }
+        for (c, l, id, px) in seen {
+            if let Some(&p) = local.get(&l) {
+                observations.push(Observation {
+                    camera: c,
+                    point: p,
+                    pixel: px,
+                });
+                tracks.push(id);
             }
         }
         let cameras: Vec<CameraFromWorld> = records
@@ -126,11 +116,7 @@ impl VisualOdometry {
         })
     }
 
-    fn apply_ba(&mut self, result: WindowResult, current: usize) {
-        let WindowResult { job, summary } = result;
-        let Some(summary) = summary else {
-            return;
-        };
+    fn apply_ba(&mut self, job: &WindowJob, summary: &BaSummary, current: usize) {
         tracing::debug!(
             frame = current,
             keyframes = job.frames.len(),
