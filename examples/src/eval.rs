@@ -40,6 +40,8 @@ pub struct EvalArgs {
 pub struct Evaluation {
     pub text: String,
     pub json: serde_json::Value,
+    /// The absolute trajectory error (with the alignment) behind the figures.
+    pub ate: monocle_eval::TrajectoryError,
 }
 
 /// Evaluates matched pose lists (same length, pose i ↔ pose i).
@@ -120,7 +122,7 @@ pub fn evaluate(
         "r_rel_deg_per_100": r_rel,
         "per_pose_error": ate.per_pose,
     });
-    Ok(Evaluation { text, json })
+    Ok(Evaluation { text, json, ate })
 }
 
 pub fn run(args: &EvalArgs) -> Result<(), Box<dyn std::error::Error>> {

@@ -5,13 +5,12 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use base64::Engine as _;
-use monocle_eval::{absolute_trajectory_error, Alignment};
 use monocle_io::dataset::Dataset;
 use monocle_pipeline::{PipelineConfig, RunOutput};
 use nalgebra::Point3;
 use plotters::style::RGBColor;
 
-use crate::eval::evaluate;
+use crate::eval::Evaluation;
 use crate::plots;
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
@@ -31,30 +30,33 @@ pub struct Run<'a> {
     pub config: &'a PipelineConfig,
     /// The run's `stats.json`.
     pub stats: &'a serde_json::Value,
+    /// The evaluation against the ground truth, if there is one.
+    pub evaluation: Option<&'a Evaluation>,
 }
 
 /// Writes `eval.json` (with ground truth), `trajectory.png`, `error.png` (with ground truth),
 /// `counts.png` and `report.html` into `run.out`.
 pub fn write_all(run: &Run) -> Res<()> {
     let Run {
-        out, ds, output, ..
+        out,
+        ds,
+        output,
+        evaluation,
+        ..
     } = *run;
     let poses = output.poses();
     let mut images: Vec<(&str, &str)> = Vec::new();
-    let mut accuracy = String::new();
     let estimate: Vec<Point3<f64>> = poses
         .iter()
         .map(|p| Point3::from(*p.translation()))
         .collect();
-    if let Some(gt) = ds.ground_truth() {
+    if let (Some(gt), Some(ev)) = (ds.ground_truth(), evaluation) {
         let gt = &gt[output.range.clone()];
-        let ev = evaluate(&poses, gt, Alignment::Sim3)?;
         write(
             &out.join("eval.json"),
             serde_json::to_string_pretty(&ev.json)? + "\n",
         )?;
-        accuracy = ev.text;
-        let ate = absolute_trajectory_error(&poses, gt, Alignment::Sim3)?;
+        let ate = &ev.ate;
         let aligned: Vec<Point3<f64>> = estimate.iter().map(|p| ate.alignment.apply(p)).collect();
         let reference: Vec<Point3<f64>> =
             gt.iter().map(|p| Point3::from(*p.translation())).collect();
@@ -86,7 +88,7 @@ pub fn write_all(run: &Run) -> Res<()> {
         "counts.png",
         "Keypoints (green) and candidates (red) per frame",
     ));
-    write(&out.join("report.html"), html(run, &accuracy, &images)?)?;
+    write(&out.join("report.html"), html(run, &images)?)?;
     Ok(())
 }
 
@@ -96,7 +98,7 @@ fn escape(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
-fn html(run: &Run, accuracy: &str, images: &[(&str, &str)]) -> Res<String> {
+fn html(run: &Run, images: &[(&str, &str)]) -> Res<String> {
     let Run {
         out,
         dataset_path,
@@ -104,6 +106,7 @@ fn html(run: &Run, accuracy: &str, images: &[(&str, &str)]) -> Res<String> {
         output,
         config,
         stats,
+        evaluation,
     } = *run;
     let mut h = String::from(
         "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>monocle report</title>\n<style>body{font-family:sans-serif;max-width:960px;margin:2em auto;color:#222}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:4px 10px;text-align:right}th:first-child,td:first-child{text-align:left}pre{background:#f4f4f4;padding:1em;overflow-x:auto}img{max-width:100%;border:1px solid #ddd}</style></head><body>\n",
@@ -145,8 +148,8 @@ fn html(run: &Run, accuracy: &str, images: &[(&str, &str)]) -> Res<String> {
     }
     row(&mut h, "whole frame", &stats["ms_per_frame"]);
     writeln!(h, "</table>")?;
-    if !accuracy.is_empty() {
-        writeln!(h, "<h2>Accuracy</h2><pre>{}</pre>", escape(accuracy))?;
+    if let Some(ev) = evaluation {
+        writeln!(h, "<h2>Accuracy</h2><pre>{}</pre>", escape(&ev.text))?;
     }
     writeln!(h, "<h2>Plots</h2>")?;
     for (file, caption) in images {

@@ -4,7 +4,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use clap::Args;
-use monocle_eval::{absolute_trajectory_error, Alignment};
+use monocle_eval::Alignment;
+
+use crate::eval::evaluate;
 use monocle_io::dataset::{open_dataset, Dataset};
 use monocle_io::{ply, trajectory};
 use monocle_pipeline::{
@@ -208,16 +210,12 @@ pub fn run_and_write_from(
         );
     }
     std::fs::write(out.join("frames.csv"), csv).map_err(|e| format!("{}: {e}", out.display()))?;
-    let ate = ds
+    let evaluation = ds
         .ground_truth()
-        .map(|gt| {
-            absolute_trajectory_error(&output.poses(), &gt[output.range.clone()], Alignment::Sim3)
-        })
+        .map(|gt| evaluate(&output.poses(), &gt[output.range.clone()], Alignment::Sim3))
         .transpose()?;
-    let stats = stats_json(
-        &output,
-        ate.as_ref().map(|a| (a.translation.rmse, a.rotation.rmse)),
-    );
+    let ate = evaluation.as_ref().map(|e| &e.ate);
+    let stats = stats_json(&output, ate.map(|a| (a.translation.rmse, a.rotation.rmse)));
     std::fs::write(
         out.join("stats.json"),
         serde_json::to_string_pretty(&stats)? + "\n",
@@ -230,6 +228,7 @@ pub fn run_and_write_from(
         output: &output,
         config,
         stats: &stats,
+        evaluation: evaluation.as_ref(),
     })?;
     let total = output.stage(|t| t.total);
     let mut line = format!(
