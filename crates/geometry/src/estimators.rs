@@ -3,7 +3,7 @@
 use nalgebra::{Matrix3, Point3, Vector3};
 use rand::Rng;
 
-use crate::error::{check_finite, check_len, check_points_and_vectors_finite, GeometryError};
+use crate::error::{check_bearings, check_len, check_points_and_vectors_finite, GeometryError};
 use crate::five_point::essential_5pt;
 use crate::pnp::p3p;
 use crate::pose::{CameraFromCamera, CameraFromWorld};
@@ -111,11 +111,7 @@ pub fn estimate_relative_pose<R: Rng + ?Sized>(
     params: &RansacParams,
     rng: &mut R,
 ) -> Result<RelativePose, GeometryError> {
-    check_len("estimate_relative_pose", f1.len(), f2.len())?;
-    check_finite(
-        "estimate_relative_pose",
-        f1.iter().chain(f2).flat_map(|v| v.iter()),
-    )?;
+    check_bearings("estimate_relative_pose", f1, f2, 0)?;
     let est = EssentialEstimator { f1, f2, focal };
     let result = ransac(&est, params, rng)?;
     let candidates = decompose_essential(&result.model)?;

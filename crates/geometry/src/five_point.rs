@@ -10,7 +10,7 @@
 
 use nalgebra::{DMatrix, Matrix3, SMatrix, SVector, Vector3};
 
-use crate::error::{check_finite, check_len, check_min, GeometryError};
+use crate::error::{check_bearings, GeometryError};
 
 /// Exponents of the 20 monomials: the 10 cubics (eliminated), then the basis
 /// [x², xy, xz, y², yz, z², x, y, z, 1].
@@ -95,9 +95,7 @@ pub fn essential_5pt(
     f1: &[Vector3<f64>],
     f2: &[Vector3<f64>],
 ) -> Result<Vec<Matrix3<f64>>, GeometryError> {
-    check_len("essential_5pt bearings", f1.len(), f2.len())?;
-    check_min("essential_5pt", 5, f1.len())?;
-    check_finite("essential_5pt", f1.iter().chain(f2).flat_map(|v| v.iter()))?;
+    check_bearings("essential_5pt", f1, f2, 5)?;
     // Null space of the 5x9 constraint matrix (padded to 9x9 so the SVD returns all of V).
     let mut a = SMatrix::<f64, 9, 9>::zeros();
     for k in 0..5 {

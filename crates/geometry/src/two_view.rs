@@ -6,7 +6,7 @@
 
 use nalgebra::{Matrix3, Point2, Rotation3, SVector, Vector3};
 
-use crate::error::{check_finite, check_len, check_min, GeometryError};
+use crate::error::{check_bearings, check_finite, check_len, check_min, GeometryError};
 use crate::lie::skew;
 use crate::linalg::null_vector_svd;
 use crate::pose::CameraFromCamera;
@@ -34,9 +34,7 @@ pub fn essential_8pt(
     f1: &[Vector3<f64>],
     f2: &[Vector3<f64>],
 ) -> Result<Matrix3<f64>, GeometryError> {
-    check_len("essential_8pt bearings", f1.len(), f2.len())?;
-    check_min("essential_8pt", 8, f1.len())?;
-    check_finite("essential_8pt", f1.iter().chain(f2).flat_map(|v| v.iter()))?;
+    check_bearings("essential_8pt", f1, f2, 8)?;
     let rows: Vec<SVector<f64, 9>> = f1
         .iter()
         .zip(f2)
