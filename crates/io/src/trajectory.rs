@@ -59,6 +59,28 @@ pub fn write_tum(path: &Path, poses: &[StampedPose]) -> Result<(), IoError> {
     write_file(path, &tum_string(poses))
 }
 
+/// A camera-to-world pose from a quaternion that must be unit (within `ROTATION_TOLERANCE`)
+/// and a translation; `path` and `line` name the source in errors.
+fn pose_from_quaternion(
+    path: &Path,
+    line: usize,
+    q: Quaternion<f64>,
+    t: Vector3<f64>,
+) -> Result<WorldFromCamera, IoError> {
+    let n = q.norm();
+    if (n - 1.0).abs() > ROTATION_TOLERANCE {
+        return Err(IoError::parse(
+            path,
+            line,
+            format!("quaternion norm is {n}, not 1"),
+        ));
+    }
+    Ok(WorldFromCamera::from_parts(
+        UnitQuaternion::new_normalize(q).to_rotation_matrix(),
+        t,
+    ))
+}
+
 /// Reads a TUM trajectory.
 pub fn read_tum(path: &Path) -> Result<Vec<StampedPose>, IoError> {
     parse_tum(path, &read_text(path)?)
@@ -84,18 +106,9 @@ pub fn parse_tum(path: &Path, text: &str) -> Result<Vec<StampedPose>, IoError> {
             ));
         }
         let q = Quaternion::new(v[7], v[4], v[5], v[6]);
-        let n = q.norm();
-        if (n - 1.0).abs() > ROTATION_TOLERANCE {
-            return Err(IoError::parse(
-                path,
-                i + 1,
-                format!("quaternion norm is {n}, not 1"),
-            ));
-        }
-        let rotation = UnitQuaternion::new_normalize(q).to_rotation_matrix();
         out.push(StampedPose {
             timestamp: v[0],
-            pose: WorldFromCamera::from_parts(rotation, Vector3::new(v[1], v[2], v[3])),
+            pose: pose_from_quaternion(path, i + 1, q, Vector3::new(v[1], v[2], v[3]))?,
         });
     }
     Ok(out)
@@ -185,20 +198,9 @@ pub fn parse_euroc(path: &Path, text: &str) -> Result<Vec<StampedPose>, IoError>
             ));
         }
         let q = Quaternion::new(v[4], v[5], v[6], v[7]);
-        let n = q.norm();
-        if (n - 1.0).abs() > 1e-3 {
-            return Err(IoError::parse(
-                path,
-                i + 1,
-                format!("quaternion norm is {n}, not 1"),
-            ));
-        }
         out.push(StampedPose {
             timestamp: v[0] * 1e-9,
-            pose: WorldFromCamera::from_parts(
-                UnitQuaternion::new_normalize(q).to_rotation_matrix(),
-                Vector3::new(v[1], v[2], v[3]),
-            ),
+            pose: pose_from_quaternion(path, i + 1, q, Vector3::new(v[1], v[2], v[3]))?,
         });
     }
     Ok(out)
