@@ -49,11 +49,7 @@ pub fn run(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
         dataset_dir.display()
     );
     let seq = SimSequence::new(&sim)?;
-    let length: f64 = seq
-        .poses()
-        .windows(2)
-        .map(|w| (w[1].translation() - w[0].translation()).norm())
-        .sum();
+    let length = monocle_eval::path_length(seq.poses());
     seq.write_dataset(&dataset_dir)?;
     let ds: Arc<dyn Dataset> = Arc::from(monocle_io::open_dataset(&dataset_dir)?);
     let label = format!("rendered {} sequence ({} frames)", sim.motion, sim.frames);

@@ -52,10 +52,7 @@ pub fn evaluate(
 ) -> Result<Evaluation, Box<dyn std::error::Error>> {
     let ate = absolute_trajectory_error(est, gt, align)?;
     let scale = ate.alignment.scale;
-    let length: f64 = gt
-        .windows(2)
-        .map(|w| (w[1].translation() - w[0].translation()).norm())
-        .sum();
+    let length = monocle_eval::path_length(gt);
     let rpe1 = relative_pose_error(est, gt, 1, scale)?;
     // KITTI devkit segments (100..800 m) when the path is long enough; otherwise tenths of it.
     let lengths: Vec<f64> = if length >= 200.0 {

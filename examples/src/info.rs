@@ -41,10 +41,7 @@ pub fn run(args: &InfoArgs) -> Result<(), Box<dyn std::error::Error>> {
     }
     match ds.ground_truth() {
         Some(gt) => {
-            let length: f64 = gt
-                .windows(2)
-                .map(|w| (w[1].centre() - w[0].centre()).norm())
-                .sum();
+            let length = monocle_eval::path_length(gt);
             println!(
                 "ground truth: yes ({} poses, path {:.2} m)",
                 gt.len(),

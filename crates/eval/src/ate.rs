@@ -45,6 +45,14 @@ impl ErrorStats {
     }
 }
 
+/// The length of the path through the camera centres.
+pub fn path_length(poses: &[WorldFromCamera]) -> f64 {
+    poses
+        .windows(2)
+        .map(|w| (w[1].translation() - w[0].translation()).norm())
+        .sum()
+}
+
 /// The absolute trajectory error of an estimate against a reference.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrajectoryError {

@@ -8,7 +8,7 @@ mod rpe;
 
 pub use align::{align, Alignment, Similarity};
 pub use associate::associate;
-pub use ate::{absolute_trajectory_error, ErrorStats, TrajectoryError};
+pub use ate::{absolute_trajectory_error, path_length, ErrorStats, TrajectoryError};
 pub use rpe::{relative_pose_error, segment_errors, RelativeError, SegmentError};
 
 /// Bad evaluation input.

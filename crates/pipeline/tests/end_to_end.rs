@@ -38,10 +38,7 @@ fn sim(motion: Motion, frames: usize) -> Arc<dyn Dataset> {
 }
 
 fn path_length(ds: &dyn Dataset) -> f64 {
-    let gt = ds.ground_truth().unwrap();
-    gt.windows(2)
-        .map(|w| (w[1].translation() - w[0].translation()).norm())
-        .sum()
+    monocle_eval::path_length(ds.ground_truth().unwrap())
 }
 
 /// Every frame posed, no re-initialisation, and the Sim(3)-aligned ATE below `fraction` of
@@ -270,10 +267,7 @@ fn tracking_lost_in_a_blackout_recovers() {
     let gt = &seq.poses()[start..];
     let est = &vo.trajectory()[start..];
     let ate = absolute_trajectory_error(est, gt, Alignment::Sim3).unwrap();
-    let length: f64 = gt
-        .windows(2)
-        .map(|w| (w[1].translation() - w[0].translation()).norm())
-        .sum();
+    let length = monocle_eval::path_length(gt);
     eprintln!(
         "after the blackout (from frame {start}): ATE {:.4} over {length:.2}",
         ate.translation.rmse
@@ -290,11 +284,7 @@ fn tracking_lost_in_a_blackout_recovers() {
     // The whole run under one alignment: the new map continues the old one (placed at the
     // extrapolated pose, scaled by the speed before the loss).
     let whole = absolute_trajectory_error(vo.trajectory(), seq.poses(), Alignment::Sim3).unwrap();
-    let total: f64 = seq
-        .poses()
-        .windows(2)
-        .map(|w| (w[1].translation() - w[0].translation()).norm())
-        .sum();
+    let total = monocle_eval::path_length(seq.poses());
     eprintln!(
         "whole run with the blackout: ATE {:.4} over {total:.2}",
         whole.translation.rmse
