@@ -2,8 +2,8 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use clap::Args;
+use monocle_camera::CameraModel;
 use monocle_io::dataset::{open_dataset, prefetch, Dataset};
-use monocle_io::CameraModel;
 
 /// Arguments of `monocle info`.
 #[derive(Debug, Args)]

@@ -6,12 +6,13 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use monocle_camera::{Intrinsics, Pinhole};
 use monocle_geometry::estimators::{estimate_relative_pose, solve_pnp_ransac, EssentialEstimator};
 use monocle_geometry::lie::so3_exp;
 use monocle_geometry::ransac::{ransac, RansacParams};
 use monocle_geometry::refine::{refine_pose, RefineParams};
 use monocle_geometry::triangulate::{triangulate_linear, triangulate_midpoint};
-use monocle_geometry::{CameraFromCamera, CameraFromWorld, PinholeProjector};
+use monocle_geometry::{CameraFromCamera, CameraFromWorld};
 use nalgebra::{Point2, Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -218,12 +219,12 @@ fn benches(c: &mut Criterion) {
         })
     });
 
-    let k = PinholeProjector {
+    let k = Pinhole::new(Intrinsics {
         fx: F,
         fy: F,
         cx: CX,
         cy: CY,
-    };
+    });
     let inl: Vec<usize> = (0..500).filter(|i| i % 5 != 0).take(300).collect();
     let w: Vec<_> = inl.iter().map(|&i| d.world[i]).collect();
     let px: Vec<_> = inl.iter().map(|&i| d.x3[i]).collect();

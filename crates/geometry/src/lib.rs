@@ -7,7 +7,8 @@
 //!   (Hartley 8-point) matrices,
 //!   decomposition with cheirality, Sampson error.
 //! - [`pnp`]: P3P returning every real solution, DLT; [`refine`]: LM pose refinement with a
-//!   Huber loss, on pixels through any [`Projector`] or on bearings.
+//!   Huber loss, on pixels through any
+//!   [`monocle_camera::CameraModel`] or on bearings.
 //! - [`triangulate`]: linear, midpoint and refined triangulation, parallax and depth checks.
 //! - [`ransac`]: one generic, seeded RANSAC; [`estimators`]: its two-view and PnP estimators.
 //!
@@ -24,7 +25,6 @@ mod linalg;
 pub mod pnp;
 mod poly;
 pub mod pose;
-pub mod projector;
 pub mod ransac;
 pub mod refine;
 pub mod rotation;
@@ -33,4 +33,3 @@ pub mod two_view;
 
 pub use error::GeometryError;
 pub use pose::{Camera, CameraFromCamera, CameraFromWorld, Pose, World, WorldFromCamera};
-pub use projector::{PinholeProjector, Projector};

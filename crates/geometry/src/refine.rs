@@ -11,7 +11,7 @@ use crate::error::{
 };
 use crate::lie::{se3_exp, skew};
 use crate::pose::CameraFromWorld;
-use crate::projector::Projector;
+use monocle_camera::CameraModel;
 
 /// Settings of the refinement.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -142,7 +142,7 @@ fn levenberg_marquardt(
 
 /// Refines a pose by minimising the reprojection error of world points against their pixels
 /// through any camera model.
-pub fn refine_pose<P: Projector + ?Sized>(
+pub fn refine_pose<P: CameraModel + ?Sized>(
     projector: &P,
     points: &[Point3<f64>],
     pixels: &[Point2<f64>],

@@ -5,8 +5,8 @@ use nalgebra::{Matrix3, Point2, Point3, Vector3};
 
 use crate::error::{check_finite, check_len, check_min, GeometryError};
 use crate::pose::CameraFromWorld;
-use crate::projector::Projector;
 use crate::refine::{bearing_residual, tangent_basis};
+use monocle_camera::CameraModel;
 
 /// Linear triangulation from two or more views: the least-squares solution of the stacked DLT
 /// rows `[f]× (R X + t) = 0`. With unit bearings, `[f]×ᵀ[f]× = I − f fᵀ`, so the normal
@@ -149,7 +149,7 @@ pub fn depth(pose: &CameraFromWorld, x: &Point3<f64>) -> f64 {
 
 /// Reprojection error (pixels) of a world point against its observed pixel; `None` outside
 /// the camera's domain (e.g. behind it).
-pub fn reprojection_error<P: Projector + ?Sized>(
+pub fn reprojection_error<P: CameraModel + ?Sized>(
     projector: &P,
     pose: &CameraFromWorld,
     x: &Point3<f64>,

@@ -1,6 +1,7 @@
 //! Property tests on random scenes: exact recovery without noise, bounded error with 1 px
 //! noise, recovery with 50 % outliers, determinism, and errors on degenerate input.
 
+use monocle_camera::{Intrinsics, Pinhole};
 use monocle_geometry::estimators::{estimate_relative_pose, solve_pnp_ransac};
 use monocle_geometry::lie::so3_exp;
 use monocle_geometry::pnp::{dlt, p3p};
@@ -11,19 +12,19 @@ use monocle_geometry::two_view::{
     decompose_essential, essential_8pt, essential_from_fundamental, fundamental_8pt,
     select_by_cheirality,
 };
-use monocle_geometry::{CameraFromCamera, CameraFromWorld, GeometryError, PinholeProjector};
+use monocle_geometry::{CameraFromCamera, CameraFromWorld, GeometryError};
 use nalgebra::{Matrix3, Point2, Point3, Vector3};
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 const F: f64 = 500.0;
-const K: PinholeProjector = PinholeProjector {
+const K: Pinhole = Pinhole::new(Intrinsics {
     fx: F,
     fy: F,
     cx: 320.0,
     cy: 240.0,
-};
+});
 
 fn kmat() -> Matrix3<f64> {
     Matrix3::new(F, 0.0, 320.0, 0.0, F, 240.0, 0.0, 0.0, 1.0)

@@ -5,8 +5,8 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use crate::camera::{Distortion, Intrinsics};
 use crate::IoError;
+use monocle_camera::{Distortion, Intrinsics};
 
 /// Reads a text file, naming it in the error.
 pub(crate) fn read_text(path: &Path) -> Result<String, IoError> {

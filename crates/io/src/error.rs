@@ -52,8 +52,11 @@ pub enum IoError {
         message: String,
     },
     /// Camera parameters that define no usable camera.
-    #[error("invalid camera: {0}")]
-    InvalidCamera(String),
+    #[error(transparent)]
+    Camera(#[from] monocle_camera::CameraError),
+    /// An operation given cameras or images that do not fit together.
+    #[error("{0}")]
+    Mismatch(String),
     /// A frame index past the end of the sequence.
     #[error("frame {index} is out of range: the sequence has {len} frames")]
     FrameIndex {

@@ -12,7 +12,7 @@ use crate::IoError;
 pub fn ply_bytes(points: &[Point3<f64>], colors: Option<&[[u8; 3]]>) -> Result<Vec<u8>, IoError> {
     if let Some(c) = colors {
         if c.len() != points.len() {
-            return Err(IoError::InvalidCamera(format!(
+            return Err(IoError::Mismatch(format!(
                 "PLY: {} colours for {} points",
                 c.len(),
                 points.len()

@@ -11,8 +11,9 @@ use std::time::{Duration, Instant};
 
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
+use monocle_camera::CameraModel;
 use monocle_geometry::lie::{se3_exp, skew};
-use monocle_geometry::{CameraFromWorld, Projector};
+use monocle_geometry::CameraFromWorld;
 use nalgebra::{Matrix2x3, Matrix3, Matrix6, Point2, Point3, SMatrix, Vector2, Vector3, Vector6};
 use rayon::prelude::*;
 
@@ -366,7 +367,7 @@ impl Structure {
 /// Robust cost of the current state, and the number of observations in the domain.
 /// The projector of camera `i`: one shared by all, or one per camera.
 #[inline]
-fn projector_of<P: Projector>(projectors: &[P], i: usize) -> &P {
+fn projector_of<P: CameraModel>(projectors: &[P], i: usize) -> &P {
     if projectors.len() == 1 {
         &projectors[0]
     } else {
@@ -374,7 +375,7 @@ fn projector_of<P: Projector>(projectors: &[P], i: usize) -> &P {
     }
 }
 
-fn cost<P: Projector + Sync>(
+fn cost<P: CameraModel + Sync>(
     p: &BundleProblem,
     projectors: &[P],
     loss: &RobustLoss,
@@ -400,7 +401,7 @@ fn cost<P: Projector + Sync>(
         .fold((0.0, 0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2))
 }
 
-fn linearise<P: Projector + Sync>(
+fn linearise<P: CameraModel + Sync>(
     p: &BundleProblem,
     projectors: &[P],
     loss: &RobustLoss,
@@ -613,7 +614,7 @@ fn apply(p: &mut BundleProblem, s: &Structure, dc: &[Vector6<f64>], dp: &[Vector
 
 /// Minimises the robust reprojection error of `problem` through `projector` (one camera
 /// model for all views), in place.
-pub fn bundle_adjust<P: Projector + Sync>(
+pub fn bundle_adjust<P: CameraModel + Sync>(
     problem: &mut BundleProblem,
     projector: &P,
     options: &BaOptions,
@@ -623,7 +624,7 @@ pub fn bundle_adjust<P: Projector + Sync>(
 
 /// As [`bundle_adjust`] with one projector per camera (e.g. per-camera intrinsics, as in BAL
 /// problems); the intrinsics stay fixed.
-pub fn bundle_adjust_cameras<P: Projector + Sync>(
+pub fn bundle_adjust_cameras<P: CameraModel + Sync>(
     problem: &mut BundleProblem,
     projectors: &[P],
     options: &BaOptions,
@@ -715,7 +716,7 @@ pub fn bundle_adjust_cameras<P: Projector + Sync>(
 
 /// Motion-only bundle adjustment: refines one pose against fixed world points seen at
 /// `pixels`, with the same loss and solver as [`bundle_adjust`].
-pub fn motion_only<P: Projector + Sync>(
+pub fn motion_only<P: CameraModel + Sync>(
     projector: &P,
     pose: &CameraFromWorld,
     points: &[Point3<f64>],

@@ -12,9 +12,10 @@
 
 use std::path::Path;
 
+use monocle_camera::{CameraModel, Intrinsics};
 use monocle_geometry::lie::so3_exp;
-use monocle_geometry::{CameraFromWorld, Projector};
-use nalgebra::{Matrix2, Matrix2x3, Point2, Point3, Vector3};
+use monocle_geometry::CameraFromWorld;
+use nalgebra::{Matrix2, Matrix2x3, Point2, Point3, UnitVector3, Vector3};
 
 use crate::ba::{BundleProblem, Observation};
 
@@ -29,7 +30,7 @@ pub struct BalCamera {
     pub k2: f64,
 }
 
-impl Projector for BalCamera {
+impl CameraModel for BalCamera {
     fn project_with_jacobian(&self, p: &Point3<f64>) -> Option<(Point2<f64>, Matrix2x3<f64>)> {
         if !(p.z < -1e-9) {
             return None;
@@ -44,6 +45,41 @@ impl Projector for BalCamera {
         // ∂(f d m)/∂m = f (d I + 2 d'(r²) m mᵀ).
         let jd = (Matrix2::identity() * d + m * m.transpose() * (2.0 * dd)) * self.f;
         Some((Point2::from(m * (self.f * d)), jd * dm))
+    }
+
+    /// Inverts the radial factor by Newton on `ρ (1 + k1 ρ² + k2 ρ⁴) = |pixel| / f`; the
+    /// bearing looks down −z.
+    fn unproject(&self, pixel: &Point2<f64>) -> Option<UnitVector3<f64>> {
+        let md = pixel.coords / self.f;
+        let target = md.norm();
+        if !target.is_finite() {
+            return None;
+        }
+        let mut rho = target;
+        for _ in 0..20 {
+            let r2 = rho * rho;
+            let g = rho * (1.0 + r2 * (self.k1 + self.k2 * r2)) - target;
+            let dg = 1.0 + r2 * (3.0 * self.k1 + 5.0 * self.k2 * r2);
+            if !(dg > 0.0) {
+                return None;
+            }
+            rho -= g / dg;
+        }
+        let m = if target > 0.0 {
+            md * (rho / target)
+        } else {
+            md
+        };
+        Some(UnitVector3::new_normalize(Vector3::new(m.x, m.y, -1.0)))
+    }
+
+    fn intrinsics(&self) -> Intrinsics {
+        Intrinsics {
+            fx: self.f,
+            fy: self.f,
+            cx: 0.0,
+            cy: 0.0,
+        }
     }
 }
 
@@ -198,6 +234,25 @@ pub fn bal_string(p: &BalProblem) -> String {
 mod tests {
     use super::*;
     use crate::{bundle_adjust_cameras, BaOptions, RobustLoss};
+
+    #[test]
+    fn unproject_inverts_project() {
+        let cam = BalCamera {
+            f: 500.0,
+            k1: -0.1,
+            k2: 0.02,
+        };
+        for p in [
+            Point3::new(0.3, -0.2, -2.0),
+            Point3::new(0.0, 0.0, -1.0),
+            Point3::new(-1.0, 0.5, -3.0),
+        ] {
+            let px = cam.project(&p).unwrap();
+            let b = cam.unproject(&px).unwrap();
+            assert!((b.into_inner() - p.coords.normalize()).norm() < 1e-12);
+        }
+        assert!(cam.unproject(&Point2::new(f64::NAN, 0.0)).is_none());
+    }
 
     #[test]
     fn jacobian_matches_finite_differences() {

@@ -1,8 +1,9 @@
 //! Synthetic bundle-adjustment problems with known truth, for tests and benchmarks: a sliding
 //! window of cameras moving sideways and forward past random points.
 
+use monocle_camera::{CameraModel, Intrinsics, Pinhole};
 use monocle_geometry::lie::so3_exp;
-use monocle_geometry::{CameraFromWorld, PinholeProjector, Projector};
+use monocle_geometry::CameraFromWorld;
 use nalgebra::{Point2, Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -10,12 +11,12 @@ use rand_chacha::ChaCha8Rng;
 use crate::{BundleProblem, Observation};
 
 /// The pinhole camera of the synthetic problems (640x480, f = 400).
-pub const K: PinholeProjector = PinholeProjector {
+pub const K: Pinhole = Pinhole::new(Intrinsics {
     fx: 400.0,
     fy: 400.0,
     cx: 320.0,
     cy: 240.0,
-};
+});
 
 fn gauss(rng: &mut ChaCha8Rng) -> f64 {
     let (u1, u2): (f64, f64) = (rng.gen_range(1e-12..1.0), rng.gen());

@@ -5,10 +5,10 @@
 use std::time::Instant;
 
 use image::GrayImage;
+use monocle_camera::CameraModel;
 use monocle_geometry::estimators::solve_pnp_ransac;
 use monocle_geometry::triangulate::{parallax_angle, reprojection_error};
 use monocle_geometry::CameraFromWorld;
-use monocle_io::CameraModel;
 use monocle_optim::{motion_only, BaOptions, RobustLoss};
 use nalgebra::{Point2, Point3, Vector3};
 

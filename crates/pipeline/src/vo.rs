@@ -3,11 +3,11 @@
 use std::time::Instant;
 
 use image::GrayImage;
+use monocle_camera::{Camera, CameraModel};
 use monocle_features::detect::DetectWorkspace;
 use monocle_features::{GridParams, Response, ResponseParams};
 use monocle_geometry::ransac::RansacParams;
 use monocle_geometry::{CameraFromWorld, Pose, WorldFromCamera};
-use monocle_io::{Camera, CameraModel};
 use monocle_tracking::{KltParams, Pyramid, Track};
 use nalgebra::{Point2, Point3, Vector3};
 use rand::SeedableRng;
@@ -44,7 +44,7 @@ pub(crate) enum Mode {
 ///
 /// ```no_run
 /// # fn frames() -> Vec<image::GrayImage> { vec![] }
-/// use monocle_io::{Camera, Intrinsics};
+/// use monocle_camera::{Camera, Intrinsics};
 /// use monocle_pipeline::{PipelineConfig, VisualOdometry};
 /// let camera = Camera::pinhole(640, 480, Intrinsics::new(480.0, 480.0, 320.0, 240.0)?)?;
 /// let mut vo = VisualOdometry::new(camera, PipelineConfig::default())?;

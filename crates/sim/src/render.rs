@@ -1,6 +1,6 @@
 use image::GrayImage;
+use monocle_camera::{Camera, CameraModel};
 use monocle_geometry::WorldFromCamera;
-use monocle_io::{Camera, CameraModel};
 use nalgebra::{Point2, Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;

@@ -2,12 +2,13 @@ use std::path::Path;
 use std::str::FromStr;
 
 use image::GrayImage;
+use monocle_camera::{Camera, CameraError, CameraModel, Distortion, Intrinsics};
 use monocle_geometry::WorldFromCamera;
 use monocle_io::calib::camera_toml_string;
 use monocle_io::dataset::{Dataset, Frame, Layout};
 use monocle_io::image_io::write_png;
 use monocle_io::trajectory::kitti_string;
-use monocle_io::{Camera, CameraModel, Distortion, Intrinsics, IoError};
+use monocle_io::IoError;
 use rand::SeedableRng;
 use rayon::prelude::*;
 
@@ -48,7 +49,7 @@ impl CameraPreset {
     }
 
     /// The camera of this preset at the given size.
-    pub fn camera(self, width: u32, height: u32) -> Result<Camera, IoError> {
+    pub fn camera(self, width: u32, height: u32) -> Result<Camera, CameraError> {
         let (cx, cy) = ((width as f64 - 1.0) / 2.0, (height as f64 - 1.0) / 2.0);
         let f = 0.75 * width as f64;
         let k = Intrinsics::new(f, f, cx, cy)?;
@@ -145,6 +146,9 @@ pub enum SimError {
     /// Writing the sequence failed.
     #[error(transparent)]
     Io(#[from] IoError),
+    /// The camera preset at this size defines no camera.
+    #[error(transparent)]
+    Camera(#[from] CameraError),
 }
 
 /// A rendered sequence: camera, exact poses, scene. Frames are rendered on demand.

@@ -3,7 +3,8 @@
 //! brightness in another frame.
 
 use image::GrayImage;
-use monocle_io::{CameraModel, Dataset};
+use monocle_camera::CameraModel;
+use monocle_io::Dataset;
 use monocle_sim::{CameraPreset, Motion, SimConfig, SimSequence};
 use nalgebra::{Point2, Point3};
 

@@ -3,7 +3,9 @@ use std::path::Path;
 use super::sequence::{first_frame_size, list_images, optional, optional_poses, read_times};
 use super::{ImageSequence, Layout};
 use crate::calib::{read_camera_toml, read_k_txt, read_text};
-use crate::{Camera, Distortion, IoError};
+use monocle_camera::{Camera, Distortion};
+
+use crate::IoError;
 
 /// Opens `images/` + `K.txt` (+ optional `poses.txt`, `times.txt`, `camera.toml`).
 pub fn open_image_folder(root: &Path) -> Result<ImageSequence, IoError> {

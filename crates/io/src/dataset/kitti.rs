@@ -3,7 +3,9 @@ use std::path::Path;
 use super::sequence::{first_frame_size, list_images, optional, optional_poses, read_times};
 use super::{ImageSequence, Layout};
 use crate::calib::read_kitti_calib;
-use crate::{Camera, IoError};
+use monocle_camera::Camera;
+
+use crate::IoError;
 
 /// Opens a KITTI odometry sequence folder (`sequences/NN`): left grayscale camera `image_0/`,
 /// intrinsics from `P0` in `calib.txt`, `times.txt`, and ground truth from `../../poses/NN.txt`

@@ -2,8 +2,10 @@ use std::path::{Path, PathBuf};
 
 use super::sequence::{first_frame_size, list_images};
 use super::{ImageSequence, Layout};
-use crate::camera::Intrinsics;
-use crate::{Camera, IoError};
+use monocle_camera::Camera;
+use monocle_camera::Intrinsics;
+
+use crate::IoError;
 
 /// The published intrinsics of the rectified 800x600 Malaga extract (left camera), as the VAMR
 /// course distributes them: fx = fy = 621.18428, cx = 404.00760, cy = 309.05989.

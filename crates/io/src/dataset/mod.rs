@@ -28,7 +28,9 @@ pub use malaga::{open_malaga, MALAGA_INTRINSICS};
 pub use prefetch::{frames, prefetch, Frames, Prefetch};
 pub use sequence::ImageSequence;
 
-use crate::{Camera, IoError};
+use monocle_camera::Camera;
+
+use crate::IoError;
 
 /// One frame of a sequence.
 #[derive(Debug, Clone)]

@@ -6,7 +6,9 @@ use super::{Dataset, Frame, Layout};
 use crate::calib::{parse_numbers, read_text};
 use crate::image_io::{read_dimensions, read_gray};
 use crate::trajectory::read_kitti;
-use crate::{Camera, IoError};
+use monocle_camera::Camera;
+
+use crate::IoError;
 
 /// A dataset of image files on disk: every loader builds one of these.
 #[derive(Debug, Clone)]

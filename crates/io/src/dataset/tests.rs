@@ -5,7 +5,7 @@ use image::GrayImage;
 
 use super::*;
 use crate::image_io::write_png;
-use crate::CameraModel;
+use monocle_camera::CameraModel;
 
 fn gradient(w: u32, h: u32, seed: u8) -> GrayImage {
     GrayImage::from_fn(w, h, |x, y| image::Luma([(x * 7 + y * 3) as u8 ^ seed]))

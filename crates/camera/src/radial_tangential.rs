@@ -1,10 +1,10 @@
 use nalgebra::{Matrix2, Matrix2x3, Point2, Point3, UnitVector3, Vector2};
 
-use super::{
+use crate::CameraError;
+use crate::{
     bearing, check_coefficients, monotonic_limit, perspective_jacobian, pinhole::MIN_DEPTH,
     CameraModel, Intrinsics,
 };
-use crate::IoError;
 
 /// Pinhole with Brown–Conrady radial-tangential distortion (OpenCV's plumb bob) on normalised
 /// coordinates `m = (x/z, y/z)`, `r² = |m|²`:
@@ -23,7 +23,7 @@ const R_SCAN: f64 = 10.0;
 
 impl RadialTangential {
     /// Intrinsics and `[k1, k2, p1, p2, k3]`.
-    pub fn new(k: Intrinsics, c: [f64; 5]) -> Result<Self, IoError> {
+    pub fn new(k: Intrinsics, c: [f64; 5]) -> Result<Self, CameraError> {
         check_coefficients("radial-tangential", &c)?;
         let [k1, k2, _, _, k3] = c;
         let r_max = monotonic_limit(R_SCAN, 20_000, |r| {
@@ -31,7 +31,7 @@ impl RadialTangential {
             r * (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3)))
         });
         if r_max <= 0.0 {
-            return Err(IoError::InvalidCamera(format!(
+            return Err(CameraError(format!(
                 "radial-tangential coefficients {c:?} leave no valid field of view"
             )));
         }

@@ -1,6 +1,6 @@
 use nalgebra::{Matrix2x3, Point2, Point3, UnitVector3};
 
-use super::{bearing, perspective_jacobian, CameraModel, Intrinsics};
+use crate::{bearing, perspective_jacobian, CameraModel, Intrinsics};
 
 /// The ideal perspective camera: `u = fx x / z + cx`, `v = fy y / z + cy`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -13,7 +13,7 @@ pub(crate) const MIN_DEPTH: f64 = 1e-9;
 
 impl Pinhole {
     /// A pinhole camera with the given intrinsics.
-    pub fn new(k: Intrinsics) -> Self {
+    pub const fn new(k: Intrinsics) -> Self {
         Self { k }
     }
 }

@@ -1,7 +1,7 @@
 use nalgebra::{Matrix2x3, Point2, Point3, UnitVector3, Vector2, Vector3};
 
-use super::{check_coefficients, monotonic_limit, CameraModel, Intrinsics};
-use crate::IoError;
+use crate::CameraError;
+use crate::{check_coefficients, monotonic_limit, CameraModel, Intrinsics};
 
 /// Kannala–Brandt fisheye (OpenCV's `cv::fisheye`, the equidistant model with a polynomial):
 /// with `θ = atan2(√(x² + y²), z)` the angle off the optical axis,
@@ -16,7 +16,7 @@ pub struct KannalaBrandt {
 
 impl KannalaBrandt {
     /// Intrinsics and `[k1, k2, k3, k4]`.
-    pub fn new(k: Intrinsics, c: [f64; 4]) -> Result<Self, IoError> {
+    pub fn new(k: Intrinsics, c: [f64; 4]) -> Result<Self, CameraError> {
         check_coefficients("kannala-brandt", &c)?;
         let model = Self {
             k,
@@ -25,7 +25,7 @@ impl KannalaBrandt {
         };
         let theta_max = monotonic_limit(std::f64::consts::PI, 20_000, |t| model.theta_d(t).0);
         if theta_max <= 0.0 {
-            return Err(IoError::InvalidCamera(format!(
+            return Err(CameraError(format!(
                 "kannala-brandt coefficients {c:?} leave no valid field of view"
             )));
         }

@@ -1,10 +1,10 @@
 use nalgebra::{Matrix2, Matrix2x3, Point2, Point3, UnitVector3, Vector2};
 
-use super::{
+use crate::CameraError;
+use crate::{
     bearing, check_coefficients, monotonic_limit, perspective_jacobian, pinhole::MIN_DEPTH,
     CameraModel, Intrinsics,
 };
-use crate::IoError;
 
 /// The radial model of the VAMR course exercises: distortion applied to the pixel offset
 /// `d = u − c` of the ideal pinhole pixel `u` from the principal point, with `r = |d|` in
@@ -19,7 +19,7 @@ pub struct VamrRadial {
 
 impl VamrRadial {
     /// Intrinsics and `[k1, k2]` (per pixel² and pixel⁴).
-    pub fn new(k: Intrinsics, c: [f64; 2]) -> Result<Self, IoError> {
+    pub fn new(k: Intrinsics, c: [f64; 2]) -> Result<Self, CameraError> {
         check_coefficients("vamr-radial", &c)?;
         let [k1, k2] = c;
         let scan = 20.0 * k.fx.max(k.fy);
@@ -28,7 +28,7 @@ impl VamrRadial {
             r * (1.0 + r2 * (k1 + r2 * k2))
         });
         if r_max <= 0.0 {
-            return Err(IoError::InvalidCamera(format!(
+            return Err(CameraError(format!(
                 "vamr-radial coefficients {c:?} leave no valid field of view"
             )));
         }

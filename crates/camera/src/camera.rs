@@ -1,95 +1,11 @@
-//! Camera models.
-//!
-//! Pixel convention: the centre of the top-left pixel is (0, 0), so a pixel with integer
-//! coordinates (u, v) covers [u − ½, u + ½] × [v − ½, v + ½] (as OpenCV). Points are in the
-//! camera frame: x right, y down, z along the optical axis, metres.
+//! [`Camera`]: an image size and one of the models, chosen at run time from a [`Distortion`].
 
-mod kannala_brandt;
-mod pinhole;
-mod radial_tangential;
-mod undistort;
-mod vamr_radial;
-
-pub use kannala_brandt::KannalaBrandt;
-pub use pinhole::Pinhole;
-pub use radial_tangential::RadialTangential;
-pub use undistort::{erode_mask, undistort_point, UndistortMap};
-pub use vamr_radial::VamrRadial;
-
-use nalgebra::{Matrix2, Matrix2x3, Matrix3, Point2, Point3, UnitVector3, Vector2};
+use nalgebra::{Matrix2x3, Point2, Point3, UnitVector3};
 use serde::{Deserialize, Serialize};
 
-use crate::IoError;
-
-/// A camera model: projection of camera-frame points to pixels and back to bearings.
-pub trait CameraModel {
-    /// Projects a point in the camera frame to a pixel, or `None` outside the model's valid
-    /// domain (behind a perspective camera, or beyond the field of view where the distortion
-    /// polynomial stops being monotonic).
-    fn project(&self, p: &Point3<f64>) -> Option<Point2<f64>> {
-        self.project_with_jacobian(p).map(|(px, _)| px)
-    }
-
-    /// The projection and its 2x3 Jacobian `∂pixel / ∂p`.
-    fn project_with_jacobian(&self, p: &Point3<f64>) -> Option<(Point2<f64>, Matrix2x3<f64>)>;
-
-    /// The unit bearing of a pixel, or `None` where the pixel has no preimage in the model's
-    /// domain (or the iterative inversion does not converge).
-    fn unproject(&self, pixel: &Point2<f64>) -> Option<UnitVector3<f64>>;
-
-    /// The linear part of the model: focal lengths and principal point.
-    fn intrinsics(&self) -> Intrinsics;
-}
-
-/// Focal lengths and principal point, in pixels.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Intrinsics {
-    /// Focal length along x.
-    pub fx: f64,
-    /// Focal length along y.
-    pub fy: f64,
-    /// Principal point x.
-    pub cx: f64,
-    /// Principal point y.
-    pub cy: f64,
-}
-
-impl Intrinsics {
-    /// Validated intrinsics: finite, positive focal lengths.
-    pub fn new(fx: f64, fy: f64, cx: f64, cy: f64) -> Result<Self, IoError> {
-        let all = [fx, fy, cx, cy];
-        if all.iter().any(|v| !v.is_finite()) {
-            return Err(IoError::InvalidCamera(format!(
-                "intrinsics must be finite, got fx {fx} fy {fy} cx {cx} cy {cy}"
-            )));
-        }
-        if fx <= 0.0 || fy <= 0.0 {
-            return Err(IoError::InvalidCamera(format!(
-                "focal lengths must be positive, got fx {fx} fy {fy}"
-            )));
-        }
-        Ok(Self { fx, fy, cx, cy })
-    }
-
-    /// The calibration matrix `K`.
-    pub fn matrix(&self) -> Matrix3<f64> {
-        Matrix3::new(self.fx, 0.0, self.cx, 0.0, self.fy, self.cy, 0.0, 0.0, 1.0)
-    }
-
-    /// Normalised image coordinates to pixels.
-    pub fn to_pixel(&self, m: &Vector2<f64>) -> Point2<f64> {
-        Point2::new(self.fx * m.x + self.cx, self.fy * m.y + self.cy)
-    }
-
-    /// Pixels to normalised image coordinates.
-    pub fn to_normalized(&self, px: &Point2<f64>) -> Vector2<f64> {
-        Vector2::new((px.x - self.cx) / self.fx, (px.y - self.cy) / self.fy)
-    }
-
-    pub(crate) fn scale(&self) -> Matrix2<f64> {
-        Matrix2::new(self.fx, 0.0, 0.0, self.fy)
-    }
-}
+use crate::{
+    CameraError, CameraModel, Intrinsics, KannalaBrandt, Pinhole, RadialTangential, VamrRadial,
+};
 
 /// The distortion part of a camera, as written in `camera.toml`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
@@ -156,9 +72,9 @@ impl Camera {
         height: u32,
         intrinsics: Intrinsics,
         distortion: Distortion,
-    ) -> Result<Self, IoError> {
+    ) -> Result<Self, CameraError> {
         if width == 0 || height == 0 {
-            return Err(IoError::InvalidCamera(format!(
+            return Err(CameraError(format!(
                 "image size must be positive, got {width}x{height}"
             )));
         }
@@ -181,7 +97,7 @@ impl Camera {
     }
 
     /// A pinhole camera.
-    pub fn pinhole(width: u32, height: u32, intrinsics: Intrinsics) -> Result<Self, IoError> {
+    pub fn pinhole(width: u32, height: u32, intrinsics: Intrinsics) -> Result<Self, CameraError> {
         Self::new(width, height, intrinsics, Distortion::None)
     }
 
@@ -275,52 +191,5 @@ impl CameraModel for Camera {
 
     fn intrinsics(&self) -> Intrinsics {
         self.model().intrinsics()
-    }
-}
-
-/// Checks distortion coefficients for finiteness.
-pub(crate) fn check_coefficients(name: &str, c: &[f64]) -> Result<(), IoError> {
-    if c.iter().any(|v| !v.is_finite()) {
-        return Err(IoError::InvalidCamera(format!(
-            "{name} coefficients must be finite, got {c:?}"
-        )));
-    }
-    Ok(())
-}
-
-/// The largest radius (up to `limit`) over which `r ↦ r · f(r)` keeps increasing, scanned in
-/// `steps` steps: beyond it the distortion folds back and has no unique inverse.
-pub(crate) fn monotonic_limit(limit: f64, steps: usize, g: impl Fn(f64) -> f64) -> f64 {
-    let mut prev = g(0.0);
-    for i in 1..=steps {
-        let r = limit * i as f64 / steps as f64;
-        let v = g(r);
-        if !(v > prev) {
-            // Stay one step inside the fold.
-            return limit * (i.saturating_sub(1)) as f64 / steps as f64;
-        }
-        prev = v;
-    }
-    limit
-}
-
-/// `∂(x/z, y/z) / ∂(x, y, z)`.
-pub(crate) fn perspective_jacobian(p: &Point3<f64>) -> Matrix2x3<f64> {
-    let iz = 1.0 / p.z;
-    Matrix2x3::new(iz, 0.0, -p.x * iz * iz, 0.0, iz, -p.y * iz * iz)
-}
-
-/// Bearing of normalised coordinates `(x, y, 1)`.
-pub(crate) fn bearing(m: &Vector2<f64>) -> UnitVector3<f64> {
-    UnitVector3::new_normalize(nalgebra::Vector3::new(m.x, m.y, 1.0))
-}
-
-#[cfg(test)]
-mod tests;
-
-/// Every camera model serves the geometry crate's refinements.
-impl monocle_geometry::Projector for Camera {
-    fn project_with_jacobian(&self, p: &Point3<f64>) -> Option<(Point2<f64>, Matrix2x3<f64>)> {
-        CameraModel::project_with_jacobian(self, p)
     }
 }

@@ -1,23 +1,11 @@
+//! Image undistortion: a remap from a distorted camera to a pinhole one, with the mask of the
+//! target pixels that have a source.
+
 use image::GrayImage;
 use nalgebra::{Point2, Point3};
 
-use super::{Camera, CameraModel};
 use crate::IoError;
-
-/// The pixel of a distorted camera as seen by its ideal pinhole counterpart (same intrinsics):
-/// unproject through the model, project with `K`. `None` outside the model's domain or behind
-/// the image plane. Converges to better than 1e-9 px.
-pub fn undistort_point(camera: &Camera, pixel: &Point2<f64>) -> Option<Point2<f64>> {
-    let b = camera.unproject(pixel)?;
-    if b.z <= 0.0 {
-        return None;
-    }
-    let k = camera.intrinsics();
-    Some(Point2::new(
-        k.fx * b.x / b.z + k.cx,
-        k.fy * b.y / b.z + k.cy,
-    ))
-}
+use monocle_camera::{Camera, CameraModel};
 
 /// A remap from a distorted source camera to a target camera (typically the pinhole with the
 /// same intrinsics), built once and applied to every frame with bilinear interpolation.
@@ -81,7 +69,7 @@ impl UndistortMap {
     /// Undistorts `source` into `out` (which must have the target size), allocating nothing.
     pub fn apply_into(&self, source: &GrayImage, out: &mut GrayImage) -> Result<(), IoError> {
         if source.dimensions() != self.source_size {
-            return Err(IoError::InvalidCamera(format!(
+            return Err(IoError::Mismatch(format!(
                 "undistortion map is for {}x{} images, got {}x{}",
                 self.source_size.0,
                 self.source_size.1,
@@ -90,7 +78,7 @@ impl UndistortMap {
             )));
         }
         if out.dimensions() != self.target_size {
-            return Err(IoError::InvalidCamera(format!(
+            return Err(IoError::Mismatch(format!(
                 "undistortion output must be {}x{}, got {}x{}",
                 self.target_size.0,
                 self.target_size.1,
@@ -149,4 +137,53 @@ pub fn erode_mask(mask: &GrayImage, radius: u32) -> GrayImage {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use approx::assert_relative_eq;
+    use monocle_camera::{presets, undistort_point, Intrinsics};
+
+    use super::*;
+
+    #[test]
+    fn undistortion_map_inverts_distortion_and_masks_the_border() {
+        let cam = presets::euroc_cam0();
+        // A wider pinhole than the lens (0.6 × the focal length), so the target sees past the
+        // sensor's edge in the corners.
+        let kk = cam.intrinsics();
+        let wide = Intrinsics::new(0.6 * kk.fx, 0.6 * kk.fy, kk.cx, kk.cy).unwrap();
+        let target = Camera::pinhole(cam.width(), cam.height(), wide).unwrap();
+        let map = UndistortMap::new(&cam, &target);
+        // A source image whose intensity encodes the pixel position along x.
+        let src = GrayImage::from_fn(cam.width(), cam.height(), |x, _| {
+            image::Luma([(x / 3) as u8])
+        });
+        let out = map.apply(&src).unwrap();
+        assert_eq!(map.mask().get_pixel(0, 0)[0], 0);
+        assert_eq!(out.get_pixel(0, 0)[0], 0);
+        let centre = (cam.width() / 2, cam.height() / 2);
+        assert_eq!(map.mask().get_pixel(centre.0, centre.1)[0], 255);
+        // Away from the centre, each output pixel samples the distorted position of its ray.
+        let px = Point2::new(600.0, 300.0);
+        let b = target.unproject(&px).unwrap();
+        let s = cam.project(&Point3::from(b.into_inner())).unwrap();
+        let expected = s.x / 3.0;
+        let got = out.get_pixel(600, 300)[0] as f64;
+        assert!(
+            (got - expected).abs() <= 1.0,
+            "got {got}, expected {expected}"
+        );
+        let eroded = erode_mask(map.mask(), 3);
+        let count = |m: &GrayImage| m.iter().filter(|&&v| v != 0).count();
+        assert!(count(&eroded) < count(map.mask()));
+        assert!(map.apply(&GrayImage::new(10, 10)).is_err());
+        assert_relative_eq!(undistort_point(&target, &px).unwrap(), px, epsilon = 1e-9);
+        // undistort_point lands where the remap samples from.
+        let und = undistort_point(&cam, &s).unwrap();
+        let same_ray = target.unproject(&px).unwrap();
+        let und_ray = cam.unproject(&s).unwrap();
+        assert!((same_ray.into_inner() - und_ray.into_inner()).norm() < 1e-9);
+        assert!(und.x.is_finite());
+    }
 }

@@ -1,0 +1,102 @@
+use nalgebra::{Point2, Point3, Vector3};
+use proptest::prelude::*;
+
+use super::*;
+
+fn k(fx: f64, fy: f64, cx: f64, cy: f64) -> Intrinsics {
+    Intrinsics::new(fx, fy, cx, cy).unwrap()
+}
+
+/// One realistic camera per model, and the largest off-axis angle the test draws for it.
+fn cameras() -> Vec<(Camera, f64)> {
+    vec![
+        (
+            Camera::new(640, 480, k(400.0, 410.0, 320.0, 240.0), Distortion::None).unwrap(),
+            1.2,
+        ),
+        (presets::euroc_cam0(), 1.0),
+        (presets::realsense_t265_fisheye(), 1.5),
+        (presets::vamr_exercise1(), 0.9),
+    ]
+}
+
+fn direction(theta: f64, phi: f64) -> Vector3<f64> {
+    Vector3::new(
+        theta.sin() * phi.cos(),
+        theta.sin() * phi.sin(),
+        theta.cos(),
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    #[test]
+    fn unproject_inverts_project(t in 0.0..1.0f64, phi in 0.0..std::f64::consts::TAU, depth in 0.2..80.0f64) {
+        for (cam, theta_max) in cameras() {
+            let d = direction(t * theta_max, phi);
+            let p = Point3::from(d * depth);
+            let px = cam.project(&p).expect("inside the field of view");
+            let b = cam.unproject(&px).expect("unprojects");
+            prop_assert!((b.into_inner() - d).norm() < 1e-9, "{} at θ {}: bearing error {}", cam.describe(), t * theta_max, (b.into_inner() - d).norm());
+        }
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences(t in 0.0..1.0f64, phi in 0.0..std::f64::consts::TAU, depth in 0.5..40.0f64) {
+        for (cam, theta_max) in cameras() {
+            let p = Point3::from(direction(t * theta_max * 0.98, phi) * depth);
+            let (_, j) = cam.project_with_jacobian(&p).unwrap();
+            let h = 1e-6 * depth;
+            for axis in 0..3 {
+                let mut a = p;
+                let mut b = p;
+                a[axis] += h;
+                b[axis] -= h;
+                let fd = (cam.project(&a).unwrap() - cam.project(&b).unwrap()) / (2.0 * h);
+                let col = j.column(axis);
+                let err = (fd - col).norm();
+                prop_assert!(err <= 1e-5 * (1.0 + col.norm()), "{} axis {}: analytic {:?} vs numeric {:?}", cam.describe(), axis, col, fd);
+            }
+        }
+    }
+
+    #[test]
+    fn undistort_point_converges(u in 0.0..1.0f64, v in 0.0..1.0f64) {
+        for (cam, _) in cameras() {
+            let px = Point2::new(u * (cam.width() - 1) as f64, v * (cam.height() - 1) as f64);
+            let Some(b) = cam.unproject(&px) else { continue };
+            let back = cam.project(&Point3::from(b.into_inner())).unwrap();
+            prop_assert!((back - px).norm() < 1e-9, "{}: {} px", cam.describe(), (back - px).norm());
+        }
+    }
+}
+
+#[test]
+fn points_behind_a_perspective_camera_do_not_project() {
+    for (cam, _) in cameras() {
+        if matches!(cam.distortion(), Distortion::KannalaBrandt { .. }) {
+            continue;
+        }
+        assert!(cam.project(&Point3::new(0.1, 0.2, -1.0)).is_none());
+        assert!(cam.project(&Point3::new(f64::NAN, 0.2, 1.0)).is_none());
+    }
+}
+
+#[test]
+fn invalid_parameters_are_rejected() {
+    assert!(Intrinsics::new(f64::NAN, 1.0, 0.0, 0.0).is_err());
+    assert!(Intrinsics::new(-1.0, 1.0, 0.0, 0.0).is_err());
+    let kk = k(400.0, 400.0, 320.0, 240.0);
+    assert!(Camera::new(0, 480, kk, Distortion::None).is_err());
+    assert!(Camera::new(
+        640,
+        480,
+        kk,
+        Distortion::VamrRadial {
+            k1: f64::INFINITY,
+            k2: 0.0
+        }
+    )
+    .is_err());
+}
