@@ -233,6 +233,25 @@ fn bad_problems_are_errors() {
         }
     )
     .is_err());
+    for options in [
+        BaOptions {
+            lambda_increase: 1.0,
+            ..BaOptions::default()
+        },
+        BaOptions {
+            lambda_decrease: f64::NAN,
+            ..BaOptions::default()
+        },
+        BaOptions {
+            max_step_attempts: 0,
+            ..BaOptions::default()
+        },
+    ] {
+        assert!(matches!(
+            bundle_adjust(&mut ok, &K, &options),
+            Err(OptimError::InvalidOption(_))
+        ));
+    }
     let mut empty = BundleProblem::default();
     assert_eq!(
         bundle_adjust(&mut empty, &K, &BaOptions::default())

@@ -1,0 +1,148 @@
+//! One damped step: the Schur complement on the points, factorised dense or sparse.
+
+use super::*;
+
+/// Damping added to a diagonal block: Marquardt's `λ diag`, with a floor so that an
+/// unobserved direction stays invertible.
+pub(crate) fn damp<const D: usize>(m: &SMatrix<f64, D, D>, lambda: f64) -> SMatrix<f64, D, D> {
+    let mut d = *m;
+    for i in 0..D {
+        d[(i, i)] += lambda * m[(i, i)].max(1e-6) + 1e-12;
+    }
+    d
+}
+
+/// Camera steps (free cameras, in order) and point steps.
+pub(crate) type Step = (Vec<Vector6<f64>>, Vec<Vector3<f64>>);
+
+/// Solves the damped system by the Schur complement; returns the camera and point steps.
+pub(crate) fn schur_step(
+    p: &BundleProblem,
+    s: &Structure,
+    n: &Normal,
+    lambda: f64,
+    solver: LinearSolver,
+) -> Option<Step> {
+    let nf = s.num_free;
+    let fixed_point = |j: usize| p.fixed_points.get(j).copied().unwrap_or(false);
+    let vinv: Vec<Matrix3<f64>> =
+        n.v.iter()
+            .map(|v| damp(v, lambda).try_inverse().unwrap_or_else(Matrix3::zeros))
+            .collect();
+    // Reduced camera system, block by block, on the pattern built once per problem.
+    let mut blocks = vec![Matrix6::<f64>::zeros(); s.pairs.len()];
+    let mut rhs = vec![Vector6::zeros(); nf];
+    for (i, a) in s.free.iter().enumerate() {
+        if let Some(a) = *a {
+            blocks[s.diag[a]] += damp(&n.u[i], lambda);
+            rhs[a] -= n.gc[i];
+        }
+    }
+    for (j, vinv_j) in vinv.iter().enumerate() {
+        if fixed_point(j) {
+            continue;
+        }
+        for &k in s.observations_of(j) {
+            if let Some(a) = s.free[p.observations[k].camera] {
+                rhs[a] += n.wk[k] * vinv_j * n.gp[j];
+            }
+        }
+        for &(k1, k2, block) in &s.contrib[s.contrib_start[j]..s.contrib_start[j + 1]] {
+            blocks[block as usize] -= n.wk[k1 as usize] * vinv_j * n.wk[k2 as usize].transpose();
+        }
+    }
+    let dense = match solver {
+        LinearSolver::Dense => true,
+        LinearSolver::Sparse => false,
+        LinearSolver::Auto => nf <= 150,
+    };
+    let size = 6 * nf;
+    let mut b = Mat::<f64>::zeros(size, 1);
+    for (a, r) in rhs.iter().enumerate() {
+        for k in 0..6 {
+            b[(6 * a + k, 0)] = r[k];
+        }
+    }
+    let x: Mat<f64> = if size == 0 {
+        b
+    } else if dense {
+        let mut m = Mat::<f64>::zeros(size, size);
+        for (&(a, c), blk) in s.pairs.iter().zip(&blocks) {
+            for r in 0..6 {
+                for q in 0..6 {
+                    m[(6 * a + r, 6 * c + q)] = blk[(r, q)];
+                    m[(6 * c + q, 6 * a + r)] = blk[(r, q)];
+                }
+            }
+        }
+        m.llt(Side::Lower).ok()?.solve(&b)
+    } else {
+        let pattern = s.sparse_pattern()?;
+        // Values in the order of `scalar_entries`.
+        let mut values = Vec::with_capacity(72 * blocks.len());
+        values.extend(
+            blocks
+                .iter()
+                .flat_map(|blk| (0..36).map(move |e| blk[(e / 6, e % 6)])),
+        );
+        values.extend(
+            s.pairs
+                .iter()
+                .zip(&blocks)
+                .filter(|((a, c), _)| a != c)
+                .flat_map(|(_, blk)| (0..36).map(move |e| blk[(e / 6, e % 6)])),
+        );
+        let m = faer::sparse::SparseColMat::<usize, f64>::new_from_argsort(
+            pattern.symbolic.clone(),
+            &pattern.argsort,
+            &values,
+        )
+        .ok()?;
+        faer::sparse::linalg::solvers::Llt::try_new_with_symbolic(
+            pattern.llt.clone(),
+            m.as_ref(),
+            Side::Lower,
+        )
+        .ok()?
+        .solve(&b)
+    };
+    let dc: Vec<Vector6<f64>> = (0..nf)
+        .map(|a| Vector6::from_fn(|k, _| x[(6 * a + k, 0)]))
+        .collect();
+    if !dc.iter().all(|d| d.iter().all(|v| v.is_finite())) {
+        return None;
+    }
+    // Back-substitution: δp_j = V_j⁻¹ (−g_p − Σ W_kᵀ δc).
+    let dp: Vec<Vector3<f64>> = (0..p.points.len())
+        .map(|j| {
+            if fixed_point(j) {
+                return Vector3::zeros();
+            }
+            let mut r = -n.gp[j];
+            for &k in s.observations_of(j) {
+                if let Some(a) = s.free[p.observations[k].camera] {
+                    r -= n.wk[k].transpose() * dc[a];
+                }
+            }
+            vinv[j] * r
+        })
+        .collect();
+    Some((dc, dp))
+}
+
+pub(crate) fn apply(
+    p: &mut BundleProblem,
+    s: &Structure,
+    dc: &[Vector6<f64>],
+    dp: &[Vector3<f64>],
+) {
+    for (i, cam) in p.cameras.iter_mut().enumerate() {
+        if let Some(a) = s.free[i] {
+            let (dr, dt) = se3_exp(&dc[a]);
+            *cam = CameraFromWorld::from_parts(dr * cam.rotation(), dr * cam.translation() + dt);
+        }
+    }
+    for (x, d) in p.points.iter_mut().zip(dp) {
+        *x += d;
+    }
+}

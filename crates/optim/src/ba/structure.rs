@@ -1,0 +1,164 @@
+//! What stays fixed over the iterations: the numbering of free cameras, the observations of
+//! each point, and the sparsity of the reduced camera system.
+
+use super::*;
+
+/// One observation linearised at the current estimate.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Linearised {
+    pub(crate) r: Vector2<f64>,
+    pub(crate) jc: Matrix2x6,
+    pub(crate) jp: Matrix2x3<f64>,
+    /// IRLS weight; 0 when the point is outside the camera's domain.
+    pub(crate) w: f64,
+    pub(crate) valid: bool,
+}
+
+/// Precomputed structure: free-camera numbering, observations per point, camera pairs.
+pub(crate) struct Structure {
+    /// Position of each camera in the reduced system (`None` if fixed).
+    pub(crate) free: Vec<Option<usize>>,
+    pub(crate) num_free: usize,
+    /// Observations of each point (CSR).
+    pub(crate) point_start: Vec<usize>,
+    pub(crate) point_obs: Vec<usize>,
+    /// Blocks `(a, b)`, `a ≤ b`, of the reduced camera system that can be non-zero.
+    pub(crate) pairs: Vec<(usize, usize)>,
+    /// Index in `pairs` of each free camera's diagonal block.
+    pub(crate) diag: Vec<usize>,
+    /// Per point (CSR): `(observation k1, observation k2, block)` for each pair of its
+    /// observations from free cameras whose block is `(cam(k1), cam(k2))`.
+    pub(crate) contrib_start: Vec<usize>,
+    pub(crate) contrib: Vec<(u32, u32, u32)>,
+    /// The sparse pattern and its symbolic Cholesky factorisation, made at the first sparse
+    /// solve and reused by every later one.
+    pub(crate) sparse: std::sync::OnceLock<Option<SparsePattern>>,
+}
+
+/// The scalar sparsity of the reduced camera system, and its symbolic factorisation.
+pub(crate) struct SparsePattern {
+    pub(crate) symbolic: faer::sparse::SymbolicSparseColMat<usize>,
+    pub(crate) argsort: faer::sparse::Argsort<usize>,
+    pub(crate) llt: faer::sparse::linalg::solvers::SymbolicLlt<usize>,
+}
+
+impl Structure {
+    pub(crate) fn new(p: &BundleProblem) -> Self {
+        let mut free = Vec::with_capacity(p.cameras.len());
+        let mut num_free = 0;
+        for i in 0..p.cameras.len() {
+            if p.fixed_cameras.get(i).copied().unwrap_or(false) {
+                free.push(None);
+            } else {
+                free.push(Some(num_free));
+                num_free += 1;
+            }
+        }
+        let mut counts = vec![0usize; p.points.len() + 1];
+        for ob in &p.observations {
+            counts[ob.point + 1] += 1;
+        }
+        for j in 0..p.points.len() {
+            counts[j + 1] += counts[j];
+        }
+        let mut fill = counts.clone();
+        let mut point_obs = vec![0usize; p.observations.len()];
+        for (k, ob) in p.observations.iter().enumerate() {
+            point_obs[fill[ob.point]] = k;
+            fill[ob.point] += 1;
+        }
+        let mut this = Self {
+            free,
+            num_free,
+            point_start: counts,
+            point_obs,
+            pairs: Vec::new(),
+            diag: Vec::new(),
+            contrib_start: vec![0],
+            contrib: Vec::new(),
+            sparse: std::sync::OnceLock::new(),
+        };
+        this.build_pattern(p);
+        this
+    }
+
+    /// The block pattern, once per problem.
+    pub(crate) fn build_pattern(&mut self, p: &BundleProblem) {
+        let mut index: BTreeMap<(usize, usize), usize> = BTreeMap::new();
+        for a in 0..self.num_free {
+            index.insert((a, a), a);
+            self.pairs.push((a, a));
+            self.diag.push(a);
+        }
+        let fixed_point = |j: usize| p.fixed_points.get(j).copied().unwrap_or(false);
+        for j in 0..p.points.len() {
+            if !fixed_point(j) {
+                let obs = &self.point_obs[self.point_start[j]..self.point_start[j + 1]];
+                for &k1 in obs {
+                    let Some(a) = self.free[p.observations[k1].camera] else {
+                        continue;
+                    };
+                    for &k2 in obs {
+                        let Some(b) = self.free[p.observations[k2].camera] else {
+                            continue;
+                        };
+                        if b < a {
+                            continue;
+                        }
+                        let next = self.pairs.len();
+                        let block = *index.entry((a, b)).or_insert(next);
+                        if block == next {
+                            self.pairs.push((a, b));
+                        }
+                        self.contrib.push((k1 as u32, k2 as u32, block as u32));
+                    }
+                }
+            }
+            self.contrib_start.push(self.contrib.len());
+        }
+    }
+
+    /// Scalar (row, column) entries of the reduced system, in block order: the 36 of each
+    /// block, then the 36 mirrored ones of each off-diagonal block.
+    pub(crate) fn scalar_entries(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        let upper = self
+            .pairs
+            .iter()
+            .flat_map(|&(a, c)| (0..36).map(move |e| (6 * a + e / 6, 6 * c + e % 6)));
+        let lower = self
+            .pairs
+            .iter()
+            .filter(|(a, c)| a != c)
+            .flat_map(|&(a, c)| (0..36).map(move |e| (6 * c + e % 6, 6 * a + e / 6)));
+        upper.chain(lower)
+    }
+
+    pub(crate) fn sparse_pattern(&self) -> Option<&SparsePattern> {
+        self.sparse
+            .get_or_init(|| {
+                let size = 6 * self.num_free;
+                let idx: Vec<faer::sparse::Pair<usize, usize>> = self
+                    .scalar_entries()
+                    .map(|(r, c)| faer::sparse::Pair::new(r, c))
+                    .collect();
+                let (symbolic, argsort) =
+                    faer::sparse::SymbolicSparseColMat::try_new_from_indices(size, size, &idx)
+                        .ok()?;
+                let llt = faer::sparse::linalg::solvers::SymbolicLlt::try_new(
+                    symbolic.as_ref(),
+                    Side::Lower,
+                )
+                .ok()?;
+                Some(SparsePattern {
+                    symbolic,
+                    argsort,
+                    llt,
+                })
+            })
+            .as_ref()
+    }
+
+    pub(crate) fn observations_of(&self, j: usize) -> &[usize] {
+        &self.point_obs[self.point_start[j]..self.point_start[j + 1]]
+    }
+}
