@@ -78,8 +78,13 @@ pub enum TrackError {
     #[error("pyramids differ in size: {0:?} vs {1:?}")]
     SizeMismatch((usize, usize), (usize, usize)),
     /// A parameter out of range.
-    #[error("invalid KLT parameter: {0}")]
-    InvalidParameter(String),
+    #[error("invalid KLT parameter `{parameter}`: {message}")]
+    InvalidParameter {
+        /// The field of [`KltParams`].
+        parameter: &'static str,
+        /// Why.
+        message: String,
+    },
     /// Guesses and points differ in number.
     #[error("{guesses} guesses for {points} points")]
     GuessCount {
@@ -297,35 +302,54 @@ fn track_one(
     (q, TrackStatus::Tracked, error)
 }
 
+impl KltParams {
+    /// Checks every parameter's range; the error names the parameter. The one statement of
+    /// these rules: configuration files are checked through it too.
+    pub fn validate(&self) -> Result<(), TrackError> {
+        let invalid = |parameter, message| Err(TrackError::InvalidParameter { parameter, message });
+        let w = self.window as usize;
+        if w % 2 == 0 || !(3..=MAX_WINDOW).contains(&w) {
+            return invalid(
+                "window",
+                format!("must be odd in 3..={MAX_WINDOW}, got {w}"),
+            );
+        }
+        if self.levels == 0 {
+            return invalid("levels", "must be at least 1, got 0".into());
+        }
+        if self.max_iterations == 0 {
+            return invalid("max_iterations", "must be at least 1, got 0".into());
+        }
+        let positive = |v: f32| v.is_finite() && v > 0.0;
+        if !(self.epsilon.is_finite() && self.epsilon >= 0.0) {
+            return invalid(
+                "epsilon",
+                format!("must be finite and ≥ 0, got {}", self.epsilon),
+            );
+        }
+        if !(self.min_eigenvalue.is_finite() && self.min_eigenvalue >= 0.0) {
+            return invalid(
+                "min_eigenvalue",
+                format!("must be finite and ≥ 0, got {}", self.min_eigenvalue),
+            );
+        }
+        if let Some(fb) = self.max_forward_backward {
+            if !positive(fb) {
+                return invalid(
+                    "max_forward_backward",
+                    format!("must be a positive number, got {fb}"),
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
 fn validate(prev: &Pyramid, next: &Pyramid, params: &KltParams) -> Result<(), TrackError> {
     if prev.size() != next.size() {
         return Err(TrackError::SizeMismatch(prev.size(), next.size()));
     }
-    let w = params.window as usize;
-    if w % 2 == 0 || !(3..=MAX_WINDOW).contains(&w) {
-        return Err(TrackError::InvalidParameter(format!(
-            "window must be odd in 3..={MAX_WINDOW}, got {w}"
-        )));
-    }
-    if params.levels == 0 || params.max_iterations == 0 {
-        return Err(TrackError::InvalidParameter(
-            "levels and max_iterations must be at least 1".into(),
-        ));
-    }
-    let finite_nonneg = |v: f32| v.is_finite() && v >= 0.0;
-    if !finite_nonneg(params.epsilon) || !finite_nonneg(params.min_eigenvalue) {
-        return Err(TrackError::InvalidParameter(
-            "epsilon and min_eigenvalue must be finite and ≥ 0".into(),
-        ));
-    }
-    if let Some(fb) = params.max_forward_backward {
-        if !(fb.is_finite() && fb > 0.0) {
-            return Err(TrackError::InvalidParameter(format!(
-                "max_forward_backward must be positive, got {fb}"
-            )));
-        }
-    }
-    Ok(())
+    params.validate()
 }
 
 /// Tracks `points` of `prev` into `next` (optionally from predicted `guesses`), with the

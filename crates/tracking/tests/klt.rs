@@ -339,7 +339,21 @@ fn bad_input_is_an_error_not_a_panic() {
                 ..KltParams::default()
             }
         ),
-        Err(TrackError::InvalidParameter(_))
+        Err(TrackError::InvalidParameter {
+            parameter: "window",
+            ..
+        })
+    ));
+    let bad_epsilon = KltParams {
+        epsilon: f32::NAN,
+        ..KltParams::default()
+    };
+    assert!(matches!(
+        bad_epsilon.validate(),
+        Err(TrackError::InvalidParameter {
+            parameter: "epsilon",
+            ..
+        })
     ));
     assert!(matches!(
         track(&a, &a, &[[1.0, 1.0]], Some(&[]), &KltParams::default()),
