@@ -8,7 +8,8 @@ use monocle_geometry::WorldFromCamera;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FrameStatus {
     /// Waiting for enough parallax to initialise: the pose is the rotation tracked from the
-    /// reference frame at the reference's position, refined later if initialisation succeeds.
+    /// reference frame at the reference's position (or, re-initialising after a loss, moving
+    /// on at the speed of before the loss), refined later if initialisation succeeds.
     Bootstrapping,
     /// The map was (re-)initialised on this frame.
     Initialised,
@@ -48,6 +49,30 @@ pub struct StageTimes {
     pub total: Duration,
 }
 
+/// A stage of the pipeline, as named in [`StageFailure`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    /// KLT tracking.
+    Tracking,
+    /// Corner detection.
+    Detection,
+    /// Pose refinement after the P3P RANSAC.
+    Localisation,
+    /// Bundle adjustment (of the bootstrap or of the window).
+    BundleAdjustment,
+}
+
+/// A stage that failed on a frame; the frame went on without its result (tracking lost every
+/// track, detection added no corner, localisation kept the RANSAC pose, bundle adjustment
+/// left the window as it was). Each one is also logged as a warning.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct StageFailure {
+    /// The stage.
+    pub stage: Stage,
+    /// The error it returned.
+    pub message: String,
+}
+
 /// The pipeline's output for one frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrameResult {
@@ -68,6 +93,35 @@ pub struct FrameResult {
     pub candidates: usize,
     /// Landmarks triangulated on this frame.
     pub new_landmarks: usize,
+    /// Stages that failed on this frame (empty on a normal frame).
+    pub failures: Vec<StageFailure>,
     /// Time per stage.
     pub times: StageTimes,
+}
+
+impl FrameResult {
+    /// A result with every counter at zero.
+    pub fn new(index: usize, pose: WorldFromCamera, status: FrameStatus) -> Self {
+        Self {
+            index,
+            pose,
+            status,
+            tracked: 0,
+            inliers: 0,
+            keypoints: 0,
+            candidates: 0,
+            new_landmarks: 0,
+            failures: Vec::new(),
+            times: StageTimes::default(),
+        }
+    }
+
+    /// Records a failed stage and logs it.
+    pub(crate) fn fail(&mut self, stage: Stage, error: &dyn std::fmt::Display) {
+        tracing::warn!(frame = self.index, ?stage, %error, "stage failed");
+        self.failures.push(StageFailure {
+            stage,
+            message: error.to_string(),
+        });
+    }
 }

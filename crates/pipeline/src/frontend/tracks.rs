@@ -1,8 +1,10 @@
-//! The tracked points of the state, struct-of-arrays so that KLT reads the pixels as one
-//! contiguous slice: keypoints P (a landmark each) and candidates C with their first
-//! observation F and the frame of T.
+//! The track store: every live track, struct-of-arrays so that KLT reads the pixels as one
+//! contiguous slice. Keypoints carry a landmark of the backend's map (the state's P and X);
+//! candidates carry their first observation and the frame it was made in (C, F and T).
 
-use nalgebra::{Point2, Vector3};
+use nalgebra::Vector3;
+
+use crate::support::retain_by;
 
 /// Marks a track without a landmark: a candidate.
 pub(crate) const CANDIDATE: u32 = u32::MAX;
@@ -13,9 +15,11 @@ pub(crate) const CANDIDATE: u32 = u32::MAX;
 pub(crate) struct Tracks {
     /// Current pixel.
     pub px: Vec<[f32; 2]>,
+    /// Unit bearing of the current pixel, in the current camera's frame.
+    pub bearing: Vec<Vector3<f64>>,
     /// Track id, unique over the run.
     pub id: Vec<u64>,
-    /// Landmark index, or [`CANDIDATE`].
+    /// Landmark index in the backend's map, or [`CANDIDATE`].
     pub landmark: Vec<u32>,
     /// Frame of the first observation.
     pub first_frame: Vec<usize>,
@@ -29,18 +33,24 @@ pub(crate) struct Tracks {
     pub flow: Vec<[f32; 2]>,
 }
 
-/// A track's `[f32; 2]` pixel as the geometry crates take it.
-pub(crate) fn pixel(p: [f32; 2]) -> Point2<f64> {
-    Point2::new(p[0] as f64, p[1] as f64)
+/// What the backend asks of the track store after consuming a frame's observations: landmarks
+/// for tracks (promotions) and tracks to drop (outliers, failed promotions, thinning).
+#[derive(Debug, Default, Clone, PartialEq)]
+pub(crate) struct TrackChanges {
+    /// `(track slot, landmark)`: the track becomes a keypoint of that landmark.
+    pub promoted: Vec<(usize, u32)>,
+    /// `keep[slot]`; empty keeps every track.
+    pub keep: Vec<bool>,
 }
 
-/// Keeps `v[i]` where `keep[i]`.
-pub(crate) fn retain_by<T>(v: &mut Vec<T>, keep: &[bool]) {
-    let mut i = 0;
-    v.retain(|_| {
-        i += 1;
-        keep[i - 1]
-    });
+impl TrackChanges {
+    /// Drops the tracks where `keep` is false.
+    pub fn keep(keep: Vec<bool>) -> Self {
+        Self {
+            promoted: Vec::new(),
+            keep,
+        }
+    }
 }
 
 impl Tracks {
@@ -50,6 +60,7 @@ impl Tracks {
 
     pub fn clear(&mut self) {
         self.px.clear();
+        self.bearing.clear();
         self.id.clear();
         self.landmark.clear();
         self.first_frame.clear();
@@ -63,6 +74,7 @@ impl Tracks {
     pub fn retain(&mut self, keep: &[bool]) {
         debug_assert_eq!(keep.len(), self.len());
         retain_by(&mut self.px, keep);
+        retain_by(&mut self.bearing, keep);
         retain_by(&mut self.id, keep);
         retain_by(&mut self.landmark, keep);
         retain_by(&mut self.first_frame, keep);
@@ -72,18 +84,23 @@ impl Tracks {
         retain_by(&mut self.flow, keep);
     }
 
-    /// Appends a new track.
-    pub fn push(
-        &mut self,
-        id: u64,
-        px: [f32; 2],
-        frame: usize,
-        bearing: Vector3<f64>,
-        landmark: u32,
-    ) {
+    /// Applies the backend's changes: landmarks first (slots refer to the store before any
+    /// removal), then removals.
+    pub fn apply(&mut self, changes: &TrackChanges) {
+        for &(slot, landmark) in &changes.promoted {
+            self.landmark[slot] = landmark;
+        }
+        if !changes.keep.is_empty() {
+            self.retain(&changes.keep);
+        }
+    }
+
+    /// Appends a new candidate, first seen now.
+    pub fn push(&mut self, id: u64, px: [f32; 2], frame: usize, bearing: Vector3<f64>) {
         self.px.push(px);
+        self.bearing.push(bearing);
         self.id.push(id);
-        self.landmark.push(landmark);
+        self.landmark.push(CANDIDATE);
         self.first_frame.push(frame);
         self.first_px.push(px);
         self.first_bearing.push(bearing);
@@ -94,16 +111,10 @@ impl Tracks {
     pub fn count_landmarks(&self) -> usize {
         self.landmark.iter().filter(|&&l| l != CANDIDATE).count()
     }
-}
 
-/// The upper median (element `len / 2` in order) of `values`, reordering them; `None` when
-/// empty.
-pub(crate) fn upper_median(values: &mut [f64]) -> Option<f64> {
-    if values.is_empty() {
-        return None;
+    pub fn count_candidates(&self) -> usize {
+        self.len() - self.count_landmarks()
     }
-    let mid = values.len() / 2;
-    Some(*values.select_nth_unstable_by(mid, f64::total_cmp).1)
 }
 
 #[cfg(test)]
@@ -114,18 +125,16 @@ mod tests {
     fn retain_keeps_the_arrays_aligned() {
         let mut t = Tracks::default();
         for i in 0..5 {
-            t.push(
-                i,
-                [i as f32, 0.0],
-                0,
-                Vector3::z(),
-                if i % 2 == 0 { CANDIDATE } else { i as u32 },
-            );
+            t.push(i, [i as f32, 0.0], 0, Vector3::z());
         }
-        t.retain(&[true, false, true, true, false]);
+        t.apply(&TrackChanges {
+            promoted: vec![(1, 1), (3, 3)],
+            keep: vec![true, false, true, true, false],
+        });
         assert_eq!(t.id, vec![0, 2, 3]);
         assert_eq!(t.px[2], [3.0, 0.0]);
         assert_eq!(t.landmark, vec![CANDIDATE, CANDIDATE, 3]);
         assert_eq!(t.count_landmarks(), 1);
+        assert_eq!(t.count_candidates(), 2);
     }
 }

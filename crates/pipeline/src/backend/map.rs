@@ -71,6 +71,14 @@ pub(crate) struct Window {
 }
 
 impl Window {
+    /// An empty window of `capacity` frames.
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            records: VecDeque::new(),
+            capacity,
+        }
+    }
+
     pub fn push(&mut self, record: FrameRecord) {
         self.records.push_back(record);
         while self.records.len() > self.capacity.max(1) {

@@ -1,0 +1,211 @@
+//! Bundle adjustment of recorded frames: one problem builder for the bootstrap's frames and
+//! for the keyframe window, and the windowed adjustment with its policy. The oldest keyframes
+//! of the window stay fixed (they hold the gauge and the scale); observations flagged as
+//! outliers detach their keypoint, and landmarks that are mostly outliers are rejected.
+//!
+//! The adjustment runs synchronously on the keyframe and is applied at once. (Deferring it to
+//! a background thread and applying it a few frames later was tried: carrying the keyframe's
+//! correction to the frames tracked meanwhile destabilised the map on parking, and on two
+//! cores the overlap bought under 1 ms of median frame time.)
+
+use std::collections::HashMap;
+
+use monocle_geometry::{CameraFromWorld, Pose, World};
+use monocle_optim::{
+    bundle_adjust, BaOptions, BaSummary, BundleProblem, Observation, OptimError, RobustLoss,
+};
+use nalgebra::Point3;
+
+use super::{Backend, FrameRecord};
+use crate::config::BaConfig;
+use crate::frontend::{TrackChanges, Tracks};
+
+/// A bundle-adjustment problem over recorded frames, and how to map it back.
+#[derive(Debug)]
+pub(crate) struct BaJob {
+    pub problem: BundleProblem,
+    /// The caller's key of each point (a landmark index, or a bootstrap corner).
+    pub keys: Vec<u32>,
+    /// Track id of each observation.
+    pub tracks: Vec<u64>,
+}
+
+/// The LM settings of bundle adjustment in the pipeline.
+pub(crate) fn ba_options(cfg: &BaConfig, outlier_threshold: f64) -> BaOptions {
+    BaOptions {
+        loss: RobustLoss::Huber(cfg.huber),
+        max_iterations: cfg.max_iterations,
+        outlier_threshold,
+        ..BaOptions::default()
+    }
+}
+
+/// The problem over `records` seen from `cameras` (one per record), with the points that
+/// `point_of` knows (track id → key and position) seen at least twice, in first-seen order;
+/// observations in record order. `None` when no point qualifies.
+pub(crate) fn build_problem<'a>(
+    records: impl Iterator<Item = &'a FrameRecord>,
+    cameras: Vec<CameraFromWorld>,
+    fixed_cameras: Vec<bool>,
+    point_of: impl Fn(u64) -> Option<(u32, Point3<f64>)>,
+) -> Option<BaJob> {
+    let mut seen = Vec::new();
+    let mut count: HashMap<u32, usize> = HashMap::new();
+    let mut order: Vec<(u32, Point3<f64>)> = Vec::new();
+    for (c, r) in records.enumerate() {
+        for &(id, px) in &r.observations {
+            if let Some((key, position)) = point_of(id) {
+                let n = count.entry(key).or_insert(0);
+                if *n == 0 {
+                    order.push((key, position));
+                }
+                *n += 1;
+                seen.push((c, key, id, px));
+            }
+        }
+    }
+    let mut local: HashMap<u32, usize> = HashMap::new();
+    let mut points = Vec::new();
+    let mut keys = Vec::new();
+    for &(key, position) in &order {
+        if count[&key] >= 2 {
+            local.insert(key, points.len());
+            points.push(position);
+            keys.push(key);
+        }
+    }
+    if points.is_empty() {
+        return None;
+    }
+    let mut observations = Vec::with_capacity(seen.len());
+    let mut tracks = Vec::with_capacity(seen.len());
+    for (c, key, id, px) in seen {
+        if let Some(&p) = local.get(&key) {
+            observations.push(Observation {
+                camera: c,
+                point: p,
+                pixel: px,
+            });
+            tracks.push(id);
+        }
+    }
+    Some(BaJob {
+        problem: BundleProblem {
+            cameras,
+            points,
+            observations,
+            fixed_cameras,
+            fixed_points: vec![],
+        },
+        keys,
+        tracks,
+    })
+}
+
+/// A landmark is rejected when more than this fraction of its observations in the window are
+/// outliers: one bad observation is a bad track, a majority is a bad point.
+const MAX_OUTLIER_FRACTION: f64 = 0.5;
+
+impl Backend {
+    /// Adjusts the window and applies the result; `current` is the frame just processed.
+    /// Returns the changes of the track store (keypoints detached by outliers).
+    pub fn windowed_ba(
+        &mut self,
+        current: usize,
+        tracks: &Tracks,
+        cfg: &BaConfig,
+    ) -> Result<TrackChanges, OptimError> {
+        let records = &self.window.records;
+        if records.len() < cfg.fixed + 2 {
+            return Ok(TrackChanges::default());
+        }
+        let cameras = records
+            .iter()
+            .map(|r| self.poses[r.index].inverse())
+            .collect::<Vec<_>>();
+        let fixed = (0..cameras.len()).map(|c| c < cfg.fixed).collect();
+        let map = &self.map;
+        let job = build_problem(records.iter(), cameras, fixed, |id| {
+            map.of_track(id)
+                .map(|l| (l, map.points[l as usize].position))
+        });
+        let Some(mut job) = job else {
+            return Ok(TrackChanges::default());
+        };
+        let frames: Vec<usize> = records.iter().map(|r| r.index).collect();
+        let options = ba_options(cfg, cfg.outlier_threshold);
+        let summary = bundle_adjust(&mut job.problem, &self.camera, &options)?;
+        Ok(self.apply_ba(&job, &frames, cfg.fixed, &summary, current, tracks))
+    }
+
+    fn apply_ba(
+        &mut self,
+        job: &BaJob,
+        frames: &[usize],
+        fixed: usize,
+        summary: &BaSummary,
+        current: usize,
+        tracks: &Tracks,
+    ) -> TrackChanges {
+        tracing::debug!(
+            frame = current,
+            keyframes = frames.len(),
+            points = job.keys.len(),
+            observations = job.problem.observations.len(),
+            rms_before = summary.initial_rms,
+            rms_after = summary.final_rms,
+            outliers = summary.num_outliers,
+            "windowed BA"
+        );
+        if !(summary.final_cost <= summary.initial_cost) {
+            return TrackChanges::default();
+        }
+        // world_new_from_world_old of each keyframe, applied to it and the frames after it
+        // up to the next keyframe (the last one's up to `current`).
+        let first_free = frames.get(fixed).map_or(current + 1, |&f| f);
+        let corrections: Vec<(usize, Pose<World, World>)> = frames
+            .iter()
+            .zip(&job.problem.cameras)
+            .map(|(&f, cam)| (f, cam.inverse() * self.poses[f].inverse()))
+            .collect();
+        let mut k = 0;
+        for f in first_free..=current.min(self.poses.len() - 1) {
+            while k + 1 < corrections.len() && corrections[k + 1].0 <= f {
+                k += 1;
+            }
+            self.poses[f] = corrections[k].1 * self.poses[f];
+        }
+        let mut outliers = vec![0usize; job.keys.len()];
+        let mut seen = vec![0usize; job.keys.len()];
+        let last = frames.len() - 1;
+        let mut detach = Vec::new();
+        for ((o, &out), &id) in job
+            .problem
+            .observations
+            .iter()
+            .zip(&summary.outliers)
+            .zip(&job.tracks)
+        {
+            seen[o.point] += 1;
+            if out {
+                outliers[o.point] += 1;
+                if o.camera == last {
+                    detach.push(id);
+                }
+            }
+        }
+        for (p, &l) in job.keys.iter().enumerate() {
+            let mp = &mut self.map.points[l as usize];
+            mp.position = job.problem.points[p];
+            if outliers[p] as f64 > MAX_OUTLIER_FRACTION * seen[p] as f64 {
+                mp.bad = true;
+                detach.push(mp.track);
+            }
+        }
+        if detach.is_empty() {
+            return TrackChanges::default();
+        }
+        detach.sort_unstable();
+        Self::drop_ids(tracks, &detach)
+    }
+}

@@ -1,0 +1,163 @@
+//! Every tunable of the pipeline in one TOML-backed struct, a section per stage
+//! ([`sections`]). Unknown keys and out-of-range values are errors that name the key.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+mod sections;
+mod validate;
+
+pub use sections::{
+    BaConfig, BootstrapConfig, Equalize, FeatureConfig, KeyframeConfig, LocalisationConfig,
+    MappingConfig, TrackingConfig,
+};
+
+/// Every tunable of the pipeline.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PipelineConfig {
+    /// Seed of every random choice (RANSAC).
+    pub seed: u64,
+    /// Corner detection.
+    pub features: FeatureConfig,
+    /// KLT tracking.
+    pub tracking: TrackingConfig,
+    /// Bootstrap.
+    pub bootstrap: BootstrapConfig,
+    /// Localisation.
+    pub localisation: LocalisationConfig,
+    /// Mapping.
+    pub mapping: MappingConfig,
+    /// Keyframe selection.
+    pub keyframes: KeyframeConfig,
+    /// Windowed bundle adjustment.
+    pub ba: BaConfig,
+}
+
+/// A config that cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("{path}: {message}")]
+    File {
+        /// The file.
+        path: String,
+        /// What the OS said.
+        message: String,
+    },
+    /// Not valid TOML, or an unknown key, or a value of the wrong type.
+    #[error("{source_name}:{line}: {message}")]
+    Parse {
+        /// The file (or "config").
+        source_name: String,
+        /// 1-based line.
+        line: usize,
+        /// The parser's message (it names the key).
+        message: String,
+    },
+    /// A value out of range.
+    #[error("config key `{key}`: {message}")]
+    Invalid {
+        /// The dotted key, e.g. `mapping.min_bearing_angle_deg`.
+        key: &'static str,
+        /// Why.
+        message: String,
+    },
+}
+
+impl PipelineConfig {
+    /// Parses TOML (every key optional; unknown keys are errors) and validates.
+    pub fn from_toml_str(source_name: &str, text: &str) -> Result<Self, ConfigError> {
+        let config: PipelineConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            source_name: source_name.to_string(),
+            line: e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
+                .unwrap_or(1),
+            message: e.message().to_string(),
+        })?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Reads and validates a TOML file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::File {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Self::from_toml_str(&path.display().to_string(), &text)
+    }
+
+    /// The TOML text of this config.
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    /// Checks every value's range (see `validate.rs`).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        validate::validate(self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_validate_and_round_trip() {
+        let c = PipelineConfig::default();
+        c.validate().unwrap();
+        let back = PipelineConfig::from_toml_str("x", &c.to_toml_string()).unwrap();
+        assert_eq!(back, c);
+        // Every key is optional.
+        assert_eq!(PipelineConfig::from_toml_str("x", "").unwrap(), c);
+    }
+
+    #[test]
+    fn bad_keys_and_values_are_named() {
+        let e = PipelineConfig::from_toml_str("a.toml", "[mapping]\nmin_bearing_angle = 2.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("a.toml:2") && e.contains("min_bearing_angle"),
+            "{e}"
+        );
+        let e =
+            PipelineConfig::from_toml_str("a.toml", "[localisation]\nransac_threshold = -1.0\n")
+                .unwrap_err()
+                .to_string();
+        assert!(
+            e.contains("localisation.ransac_threshold") && e.contains("-1"),
+            "{e}"
+        );
+        let e = PipelineConfig::from_toml_str("a.toml", "[ba]\nhuber = nan\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("ba.huber"), "{e}");
+        let e = PipelineConfig::from_toml_str("a.toml", "[tracking]\nwindow = 20\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("tracking.window"), "{e}");
+        let e = PipelineConfig::from_toml_str("a.toml", "[features]\nrows = \"four\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("a.toml:2"), "{e}");
+        assert!(PipelineConfig::load(Path::new("/nonexistent/monocle.toml")).is_err());
+    }
+
+    #[test]
+    fn the_shipped_configs_load() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+        for name in ["default", "parking", "kitti", "malaga"] {
+            PipelineConfig::load(&dir.join(format!("{name}.toml")))
+                .unwrap_or_else(|e| panic!("{e}"));
+        }
+        // default.toml spells out exactly the defaults.
+        assert_eq!(
+            PipelineConfig::load(&dir.join("default.toml")).unwrap(),
+            PipelineConfig::default()
+        );
+    }
+}

@@ -1,0 +1,343 @@
+//! One section per stage of the pipeline; each section holds every number its stage uses.
+//! Ranges in the comments are those that work on the VAMR mini-project's datasets (parking,
+//! KITTI, Malaga) unless said otherwise.
+
+use monocle_geometry::ransac::RansacParams;
+use monocle_tracking::KltParams;
+use serde::{Deserialize, Serialize};
+
+/// Histogram equalisation before detection and tracking.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Equalize {
+    /// None.
+    None,
+    /// Global histogram equalisation.
+    Global,
+    /// Contrast-limited adaptive histogram equalisation (CLAHE), on a grid of tiles.
+    Clahe,
+}
+
+/// Image preparation and corner detection (grid-localised Harris): the frontend's detector.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FeatureConfig {
+    /// Grid rows (3–5).
+    pub rows: u32,
+    /// Grid columns (3–5).
+    pub cols: u32,
+    /// Corners per cell (30–45).
+    pub per_cell: u32,
+    /// Non-maxima suppression radius, pixels (4–10).
+    pub nms_radius: f32,
+    /// Minimum response relative to the cell's best (0.01).
+    pub min_quality: f32,
+    /// Minimum distance of new candidates to tracked points, pixels (2–5).
+    pub min_distance: f32,
+    /// Harris κ.
+    pub kappa: f32,
+    /// Equalisation before detection and tracking.
+    pub equalize: Equalize,
+    /// CLAHE: tiles along each axis.
+    pub clahe_tiles: u32,
+    /// CLAHE: clip limit, in multiples of the mean histogram bin (2–4 is usual; higher
+    /// amplifies noise in flat regions).
+    pub clahe_clip_limit: f32,
+}
+
+impl Default for FeatureConfig {
+    fn default() -> Self {
+        Self {
+            rows: 4,
+            cols: 5,
+            per_cell: 40,
+            nms_radius: 7.0,
+            min_quality: 0.01,
+            min_distance: 5.0,
+            kappa: 0.04,
+            equalize: Equalize::Clahe,
+            clahe_tiles: 8,
+            clahe_clip_limit: 2.0,
+        }
+    }
+}
+
+/// KLT tracking: the frontend's tracker.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackingConfig {
+    /// Window side, pixels, odd (25–35 in the mini-project reports; 21 is OpenCV's default).
+    pub window: u32,
+    /// Pyramid levels.
+    pub levels: u32,
+    /// Iterations per level.
+    pub max_iterations: u32,
+    /// Convergence threshold on the update, pixels.
+    pub epsilon: f32,
+    /// Forward–backward rejection threshold, pixels.
+    pub max_forward_backward: f32,
+    /// Pyramid levels of the forward–backward check's backward pass (0 = all; it starts at
+    /// the original point, so one level suffices for a good track).
+    pub backward_levels: u32,
+}
+
+impl Default for TrackingConfig {
+    fn default() -> Self {
+        Self {
+            window: 21,
+            levels: 3,
+            max_iterations: 15,
+            epsilon: 0.03,
+            max_forward_backward: 0.5,
+            backward_levels: 1,
+        }
+    }
+}
+
+impl TrackingConfig {
+    /// The KLT parameters of this section.
+    pub fn klt(&self) -> KltParams {
+        KltParams {
+            window: self.window,
+            levels: self.levels,
+            max_iterations: self.max_iterations,
+            epsilon: self.epsilon,
+            max_forward_backward: Some(self.max_forward_backward),
+            backward_levels: self.backward_levels,
+            ..KltParams::default()
+        }
+    }
+}
+
+/// Bootstrap with automatic keyframe selection: two-view initialisation of the map.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BootstrapConfig {
+    /// Accept the second keyframe when baseline / median depth exceeds this (0.05–0.1).
+    pub min_baseline_ratio: f64,
+    /// Try the two-view geometry only once the median rotation-compensated parallax
+    /// (radians) exceeds this fraction of `min_baseline_ratio`: parallax ≤ baseline / depth,
+    /// so below a fraction of the ratio the pair cannot qualify and the RANSAC is wasted.
+    pub min_parallax_fraction: f64,
+    /// Minimum essential-matrix inliers and well-triangulated points.
+    pub min_inliers: usize,
+    /// Essential RANSAC threshold, pixels.
+    pub ransac_threshold: f64,
+    /// Essential RANSAC iteration cap.
+    pub ransac_iterations: usize,
+    /// RANSAC confidence of having drawn one all-inlier sample (essential, rotation and PnP).
+    pub ransac_confidence: f64,
+    /// RANSAC iterations run whatever the inlier ratio.
+    pub ransac_min_iterations: usize,
+    /// Initial points deeper than this × their median depth are dropped (5–10).
+    pub max_depth_over_median: f64,
+    /// Initial points reprojecting farther than this, pixels, are dropped, and so are those
+    /// the bootstrap's bundle adjustment leaves farther than this.
+    pub max_reprojection: f64,
+    /// PnP RANSAC threshold (pixels) that poses the frames between the two keyframes.
+    pub pnp_ransac_threshold: f64,
+    /// PnP RANSAC iteration cap for those frames.
+    pub pnp_ransac_iterations: usize,
+    /// Give up on a reference frame after this many frames and take a later one.
+    pub max_frames: usize,
+}
+
+impl Default for BootstrapConfig {
+    fn default() -> Self {
+        Self {
+            min_baseline_ratio: 0.05,
+            min_parallax_fraction: 0.2,
+            min_inliers: 50,
+            ransac_threshold: 1.0,
+            ransac_iterations: 2000,
+            ransac_confidence: 0.999,
+            ransac_min_iterations: 20,
+            max_depth_over_median: 7.0,
+            max_reprojection: 2.0,
+            pnp_ransac_threshold: 2.0,
+            pnp_ransac_iterations: 1000,
+            max_frames: 30,
+        }
+    }
+}
+
+impl BootstrapConfig {
+    /// The RANSAC of the essential matrix and of the rotation-only poses.
+    pub fn ransac(&self) -> RansacParams {
+        ransac(
+            self.ransac_threshold,
+            self.ransac_iterations,
+            self.ransac_confidence,
+            self.ransac_min_iterations,
+        )
+    }
+
+    /// The PnP RANSAC of the frames between the two keyframes.
+    pub fn pnp_ransac(&self) -> RansacParams {
+        ransac(
+            self.pnp_ransac_threshold,
+            self.pnp_ransac_iterations,
+            self.ransac_confidence,
+            self.ransac_min_iterations,
+        )
+    }
+}
+
+/// Localisation: P3P RANSAC and motion-only refinement.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LocalisationConfig {
+    /// Inlier threshold, pixels (2–10).
+    pub ransac_threshold: f64,
+    /// Iteration cap (1000–3000).
+    pub ransac_iterations: usize,
+    /// RANSAC confidence of having drawn one all-inlier sample.
+    pub ransac_confidence: f64,
+    /// RANSAC iterations run whatever the inlier ratio.
+    pub ransac_min_iterations: usize,
+    /// Below this many inliers, tracking is lost and the pipeline re-bootstraps.
+    pub min_inliers: usize,
+    /// Huber threshold of the motion-only refinement, pixels.
+    pub huber: f64,
+    /// Levenberg–Marquardt iterations of the motion-only refinement.
+    pub refine_iterations: usize,
+}
+
+impl Default for LocalisationConfig {
+    fn default() -> Self {
+        Self {
+            ransac_threshold: 2.0,
+            ransac_iterations: 1000,
+            ransac_confidence: 0.999,
+            ransac_min_iterations: 20,
+            min_inliers: 20,
+            huber: 1.0,
+            refine_iterations: 10,
+        }
+    }
+}
+
+impl LocalisationConfig {
+    /// The P3P RANSAC.
+    pub fn ransac(&self) -> RansacParams {
+        ransac(
+            self.ransac_threshold,
+            self.ransac_iterations,
+            self.ransac_confidence,
+            self.ransac_min_iterations,
+        )
+    }
+}
+
+fn ransac(
+    threshold: f64,
+    max_iterations: usize,
+    confidence: f64,
+    min_iterations: usize,
+) -> RansacParams {
+    RansacParams {
+        threshold,
+        confidence,
+        max_iterations,
+        min_iterations,
+        local_optimisation: true,
+    }
+}
+
+/// Mapping: candidate promotion and landmark management.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MappingConfig {
+    /// Promote a candidate when its bearing angle exceeds this, degrees (1.5–5).
+    pub min_bearing_angle_deg: f64,
+    /// Or when it has been tracked for this many frames (8–10) …
+    pub promote_age: usize,
+    /// … and moved this many pixels (about 35): the rule that keeps a map under pure
+    /// rotation, where the bearing angle stays small.
+    pub promote_pixels: f64,
+    /// Reject new landmarks with a larger reprojection error in any view, pixels.
+    pub max_reprojection: f64,
+    /// Reject new landmarks deeper than this × the median depth of the landmarks the frame
+    /// localised against.
+    pub max_depth_over_map_median: f64,
+    /// Landmark cap; above it, landmarks are thinned by radius (500–1000).
+    pub max_landmarks: usize,
+    /// Thinning radius, pixels.
+    pub thinning_radius: f32,
+    /// Candidate cap.
+    pub max_candidates: usize,
+}
+
+impl Default for MappingConfig {
+    fn default() -> Self {
+        Self {
+            min_bearing_angle_deg: 2.0,
+            promote_age: 8,
+            promote_pixels: 35.0,
+            max_reprojection: 2.0,
+            max_depth_over_map_median: 20.0,
+            max_landmarks: 800,
+            thinning_radius: 8.0,
+            max_candidates: 1500,
+        }
+    }
+}
+
+/// Keyframe selection: the frames that enter the bundle-adjustment window.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct KeyframeConfig {
+    /// A frame becomes a keyframe when the median parallax of its landmarks since the last
+    /// keyframe exceeds this, degrees …
+    pub parallax_deg: f64,
+    /// … or when fewer than this fraction of the last keyframe's keypoints are still tracked …
+    pub min_tracked_fraction: f64,
+    /// … or after this many frames.
+    pub max_interval: usize,
+}
+
+impl Default for KeyframeConfig {
+    fn default() -> Self {
+        Self {
+            parallax_deg: 5.0,
+            min_tracked_fraction: 0.8,
+            max_interval: 20,
+        }
+    }
+}
+
+/// Windowed bundle adjustment over keyframes (and the bootstrap's adjustment).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BaConfig {
+    /// Run windowed BA at all.
+    pub enabled: bool,
+    /// Every this many keyframes.
+    pub period: usize,
+    /// Over the last this many keyframes (12–25).
+    pub window: usize,
+    /// The oldest this many poses of the window stay fixed: they hold the gauge and the
+    /// scale (at least 2).
+    pub fixed: usize,
+    /// Levenberg–Marquardt iterations (5–20).
+    pub max_iterations: usize,
+    /// Huber threshold, pixels.
+    pub huber: f64,
+    /// Observations left farther than this (pixels) after the adjustment are outliers: they
+    /// detach their keypoint, and a landmark with a majority of them is rejected.
+    pub outlier_threshold: f64,
+}
+
+impl Default for BaConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            period: 1,
+            window: 25,
+            fixed: 7,
+            max_iterations: 5,
+            huber: 1.0,
+            outlier_threshold: 2.0,
+        }
+    }
+}

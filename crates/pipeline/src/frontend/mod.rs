@@ -1,0 +1,218 @@
+//! The frontend: image preparation (equalisation, pyramid), KLT of every track, corner
+//! detection, and the track store. It turns each frame into observations, one per live
+//! track (pixel and bearing, keyed by track id), and knows nothing of poses beyond the
+//! prediction it is handed.
+
+mod tracks;
+
+use std::borrow::Cow;
+
+use image::GrayImage;
+use monocle_camera::Camera;
+use monocle_features::detect::{Corner, DetectError, DetectWorkspace};
+use monocle_features::{GridParams, Response, ResponseParams};
+use monocle_tracking::{KltParams, Pyramid, Track, TrackError, TrackStatus};
+
+pub(crate) use tracks::{TrackChanges, Tracks, CANDIDATE};
+
+use crate::config::{Equalize, FeatureConfig, PipelineConfig};
+use crate::support::{bearing, pixel};
+
+/// Where KLT starts each track in the new frame.
+pub(crate) enum Prediction<'a> {
+    /// Where it was: no motion model yet (the bootstrap).
+    Stationary,
+    /// Keypoints where the predicted pose projects their landmark (the function gives the
+    /// pixel of a landmark, `None` when it does not project into the image: the keypoint then
+    /// starts where it was); candidates continue their last image motion.
+    Keypoints(&'a dyn Fn(u32) -> Option<[f32; 2]>),
+}
+
+/// Image preparation, tracking and detection, with the track store.
+#[derive(Debug)]
+pub(crate) struct Frontend {
+    camera: Camera,
+    features: FeatureConfig,
+    klt: KltParams,
+    grid: GridParams,
+    levels: usize,
+    previous: Pyramid,
+    current: Pyramid,
+    tracks: Tracks,
+    next_id: u64,
+    // Per-frame scratch, reused.
+    detect_ws: DetectWorkspace,
+    corners: Vec<Corner>,
+    klt_out: Vec<Track>,
+    guesses: Vec<[f32; 2]>,
+    kept: Vec<bool>,
+}
+
+impl Frontend {
+    pub fn new(camera: &Camera, config: &PipelineConfig) -> Self {
+        let f = &config.features;
+        let grid = GridParams {
+            rows: f.rows,
+            cols: f.cols,
+            per_cell: f.per_cell,
+            nms_radius: f.nms_radius,
+            min_quality: f.min_quality,
+            min_distance: f.min_distance,
+            response: ResponseParams {
+                response: Response::Harris { kappa: f.kappa },
+                ..ResponseParams::default()
+            },
+            ..GridParams::default()
+        };
+        Self {
+            camera: camera.clone(),
+            features: f.clone(),
+            klt: config.tracking.klt(),
+            grid,
+            levels: config.tracking.levels as usize,
+            previous: Pyramid::default(),
+            current: Pyramid::default(),
+            tracks: Tracks::default(),
+            next_id: 0,
+            detect_ws: DetectWorkspace::default(),
+            corners: Vec::new(),
+            klt_out: Vec::new(),
+            guesses: Vec::new(),
+            kept: Vec::new(),
+        }
+    }
+
+    /// Equalises a new frame and builds its pyramid (the last frame's becomes the previous
+    /// one); returns the equalised image, on which detection runs.
+    pub fn prepare<'a>(&mut self, image: &'a GrayImage) -> Cow<'a, GrayImage> {
+        std::mem::swap(&mut self.previous, &mut self.current);
+        let f = &self.features;
+        let image = match f.equalize {
+            Equalize::None => Cow::Borrowed(image),
+            Equalize::Global => Cow::Owned(monocle_features::equalize::equalize_histogram(image)),
+            Equalize::Clahe => Cow::Owned(monocle_features::equalize::clahe(
+                image,
+                f.clahe_tiles,
+                f.clahe_tiles,
+                f.clahe_clip_limit,
+            )),
+        };
+        self.current.rebuild(&image, self.levels);
+        image
+    }
+
+    /// The observations of the current frame: every live track.
+    pub fn tracks(&self) -> &Tracks {
+        &self.tracks
+    }
+
+    /// One KLT step of every track from the previous frame into this one. A track is kept
+    /// when KLT tracks it and the camera model covers its new pixel; [`Self::kept`] says
+    /// which. Returns the number of tracks; on an error every track is lost.
+    pub fn track(&mut self, prediction: Prediction) -> Result<usize, TrackError> {
+        let guesses = match prediction {
+            Prediction::Stationary => None,
+            Prediction::Keypoints(project) => {
+                self.guesses.clear();
+                let t = &self.tracks;
+                for i in 0..t.len() {
+                    let prev = t.px[i];
+                    let guess = if t.landmark[i] == CANDIDATE {
+                        let f = t.flow[i];
+                        [prev[0] + f[0], prev[1] + f[1]]
+                    } else {
+                        project(t.landmark[i]).unwrap_or(prev)
+                    };
+                    self.guesses.push(guess);
+                }
+                Some(self.guesses.as_slice())
+            }
+        };
+        let outcome = monocle_tracking::track_into(
+            &self.previous,
+            &self.current,
+            &self.tracks.px,
+            guesses,
+            &self.klt,
+            &mut self.klt_out,
+        );
+        self.kept.clear();
+        self.kept.resize(self.tracks.len(), false);
+        if let Err(e) = outcome {
+            self.tracks.clear();
+            return Err(e);
+        }
+        let t = &mut self.tracks;
+        for (i, out) in self.klt_out.iter().enumerate() {
+            if out.status != TrackStatus::Tracked {
+                continue;
+            }
+            if let Some(b) = bearing(&self.camera, &pixel(out.position)) {
+                let old = t.px[i];
+                t.flow[i] = [out.position[0] - old[0], out.position[1] - old[1]];
+                t.px[i] = out.position;
+                t.bearing[i] = b;
+                t.age[i] += 1;
+                self.kept[i] = true;
+            }
+        }
+        t.retain(&self.kept);
+        Ok(t.len())
+    }
+
+    /// Which of the tracks before the last [`Self::track`] survived it, in their old order.
+    pub fn kept(&self) -> &[bool] {
+        &self.kept
+    }
+
+    /// Detects corners of `image` (frame `frame`) away from the live tracks and adds them as
+    /// candidates. `budget: None` adds every corner in the detector's (grid) order, as a new
+    /// bootstrap reference does; `Some(n)` adds the strongest `n` across cells.
+    pub fn detect(
+        &mut self,
+        image: &GrayImage,
+        frame: usize,
+        budget: Option<usize>,
+    ) -> Result<usize, DetectError> {
+        if budget == Some(0) {
+            return Ok(0);
+        }
+        self.corners.clear();
+        monocle_features::detect::detect_grid_into(
+            image,
+            None,
+            &self.tracks.px,
+            &self.grid,
+            &mut self.detect_ws,
+            &mut self.corners,
+        )?;
+        if budget.is_some() {
+            // Strongest first across cells, so that a tight budget keeps the best corners.
+            self.corners.sort_by(|a, b| b.score.total_cmp(&a.score));
+        }
+        let budget = budget.unwrap_or(usize::MAX);
+        let mut added = 0;
+        for c in &self.corners {
+            if added == budget {
+                break;
+            }
+            let px = [c.x, c.y];
+            if let Some(b) = bearing(&self.camera, &pixel(px)) {
+                self.tracks.push(self.next_id, px, frame, b);
+                self.next_id += 1;
+                added += 1;
+            }
+        }
+        Ok(added)
+    }
+
+    /// Applies the backend's changes to the track store.
+    pub fn apply(&mut self, changes: &TrackChanges) {
+        self.tracks.apply(changes);
+    }
+
+    /// Drops every track.
+    pub fn clear(&mut self) {
+        self.tracks.clear();
+    }
+}

@@ -1,0 +1,106 @@
+//! The steady state, one frame: the frontend tracks every track from the predicted pose, the
+//! backend localises, and on keyframes it promotes candidates, thins keypoints, the frontend
+//! detects new candidates, and the window is bundle-adjusted.
+
+use std::time::Instant;
+
+use crate::backend::thin_keypoints;
+use crate::bootstrap::Bootstrap;
+use crate::context::Step;
+use crate::frame::{FrameResult, FrameStatus, Stage};
+use crate::frontend::Prediction;
+use crate::state::Event;
+
+/// One frame of the tracking state.
+pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
+    let config = step.config;
+    let index = step.index;
+    let predicted = step.backend.predict(index);
+    let mut result = FrameResult::new(index, predicted, FrameStatus::Tracked);
+
+    let t0 = Instant::now();
+    // Keypoints start where the predicted pose projects their landmarks.
+    let predicted_cw = predicted.inverse();
+    let backend = &*step.backend;
+    let project = |landmark: u32| backend.project(&predicted_cw, landmark);
+    match step.frontend.track(Prediction::Keypoints(&project)) {
+        Ok(n) => result.tracked = n,
+        Err(e) => result.fail(Stage::Tracking, &e),
+    }
+    step.times.tracking = t0.elapsed();
+
+    let t1 = Instant::now();
+    let located = step
+        .backend
+        .localise(step.frontend.tracks(), &config.localisation, step.rng);
+    step.times.localisation = t1.elapsed();
+    let Some(located) = located else {
+        // Lost: extrapolate, and bootstrap again from here.
+        step.backend.poses.push(predicted);
+        let speed = step.backend.recent_speed(index);
+        let bootstrap = Bootstrap::begin(step, predicted, &mut result);
+        return (result, Event::Lost { bootstrap, speed });
+    };
+    if let Some(e) = &located.refine_error {
+        result.fail(Stage::Localisation, e);
+    }
+    step.frontend.apply(&located.changes);
+    step.backend.poses.push(located.camera_from_world.inverse());
+
+    let t2 = Instant::now();
+    // Mapping happens on keyframes only, so that every landmark is born with at least two
+    // observations in the window (its first one and this one) and enters the next bundle
+    // adjustment: a landmark triangulated between keyframes would keep poses that the
+    // adjustment then moves.
+    let keyframe = step
+        .backend
+        .is_keyframe(index, step.frontend.tracks(), &config.keyframes);
+    if keyframe {
+        let (promoted, changes) = step.backend.promote(
+            index,
+            step.frontend.tracks(),
+            located.median_depth,
+            &config.mapping,
+        );
+        result.new_landmarks = promoted;
+        step.frontend.apply(&changes);
+        let thinned = thin_keypoints(
+            &step.backend.camera,
+            step.frontend.tracks(),
+            &config.mapping,
+        );
+        step.frontend.apply(&thinned);
+        let budget = config
+            .mapping
+            .max_candidates
+            .saturating_sub(step.frontend.tracks().count_candidates());
+        if let Err(e) = step.frontend.detect(step.image, index, Some(budget)) {
+            result.fail(Stage::Detection, &e);
+        }
+        step.backend.record_keyframe(index, step.frontend.tracks());
+    }
+    step.times.mapping = t2.elapsed();
+
+    let t3 = Instant::now();
+    if keyframe {
+        step.backend.keyframes_since_ba += 1;
+        if config.ba.enabled && step.backend.keyframes_since_ba >= config.ba.period {
+            step.backend.keyframes_since_ba = 0;
+            match step
+                .backend
+                .windowed_ba(index, step.frontend.tracks(), &config.ba)
+            {
+                Ok(changes) => step.frontend.apply(&changes),
+                Err(e) => result.fail(Stage::BundleAdjustment, &e),
+            }
+        }
+    }
+    step.times.ba = t3.elapsed();
+
+    let tracks = step.frontend.tracks();
+    result.pose = step.backend.poses[index];
+    result.inliers = located.inliers;
+    result.keypoints = tracks.count_landmarks();
+    result.candidates = tracks.count_candidates();
+    (result, Event::Localised)
+}
