@@ -1,4 +1,4 @@
-//! The VAMR screencast view (the mini-project statement's figure 1, s000 figure 2), one PNG
+//! The VAMR screencast view (the figure of the VAMR mini-project statement), one PNG
 //! per frame: the image with keypoints (green), candidates (red) and their motion since the
 //! previous frame; the last 20 camera positions with the current landmarks (top-down); the
 //! keypoint count over the last 20 frames; the full trajectory. Assembled into an MP4 when

@@ -17,7 +17,8 @@ pub struct Corner {
     pub score: f32,
 }
 
-/// Grid-localized detection (seed s000, algorithm 2).
+/// Grid-localized detection: the image is cut into cells, each keeps its strongest corners
+/// after non-maxima suppression, so that corners cover the whole image.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GridParams {
     /// Grid rows.
@@ -28,7 +29,7 @@ pub struct GridParams {
     pub per_cell: u32,
     /// Non-maxima suppression radius between kept corners (pixels).
     pub nms_radius: f32,
-    /// Minimum response relative to the best in the cell (s000: 0.01).
+    /// Minimum response relative to the best in the cell (0.01 is usual).
     pub min_quality: f32,
     /// Minimum response relative to the best in the image, so that flat cells stay empty.
     pub min_global_quality: f32,
@@ -306,8 +307,8 @@ pub fn detect_grid_into(
 }
 
 /// The `n` strongest corners of the whole image, at least `min_distance` apart and from
-/// `existing`, above `quality` × the best response (OpenCV's `goodFeaturesToTrack`; seed
-/// s002's "N strongest, uniformly spread").
+/// `existing`, above `quality` × the best response (OpenCV's `goodFeaturesToTrack`: "N
+/// strongest, uniformly spread").
 pub fn detect_strongest(
     img: &GrayImage,
     mask: Option<&GrayImage>,

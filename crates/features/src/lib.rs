@@ -2,10 +2,10 @@
 //!
 //! - [`response`]: Harris (`det M − κ tr² M`) and Shi–Tomasi (`λ_min(M)`) responses from Sobel
 //!   or Scharr gradients, with a box or Gaussian window.
-//! - [`detect`]: grid-localized detection (seed s000, algorithm 2): non-maxima suppression, a
+//! - [`detect`]: grid-localized detection (as in the VAMR mini-project): non-maxima suppression, a
 //!   minimum quality relative to the best response, a quota per cell, a minimum distance to
 //!   points already tracked, masks, subpixel refinement; and the "N strongest, uniformly
-//!   spread" selection (seed s002).
+//!   spread" selection (OpenCV's `goodFeaturesToTrack`).
 //! - [`equalize`]: global histogram equalisation and CLAHE.
 //! - [`descriptor`]: zero-mean, unit-norm patch descriptors and NCC matching with a ratio test
 //!   and a cross-check, for re-initialisation after tracking is lost.

@@ -1,5 +1,5 @@
 //! The pipeline end to end: every sim motion against its exact ground truth, the real
-//! sequences from `MONOCLE_DATA` against the bars, determinism and bad input.
+//! sequences from `MONOCLE_DATA` against accuracy bars, determinism and bad input.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -177,7 +177,7 @@ fn data_dir() -> Option<PathBuf> {
     None
 }
 
-/// The bars: Sim(3)-aligned ATE ≤ 0.25 m on parking and ≤ 0.10 m on the first 51
+/// The accuracy bars: Sim(3)-aligned ATE ≤ 0.25 m on parking and ≤ 0.10 m on the first 51
 /// KITTI 06 frames, every frame posed, with the default config for both.
 fn check_real(name: &str, bar: f64) {
     let Some(dir) = data_dir() else { return };
