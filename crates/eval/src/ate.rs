@@ -5,53 +5,8 @@ use monocle_geometry::WorldFromCamera;
 use nalgebra::Point3;
 
 use crate::align::{align, Alignment, Similarity};
-use crate::rpe::angle;
+use crate::stats::{angle, ErrorStats};
 use crate::EvalError;
-
-/// Summary statistics of a list of errors.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct ErrorStats {
-    /// Root mean square.
-    pub rmse: f64,
-    /// Mean.
-    pub mean: f64,
-    /// Median.
-    pub median: f64,
-    /// Maximum.
-    pub max: f64,
-}
-
-impl ErrorStats {
-    /// Statistics of `errors` (all zero when empty).
-    pub fn of(errors: &[f64]) -> Self {
-        if errors.is_empty() {
-            return Self::default();
-        }
-        let n = errors.len() as f64;
-        let mut sorted = errors.to_vec();
-        sorted.sort_by(f64::total_cmp);
-        let mid = sorted.len() / 2;
-        let median = if sorted.len() % 2 == 0 {
-            0.5 * (sorted[mid - 1] + sorted[mid])
-        } else {
-            sorted[mid]
-        };
-        Self {
-            rmse: (errors.iter().map(|e| e * e).sum::<f64>() / n).sqrt(),
-            mean: errors.iter().sum::<f64>() / n,
-            median,
-            max: sorted[sorted.len() - 1],
-        }
-    }
-}
-
-/// The length of the path through the camera centres.
-pub fn path_length(poses: &[WorldFromCamera]) -> f64 {
-    poses
-        .windows(2)
-        .map(|w| (w[1].translation() - w[0].translation()).norm())
-        .sum()
-}
 
 /// The absolute trajectory error of an estimate against a reference.
 #[derive(Debug, Clone, PartialEq)]

@@ -5,11 +5,13 @@ mod align;
 mod associate;
 mod ate;
 mod rpe;
+mod stats;
 
 pub use align::{align, Alignment, Similarity};
 pub use associate::associate;
-pub use ate::{absolute_trajectory_error, path_length, ErrorStats, TrajectoryError};
+pub use ate::{absolute_trajectory_error, TrajectoryError};
 pub use rpe::{relative_pose_error, segment_errors, RelativeError, SegmentError};
+pub use stats::{path_length, ErrorStats};
 
 /// Bad evaluation input.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

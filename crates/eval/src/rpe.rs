@@ -4,24 +4,9 @@
 //! segment length, rotation error in degrees per 100 m).
 
 use monocle_geometry::WorldFromCamera;
-use nalgebra::Rotation3;
 
-use crate::ate::ErrorStats;
+use crate::stats::{angle, ErrorStats};
 use crate::EvalError;
-
-/// The angle of a rotation, from its antisymmetric part and trace (robust near zero, where
-/// `acos` of the trace is not).
-pub(crate) fn angle(r: &Rotation3<f64>) -> f64 {
-    let m = r.matrix();
-    let sin = 0.5
-        * nalgebra::Vector3::new(
-            m[(2, 1)] - m[(1, 2)],
-            m[(0, 2)] - m[(2, 0)],
-            m[(1, 0)] - m[(0, 1)],
-        )
-        .norm();
-    sin.atan2(0.5 * (m.trace() - 1.0))
-}
 
 /// The error of the motion from pose `i` to pose `j`: `(Δ_ref⁻¹ Δ_est)` with `Δ = P_i⁻¹ P_j`.
 /// Returns (translation error, rotation error in radians).
@@ -149,7 +134,7 @@ mod tests {
         (0..n)
             .map(|i| {
                 WorldFromCamera::from_parts(
-                    Rotation3::identity(),
+                    nalgebra::Rotation3::identity(),
                     Vector3::new(0.0, 0.0, step * i as f64),
                 )
             })

@@ -11,7 +11,7 @@
 //!                      Lost (with the speed) ──▶ Reinitialising ◀─ Waiting / NewReference
 //! ```
 
-use crate::bootstrap::Bootstrap;
+use crate::bootstrap::{Bootstrap, Outcome};
 use crate::frame::FrameStatus;
 
 /// Where the pipeline is between two frames.
@@ -54,6 +54,16 @@ pub(crate) enum Event {
         /// Translation per frame before the loss; `None` with fewer than two poses.
         speed: Option<f64>,
     },
+}
+
+impl From<Outcome> for Event {
+    fn from(outcome: Outcome) -> Self {
+        match outcome {
+            Outcome::Waiting => Event::Waiting,
+            Outcome::NewReference { old_reference } => Event::NewReference { old_reference },
+            Outcome::Initialised => Event::Initialised,
+        }
+    }
 }
 
 impl Event {

@@ -107,8 +107,14 @@ impl VisualOdometry {
             times: &mut times,
         };
         let (mut result, event) = match &mut self.state {
-            State::Bootstrapping(bootstrap) => bootstrap.step(&mut step, None),
-            State::Reinitialising { bootstrap, speed } => bootstrap.step(&mut step, Some(*speed)),
+            State::Bootstrapping(bootstrap) => {
+                let (result, outcome) = bootstrap.step(&mut step, None);
+                (result, outcome.into())
+            }
+            State::Reinitialising { bootstrap, speed } => {
+                let (result, outcome) = bootstrap.step(&mut step, Some(*speed));
+                (result, outcome.into())
+            }
             State::Tracking => crate::tracking::step(&mut step),
         };
         result.status = event.status();

@@ -21,8 +21,21 @@ use nalgebra::Vector3;
 use crate::context::Step;
 use crate::frame::{FrameResult, FrameStatus, Stage};
 use crate::frontend::Prediction;
-use crate::state::Event;
 use crate::support::{retain_by, upper_median};
+
+/// What a bootstrap frame found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Outcome {
+    /// Not enough parallax yet.
+    Waiting,
+    /// The reference lost its corners or waited too long; this frame is the new reference.
+    NewReference {
+        /// The reference given up.
+        old_reference: usize,
+    },
+    /// The map was initialised on this frame.
+    Initialised,
+}
 
 /// The bootstrap's state: a reference frame and its corners' pixels since.
 #[derive(Debug, Clone)]
@@ -74,14 +87,14 @@ impl Bootstrap {
     /// suffice, the two-view initialisation. `speed`: re-initialising after a loss, the
     /// translation per frame of before it (frames keep that velocity, so the trajectory does
     /// not stall, and the new map is scaled by it).
-    pub fn step(&mut self, step: &mut Step, speed: Option<f64>) -> (FrameResult, Event) {
+    pub fn step(&mut self, step: &mut Step, speed: Option<f64>) -> (FrameResult, Outcome) {
         let config = step.config;
         let cfg = &config.bootstrap;
         let mut result = FrameResult::new(step.index, self.ref_pose, FrameStatus::Bootstrapping);
         if self.history.is_empty() {
             self.seed(step, &mut result);
             step.backend.poses.push(result.pose);
-            return (result, Event::Waiting);
+            return (result, Outcome::Waiting);
         }
         // Track the corners into this frame.
         let t0 = Instant::now();
@@ -130,15 +143,15 @@ impl Bootstrap {
             let t2 = Instant::now();
             self.initialise(step, tv, speed, &mut result);
             step.times.mapping = t2.elapsed();
-            return (result, Event::Initialised);
+            return (result, Outcome::Initialised);
         }
         if result.tracked < cfg.min_inliers || k >= cfg.max_frames {
             // Start over from this frame, at the pose just estimated.
             let old_reference = self.ref_index;
             self.ref_pose = result.pose;
             self.seed(step, &mut result);
-            return (result, Event::NewReference { old_reference });
+            return (result, Outcome::NewReference { old_reference });
         }
-        (result, Event::Waiting)
+        (result, Outcome::Waiting)
     }
 }
