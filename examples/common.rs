@@ -13,12 +13,7 @@ pub fn run_example(default_name: &str) -> Result<(), Box<dyn std::error::Error>>
     let path = std::env::args()
         .nth(1)
         .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            let data = std::env::var_os("MONOCLE_DATA")
-                .map(PathBuf::from)
-                .unwrap_or_else(|| PathBuf::from("../shared/data"));
-            data.join(default_name)
-        });
+        .unwrap_or_else(|| monocle_sim::data::data_root().join(default_name));
     let ds: Arc<dyn Dataset> = Arc::from(open_dataset(&path)?);
     println!(
         "{}: {} frames, {}",

@@ -5,24 +5,10 @@
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
-/// The folder of real sequences: `MONOCLE_DATA`, or `../shared/data` beside the repository.
-/// `None` (the test is skipped with a notice) when it does not exist, except under CI, where
-/// the data must be there and a missing folder fails the test.
+/// The folder of real sequences (see `monocle_sim::data`): `None` when it is missing, which
+/// skips the test, except under CI.
 pub fn data_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("MONOCLE_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data"));
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    if std::env::var_os("CI").is_some() {
-        panic!("MONOCLE_DATA folder {} is missing under CI", dir.display());
-    }
-    eprintln!(
-        "skipped: no data folder at {} (set MONOCLE_DATA)",
-        dir.display()
-    );
-    None
+    monocle_sim::data::test_data("")
 }
 
 /// Runs the `monocle` binary.

@@ -3,9 +3,10 @@ use std::sync::Arc;
 
 use clap::Args;
 use monocle_io::dataset::Dataset;
+use monocle_pipeline::FrameSource;
 use monocle_sim::{Motion, SimConfig, SimSequence};
 
-use crate::run::{load_config, run_and_write};
+use crate::run::{load_config, run_and_write, Job};
 
 /// Arguments of `monocle demo`.
 #[derive(Debug, Args)]
@@ -27,7 +28,8 @@ pub struct DemoArgs {
     keep_dataset: bool,
 }
 
-pub fn run(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
+/// `monocle demo`; `progress` shows a progress bar.
+pub fn run(args: &DemoArgs, progress: bool) -> Result<(), Box<dyn std::error::Error>> {
     let config = load_config(args.config.as_deref(), None)?;
     let sim = SimConfig {
         motion: args.motion,
@@ -53,7 +55,16 @@ pub fn run(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
     seq.write_dataset(&dataset_dir)?;
     let ds: Arc<dyn Dataset> = Arc::from(monocle_io::open_dataset(&dataset_dir)?);
     let label = format!("rendered {} sequence ({} frames)", sim.motion, sim.frames);
-    let line = run_and_write(ds, 0..usize::MAX, &config, &args.out, &label)?;
+    let (line, _) = run_and_write(Job {
+        ds,
+        range: 0..usize::MAX,
+        config: &config,
+        out: &args.out,
+        source: FrameSource::Prefetch,
+        label: &label,
+        progress,
+        viz: None,
+    })?;
     println!("{line}");
     println!("ground-truth path length {length:.2}; the ATE above is after Sim(3) alignment (evo_ape -as)");
     Ok(())

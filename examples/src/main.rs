@@ -50,9 +50,6 @@ enum Command {
     Eval(eval::EvalArgs),
 }
 
-/// `--quiet`: no progress bars.
-pub static QUIET: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let level = match (cli.quiet, cli.verbose) {
@@ -67,13 +64,12 @@ fn main() -> ExitCode {
         .with_target(false)
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
-    QUIET.store(cli.quiet, std::sync::atomic::Ordering::Relaxed);
     let result = match cli.command {
         Command::Render(args) => render::run(&args),
         Command::Info(args) => info::run(&args),
         Command::Ba(args) => ba::run(&args),
-        Command::Run(args) => run::run(&args),
-        Command::Demo(args) => demo::run(&args),
+        Command::Run(args) => run::run(&args, !cli.quiet),
+        Command::Demo(args) => demo::run(&args, !cli.quiet),
         Command::Eval(args) => eval::run(&args),
     };
     match result {

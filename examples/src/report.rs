@@ -6,7 +6,7 @@ use std::path::Path;
 
 use base64::Engine as _;
 use monocle_io::dataset::Dataset;
-use monocle_pipeline::{PipelineConfig, RunOutput};
+use monocle_pipeline::{PipelineConfig, RunOutput, RunStats, TimeStats};
 use nalgebra::Point3;
 use plotters::style::RGBColor;
 
@@ -29,7 +29,7 @@ pub struct Run<'a> {
     pub output: &'a RunOutput,
     pub config: &'a PipelineConfig,
     /// The run's `stats.json`.
-    pub stats: &'a serde_json::Value,
+    pub stats: &'a RunStats,
     /// The evaluation against the ground truth, if there is one.
     pub evaluation: Option<&'a Evaluation>,
 }
@@ -133,20 +133,24 @@ fn html(run: &Run, images: &[(&str, &str)]) -> Res<String> {
         output.landmarks.len()
     )?;
     writeln!(h, "<h2>Time per frame (ms)</h2><table><tr><th>stage</th><th>median</th><th>p90</th><th>total</th></tr>")?;
-    let row = |h: &mut String, name: &str, v: &serde_json::Value| {
-        let f = |k: &str| v[k].as_f64().unwrap_or(0.0);
+    let row = |h: &mut String, name: &str, t: &TimeStats| {
         let _ = writeln!(
             h,
             "<tr><td>{name}</td><td>{:.2}</td><td>{:.2}</td><td>{:.0}</td></tr>",
-            f("median_ms"),
-            f("p90_ms"),
-            f("total_ms")
+            t.median_ms, t.p90_ms, t.total_ms
         );
     };
-    for stage in ["pyramid", "tracking", "localisation", "mapping", "ba"] {
-        row(&mut h, stage, &stats["stages"][stage]);
+    let s = &stats.stages;
+    for (stage, t) in [
+        ("pyramid", &s.pyramid),
+        ("tracking", &s.tracking),
+        ("localisation", &s.localisation),
+        ("mapping", &s.mapping),
+        ("ba", &s.ba),
+    ] {
+        row(&mut h, stage, t);
     }
-    row(&mut h, "whole frame", &stats["ms_per_frame"]);
+    row(&mut h, "whole frame", &stats.ms_per_frame);
     writeln!(h, "</table>")?;
     if let Some(ev) = evaluation {
         writeln!(h, "<h2>Accuracy</h2><pre>{}</pre>", escape(&ev.text))?;

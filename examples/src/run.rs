@@ -10,7 +10,7 @@ use crate::eval::evaluate;
 use monocle_io::dataset::{open_dataset, Dataset};
 use monocle_io::{ply, trajectory};
 use monocle_pipeline::{
-    run_dataset_from, FrameSource, PipelineConfig, RunOutput, StageTimes, TimeStats,
+    run_dataset_from, AccuracyStats, FrameSource, PipelineConfig, RunOutput, RunStats, TimeStats,
 };
 
 /// Arguments of `monocle run`.
@@ -78,7 +78,8 @@ pub fn load_config(
     Ok(config)
 }
 
-pub fn run(args: &RunArgs) -> Result<(), Box<dyn std::error::Error>> {
+/// `monocle run`; `progress` shows a progress bar.
+pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Error>> {
     let config = load_config(args.config.as_deref(), args.seed)?;
     let ds: Arc<dyn Dataset> = Arc::from(open_dataset(&args.dataset)?);
     let range = args.frames.clone().unwrap_or(0..usize::MAX);
@@ -93,15 +94,17 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn std::error::Error>> {
         .as_deref()
         .map(|d| crate::viz::Viz::new(d, args.viz_every))
         .transpose()?;
-    let (summary, output) = run_and_write_from(
-        ds.clone(),
+    let job = Job {
+        ds: ds.clone(),
         range,
-        &config,
-        &args.out,
+        config: &config,
+        out: &args.out,
         source,
-        &label,
-        viz.as_mut(),
-    )?;
+        label: &label,
+        progress,
+        viz: viz.as_mut(),
+    };
+    let (summary, output) = run_and_write(job)?;
     println!("{summary}");
     if let Some(v) = &viz {
         println!("viz: {}", v.finish());
@@ -138,34 +141,41 @@ fn bench_line(
     ))
 }
 
-/// Runs the pipeline, writes the output files into `out` and returns the summary line.
-pub fn run_and_write(
-    ds: Arc<dyn Dataset>,
-    range: Range<usize>,
-    config: &PipelineConfig,
-    out: &Path,
-    label: &str,
-) -> Result<String, Box<dyn std::error::Error>> {
-    run_and_write_from(ds, range, config, out, FrameSource::Prefetch, label, None).map(|r| r.0)
+/// One run of the pipeline and where its outputs go.
+pub struct Job<'a> {
+    pub ds: Arc<dyn Dataset>,
+    pub range: Range<usize>,
+    pub config: &'a PipelineConfig,
+    /// The output folder.
+    pub out: &'a Path,
+    pub source: FrameSource,
+    /// How the report names the dataset.
+    pub label: &'a str,
+    /// Show a progress bar.
+    pub progress: bool,
+    pub viz: Option<&'a mut crate::viz::Viz>,
 }
 
-/// [`run_and_write`] with a choice of frame source; also returns the run.
-pub fn run_and_write_from(
-    ds: Arc<dyn Dataset>,
-    range: Range<usize>,
-    config: &PipelineConfig,
-    out: &Path,
-    source: FrameSource,
-    label: &str,
-    mut viz: Option<&mut crate::viz::Viz>,
-) -> Result<(String, RunOutput), Box<dyn std::error::Error>> {
+/// Runs the pipeline, writes the output files into `job.out`; returns the summary line and
+/// the run.
+pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error::Error>> {
+    let Job {
+        ds,
+        range,
+        config,
+        out,
+        source,
+        label,
+        progress,
+        mut viz,
+    } = job;
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let start = Instant::now();
     let frames = range.end.min(ds.len()).saturating_sub(range.start);
-    let bar = if crate::QUIET.load(std::sync::atomic::Ordering::Relaxed) {
-        indicatif::ProgressBar::hidden()
-    } else {
+    let bar = if progress {
         indicatif::ProgressBar::new(frames as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
     };
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -215,7 +225,11 @@ pub fn run_and_write_from(
         .map(|gt| evaluate(&output.poses(), &gt[output.range.clone()], Alignment::Sim3))
         .transpose()?;
     let ate = evaluation.as_ref().map(|e| &e.ate);
-    let stats = stats_json(&output, ate.map(|a| (a.translation.rmse, a.rotation.rmse)));
+    let accuracy = ate.map(|a| AccuracyStats {
+        rmse: a.translation.rmse,
+        rotation_rmse_rad: a.rotation.rmse,
+    });
+    let stats = RunStats::of(&output, accuracy);
     std::fs::write(
         out.join("stats.json"),
         serde_json::to_string_pretty(&stats)? + "\n",
@@ -246,30 +260,4 @@ pub fn run_and_write_from(
     }
     line += &format!(" -> {}", out.display());
     Ok((line, output))
-}
-
-fn stats_json(output: &RunOutput, ate: Option<(f64, f64)>) -> serde_json::Value {
-    let stage = |f: fn(&StageTimes) -> std::time::Duration| {
-        let s: TimeStats = output.stage(f);
-        serde_json::json!({ "median_ms": s.median_ms, "p90_ms": s.p90_ms, "total_ms": s.total_ms })
-    };
-    let mut v = serde_json::json!({
-        "frames": output.frames.len(),
-        "frames_tracked": output.frames_tracked(),
-        "reinitialisations": output.reinitialisations,
-        "landmarks": output.landmarks.len(),
-        "ms_per_frame": stage(|t| t.total),
-        "stages": {
-            "pyramid": stage(|t| t.pyramid),
-            "tracking": stage(|t| t.tracking),
-            "localisation": stage(|t| t.localisation),
-            "mapping": stage(|t| t.mapping),
-            "ba": stage(|t| t.ba),
-            "other": stage(|t| t.total.saturating_sub(t.pyramid + t.tracking + t.localisation + t.mapping + t.ba)),
-        },
-    });
-    if let Some((t, r)) = ate {
-        v["ate_sim3"] = serde_json::json!({ "rmse": t, "rotation_rmse_rad": r });
-    }
-    v
 }

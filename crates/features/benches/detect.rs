@@ -2,17 +2,12 @@
 //! `scripts/bench_opencv_tracking.py` times OpenCV's `goodFeaturesToTrack(useHarrisDetector)`
 //! on the same frame with the same settings in the same run.
 
-use std::path::PathBuf;
-
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use monocle_features::detect::{detect_grid_into, DetectWorkspace};
 use monocle_features::{detect_strongest, GridParams, ResponseParams};
 
 pub fn kitti_frame() -> image::GrayImage {
-    let data = std::env::var_os("MONOCLE_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
-    let path = data.join("kitti06_first51/images/000000.png");
+    let path = monocle_sim::data::data_root().join("kitti06_first51/images/000000.png");
     monocle_io::image_io::read_gray(&path)
         .unwrap_or_else(|e| panic!("the benchmark needs {}: {e}", path.display()))
 }

@@ -12,6 +12,7 @@ use nalgebra::Point3;
 
 use crate::error::PipelineError;
 use crate::frame::{FrameResult, FrameStatus, StageTimes};
+use crate::stats::TimeStats;
 use crate::vo::VisualOdometry;
 use crate::{PipelineConfig, WorldFromCamera};
 
@@ -50,34 +51,6 @@ pub struct RunOutput {
     pub landmarks: Vec<Point3<f64>>,
     /// Re-initialisations after tracking was lost.
     pub reinitialisations: usize,
-}
-
-/// Milliseconds per frame of one stage: median, 90th percentile, total.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct TimeStats {
-    /// Median, ms.
-    pub median_ms: f64,
-    /// 90th percentile, ms.
-    pub p90_ms: f64,
-    /// Sum, ms.
-    pub total_ms: f64,
-}
-
-impl TimeStats {
-    /// Statistics of per-frame durations.
-    pub fn of(times: impl Iterator<Item = Duration>) -> Self {
-        let mut ms: Vec<f64> = times.map(|d| d.as_secs_f64() * 1e3).collect();
-        if ms.is_empty() {
-            return Self::default();
-        }
-        ms.sort_by(f64::total_cmp);
-        let at = |q: f64| ms[((ms.len() - 1) as f64 * q).round() as usize];
-        Self {
-            median_ms: at(0.5),
-            p90_ms: at(0.9),
-            total_ms: ms.iter().sum(),
-        }
-    }
 }
 
 impl RunOutput {

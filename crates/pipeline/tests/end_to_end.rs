@@ -159,22 +159,7 @@ fn an_invalid_config_is_refused() {
 }
 
 fn data_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("MONOCLE_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "MONOCLE_DATA folder {} is missing under CI",
-        dir.display()
-    );
-    eprintln!(
-        "skipped: no data folder at {} (set MONOCLE_DATA)",
-        dir.display()
-    );
-    None
+    monocle_sim::data::test_data("")
 }
 
 /// The accuracy bars: Sim(3)-aligned ATE ≤ 0.25 m on parking and ≤ 0.10 m on the first 51

@@ -12,6 +12,7 @@
 //! ```
 
 mod bal;
+pub mod data;
 mod motion;
 mod render;
 mod scene;

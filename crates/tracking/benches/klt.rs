@@ -11,10 +11,7 @@ use monocle_features::{detect_strongest, ResponseParams};
 use monocle_tracking::{track_into, KltParams, Pyramid, TrackStatus};
 
 fn frame(i: usize) -> (PathBuf, image::GrayImage) {
-    let data = std::env::var_os("MONOCLE_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
-    let path = data.join(format!("kitti06_first51/images/{i:06}.png"));
+    let path = monocle_sim::data::data_root().join(format!("kitti06_first51/images/{i:06}.png"));
     let img = monocle_io::image_io::read_gray(&path)
         .unwrap_or_else(|e| panic!("the benchmark needs {}: {e}", path.display()));
     (path, img)

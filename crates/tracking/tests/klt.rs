@@ -1,5 +1,3 @@
-use std::path::PathBuf;
-
 use image::GrayImage;
 use monocle_features::{detect_grid, GridParams};
 use monocle_tracking::{track, KltParams, Pyramid, TrackError, TrackStatus};
@@ -61,19 +59,7 @@ fn sim_frame() -> GrayImage {
 }
 
 fn kitti_frame() -> Option<GrayImage> {
-    let data = std::env::var_os("MONOCLE_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
-    let path = data.join("kitti06_first51/images/000000.png");
-    if !path.exists() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "{} missing under CI",
-            path.display()
-        );
-        eprintln!("skipped: no {}", path.display());
-        return None;
-    }
+    let path = monocle_sim::data::test_data("kitti06_first51/images/000000.png")?;
     Some(monocle_io::image_io::read_gray(&path).unwrap())
 }
 

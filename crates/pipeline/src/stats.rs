@@ -1,0 +1,111 @@
+//! What a run reports in `stats.json`: counts and time per stage, typed.
+
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+
+use crate::frame::StageTimes;
+use crate::run::RunOutput;
+
+/// Milliseconds per frame of one stage: median, 90th percentile, total.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct TimeStats {
+    /// Median, ms.
+    pub median_ms: f64,
+    /// 90th percentile, ms.
+    pub p90_ms: f64,
+    /// Sum, ms.
+    pub total_ms: f64,
+}
+
+impl TimeStats {
+    /// Statistics of per-frame durations.
+    pub fn of(times: impl Iterator<Item = Duration>) -> Self {
+        let mut ms: Vec<f64> = times.map(|d| d.as_secs_f64() * 1e3).collect();
+        if ms.is_empty() {
+            return Self::default();
+        }
+        ms.sort_by(f64::total_cmp);
+        let at = |q: f64| ms[((ms.len() - 1) as f64 * q).round() as usize];
+        Self {
+            median_ms: at(0.5),
+            p90_ms: at(0.9),
+            total_ms: ms.iter().sum(),
+        }
+    }
+}
+
+/// Time per frame of every stage.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct StageStats {
+    /// Equalisation and image pyramid.
+    pub pyramid: TimeStats,
+    /// KLT tracking.
+    pub tracking: TimeStats,
+    /// Localisation (or two-view geometry while bootstrapping).
+    pub localisation: TimeStats,
+    /// Promotion, thinning and detection.
+    pub mapping: TimeStats,
+    /// Bundle adjustment.
+    pub ba: TimeStats,
+    /// The rest of the frame.
+    pub other: TimeStats,
+}
+
+/// Sim(3)-aligned accuracy against ground truth.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct AccuracyStats {
+    /// Translation RMSE after alignment, in the ground truth's unit.
+    pub rmse: f64,
+    /// Rotation RMSE, radians.
+    pub rotation_rmse_rad: f64,
+}
+
+/// The summary of a run, as `monocle run` writes it to `stats.json`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct RunStats {
+    /// Frames processed.
+    pub frames: usize,
+    /// Frames localised against a map (tracked or initialised).
+    pub frames_tracked: usize,
+    /// Times tracking was lost and the map re-initialised.
+    pub reinitialisations: usize,
+    /// Stage failures over the run (see `FrameResult::failures`).
+    pub stage_failures: usize,
+    /// Landmarks in the final map.
+    pub landmarks: usize,
+    /// Whole-frame time.
+    pub ms_per_frame: TimeStats,
+    /// Time per stage.
+    pub stages: StageStats,
+    /// Accuracy, when the dataset has ground truth.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ate_sim3: Option<AccuracyStats>,
+}
+
+impl RunStats {
+    /// The statistics of a run, with its accuracy when known.
+    pub fn of(output: &RunOutput, ate_sim3: Option<AccuracyStats>) -> Self {
+        let stage = |f: fn(&StageTimes) -> Duration| output.stage(f);
+        Self {
+            frames: output.frames.len(),
+            frames_tracked: output.frames_tracked(),
+            reinitialisations: output.reinitialisations,
+            stage_failures: output.frames.iter().map(|f| f.failures.len()).sum(),
+            landmarks: output.landmarks.len(),
+            ms_per_frame: stage(|t| t.total),
+            stages: StageStats {
+                pyramid: stage(|t| t.pyramid),
+                tracking: stage(|t| t.tracking),
+                localisation: stage(|t| t.localisation),
+                mapping: stage(|t| t.mapping),
+                ba: stage(|t| t.ba),
+                other: stage(|t| {
+                    t.total
+                        .saturating_sub(t.pyramid + t.tracking + t.localisation + t.mapping + t.ba)
+                }),
+            },
+            ate_sim3,
+        }
+    }
+}
