@@ -11,6 +11,14 @@ use plotters::prelude::*;
 
 type PlotResult = Result<(), Box<dyn std::error::Error>>;
 
+/// Writes an RGB canvas as PNG, with `image`'s encoder (plotters' own encoder would build a
+/// second, older version of `image`).
+pub fn save_png(path: &Path, w: u32, h: u32, canvas: Vec<u8>) -> PlotResult {
+    let img = image::RgbImage::from_raw(w, h, canvas).ok_or("plot canvas of the wrong size")?;
+    img.save(path)
+        .map_err(|e| format!("{}: {e}", path.display()).into())
+}
+
 const FONTS: [&str; 4] = [
     "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
     "/usr/share/fonts/TTF/DejaVuSans.ttf",
@@ -53,66 +61,69 @@ fn plane_axes(points: &[Point3<f64>]) -> (usize, usize) {
 /// The top-down trajectory (estimate aligned to the reference), equal axes.
 pub fn trajectory(path: &Path, estimate: &[Point3<f64>], reference: &[Point3<f64>]) -> PlotResult {
     let (w, h) = (900u32, 700u32);
-    let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let all: Vec<Point3<f64>> = estimate.iter().chain(reference).copied().collect();
-    let (a, b) = plane_axes(if reference.is_empty() {
-        estimate
-    } else {
-        reference
-    });
-    let range = |k: usize| {
-        all.iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-                (lo.min(p[k]), hi.max(p[k]))
-            })
-    };
-    let ((x0, x1), (y0, y1)) = (range(a), range(b));
-    // Equal axes: widen the narrower range to the plot's aspect ratio.
-    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
-    let aspect = (w as f64 - 80.0) / (h as f64 - 80.0);
-    let half_y = (0.5 * (y1 - y0)).max(0.5 * (x1 - x0) / aspect).max(1e-3) * 1.05;
-    let half_x = half_y * aspect;
-    let names = ["x", "y", "z"];
-    let mut builder = ChartBuilder::on(&root);
-    builder.margin(15);
-    if has_font() {
-        builder
-            .caption(
-                "trajectory (top-down, estimate Sim(3)-aligned)",
-                ("sans-serif", 22),
-            )
-            .x_label_area_size(35)
-            .y_label_area_size(50);
-    }
-    let mut chart =
-        builder.build_cartesian_2d(cx - half_x..cx + half_x, cy - half_y..cy + half_y)?;
-    if has_font() {
-        chart
-            .configure_mesh()
-            .x_desc(names[a])
-            .y_desc(names[b])
-            .draw()?;
-    }
-    let line = |pts: &[Point3<f64>]| pts.iter().map(|p| (p[a], p[b])).collect::<Vec<_>>();
-    for (pts, color, name) in [
-        (reference, BLACK, "ground truth"),
-        (estimate, RED, "monocle"),
-    ] {
-        if pts.is_empty() {
-            continue;
-        }
-        let s = chart.draw_series(LineSeries::new(line(pts), color.stroke_width(2)))?;
+    let mut canvas = vec![0u8; 3 * w as usize * h as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut canvas, (w, h)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let all: Vec<Point3<f64>> = estimate.iter().chain(reference).copied().collect();
+        let (a, b) = plane_axes(if reference.is_empty() {
+            estimate
+        } else {
+            reference
+        });
+        let range = |k: usize| {
+            all.iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                    (lo.min(p[k]), hi.max(p[k]))
+                })
+        };
+        let ((x0, x1), (y0, y1)) = (range(a), range(b));
+        // Equal axes: widen the narrower range to the plot's aspect ratio.
+        let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+        let aspect = (w as f64 - 80.0) / (h as f64 - 80.0);
+        let half_y = (0.5 * (y1 - y0)).max(0.5 * (x1 - x0) / aspect).max(1e-3) * 1.05;
+        let half_x = half_y * aspect;
+        let names = ["x", "y", "z"];
+        let mut builder = ChartBuilder::on(&root);
+        builder.margin(15);
         if has_font() {
-            s.label(name)
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color));
+            builder
+                .caption(
+                    "trajectory (top-down, estimate Sim(3)-aligned)",
+                    ("sans-serif", 22),
+                )
+                .x_label_area_size(35)
+                .y_label_area_size(50);
         }
+        let mut chart =
+            builder.build_cartesian_2d(cx - half_x..cx + half_x, cy - half_y..cy + half_y)?;
+        if has_font() {
+            chart
+                .configure_mesh()
+                .x_desc(names[a])
+                .y_desc(names[b])
+                .draw()?;
+        }
+        let line = |pts: &[Point3<f64>]| pts.iter().map(|p| (p[a], p[b])).collect::<Vec<_>>();
+        for (pts, color, name) in [
+            (reference, BLACK, "ground truth"),
+            (estimate, RED, "monocle"),
+        ] {
+            if pts.is_empty() {
+                continue;
+            }
+            let s = chart.draw_series(LineSeries::new(line(pts), color.stroke_width(2)))?;
+            if has_font() {
+                s.label(name)
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color));
+            }
+        }
+        if has_font() {
+            draw_legend(&mut chart)?;
+        }
+        root.present()?;
     }
-    if has_font() {
-        draw_legend(&mut chart)?;
-    }
-    root.present()?;
-    Ok(())
+    save_png(path, w, h, canvas)
 }
 
 type Chart<'a, 'b> = ChartContext<
@@ -138,46 +149,50 @@ pub fn series(
     y_label: &str,
     lines: &[(&str, RGBColor, Vec<f64>)],
 ) -> PlotResult {
-    let root = BitMapBackend::new(path, (900, 400)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let n = lines.iter().map(|l| l.2.len()).max().unwrap_or(0).max(2);
-    let top = lines
-        .iter()
-        .flat_map(|l| l.2.iter().copied())
-        .filter(|v| v.is_finite())
-        .fold(0.0f64, f64::max)
-        .max(1e-9)
-        * 1.05;
-    let mut builder = ChartBuilder::on(&root);
-    builder.margin(15);
-    if has_font() {
-        builder
-            .caption(title, ("sans-serif", 22))
-            .x_label_area_size(35)
-            .y_label_area_size(60);
-    }
-    let mut chart = builder.build_cartesian_2d(0.0..(n - 1) as f64, 0.0..top)?;
-    if has_font() {
-        chart
-            .configure_mesh()
-            .x_desc("frame")
-            .y_desc(y_label)
-            .draw()?;
-    }
-    for (name, color, values) in lines {
-        let s = chart.draw_series(LineSeries::new(
-            values.iter().enumerate().map(|(i, v)| (i as f64, *v)),
-            color.stroke_width(2),
-        ))?;
+    let (w, h) = (900u32, 400u32);
+    let mut canvas = vec![0u8; 3 * w as usize * h as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut canvas, (w, h)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let n = lines.iter().map(|l| l.2.len()).max().unwrap_or(0).max(2);
+        let top = lines
+            .iter()
+            .flat_map(|l| l.2.iter().copied())
+            .filter(|v| v.is_finite())
+            .fold(0.0f64, f64::max)
+            .max(1e-9)
+            * 1.05;
+        let mut builder = ChartBuilder::on(&root);
+        builder.margin(15);
         if has_font() {
-            let c = *color;
-            s.label(*name)
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c));
+            builder
+                .caption(title, ("sans-serif", 22))
+                .x_label_area_size(35)
+                .y_label_area_size(60);
         }
+        let mut chart = builder.build_cartesian_2d(0.0..(n - 1) as f64, 0.0..top)?;
+        if has_font() {
+            chart
+                .configure_mesh()
+                .x_desc("frame")
+                .y_desc(y_label)
+                .draw()?;
+        }
+        for (name, color, values) in lines {
+            let s = chart.draw_series(LineSeries::new(
+                values.iter().enumerate().map(|(i, v)| (i as f64, *v)),
+                color.stroke_width(2),
+            ))?;
+            if has_font() {
+                let c = *color;
+                s.label(*name)
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c));
+            }
+        }
+        if has_font() && lines.len() > 1 {
+            draw_legend(&mut chart)?;
+        }
+        root.present()?;
     }
-    if has_font() && lines.len() > 1 {
-        draw_legend(&mut chart)?;
-    }
-    root.present()?;
-    Ok(())
+    save_png(path, w, h, canvas)
 }
