@@ -7,12 +7,9 @@
 //!   points already tracked, masks, subpixel refinement; and the "N strongest, uniformly
 //!   spread" selection (OpenCV's `goodFeaturesToTrack`).
 //! - [`equalize`]: global histogram equalisation and CLAHE.
-//! - [`descriptor`]: zero-mean, unit-norm patch descriptors and NCC matching with a ratio test
-//!   and a cross-check, for re-initialisation after tracking is lost.
 //!
 //! Coordinates are pixels with the centre of the top-left pixel at (0, 0).
 
-pub mod descriptor;
 pub mod detect;
 pub mod equalize;
 pub mod response;
