@@ -14,7 +14,7 @@ use monocle_geometry::refine::{refine_pose, RefineParams};
 use monocle_geometry::triangulate::{triangulate_linear, triangulate_midpoint};
 use monocle_geometry::{CameraFromCamera, CameraFromWorld};
 use nalgebra::{Point2, Point3, Vector3};
-use rand::{Rng, SeedableRng};
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 const F: f64 = 500.0;
@@ -22,7 +22,7 @@ const CX: f64 = 320.0;
 const CY: f64 = 240.0;
 
 fn gauss(rng: &mut ChaCha8Rng) -> f64 {
-    let (u1, u2): (f64, f64) = (rng.gen_range(1e-12..1.0), rng.gen());
+    let (u1, u2): (f64, f64) = (rng.random_range(1e-12..1.0), rng.random());
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
@@ -41,7 +41,7 @@ fn bearing(px: &Point2<f64>) -> Vector3<f64> {
 }
 
 fn random_pixel(rng: &mut ChaCha8Rng) -> Point2<f64> {
-    Point2::new(rng.gen_range(0.0..640.0), rng.gen_range(0.0..480.0))
+    Point2::new(rng.random_range(0.0..640.0), rng.random_range(0.0..480.0))
 }
 
 struct Data {
@@ -66,9 +66,9 @@ fn data() -> Data {
     let (mut x1, mut x2, mut world, mut x3) = (vec![], vec![], vec![], vec![]);
     while x1.len() < 500 {
         let p = Point3::new(
-            rng.gen_range(-6.0..6.0),
-            rng.gen_range(-4.0..4.0),
-            rng.gen_range(4.0..25.0),
+            rng.random_range(-6.0..6.0),
+            rng.random_range(-4.0..4.0),
+            rng.random_range(4.0..25.0),
         );
         let q = second_from_first.transform_point(&p);
         if q.z < 1.0 {

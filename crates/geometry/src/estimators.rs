@@ -1,7 +1,7 @@
 //! RANSAC estimators for two-view and absolute pose, and the one-call solvers built on them.
 
 use nalgebra::{Matrix3, Point3, Vector3};
-use rand::Rng;
+use rand::RngExt;
 
 use crate::error::{check_bearings, check_len, check_points_and_vectors_finite, GeometryError};
 use crate::five_point::essential_5pt;
@@ -104,7 +104,7 @@ pub struct RelativePose {
 
 /// Relative pose from bearing pairs: essential-matrix RANSAC (threshold in pixels through
 /// `focal`), decomposition, and cheirality on the inliers.
-pub fn estimate_relative_pose<R: Rng + ?Sized>(
+pub fn estimate_relative_pose<R: RngExt + ?Sized>(
     f1: &[Vector3<f64>],
     f2: &[Vector3<f64>],
     focal: f64,
@@ -242,7 +242,7 @@ pub struct AbsolutePose {
 }
 
 /// P3P RANSAC (bearings must be unit length), then a Huber refinement on the inliers.
-pub fn solve_pnp_ransac<R: Rng + ?Sized>(
+pub fn solve_pnp_ransac<R: RngExt + ?Sized>(
     bearings: &[Vector3<f64>],
     points: &[Point3<f64>],
     focal: f64,

@@ -1,7 +1,7 @@
 //! One generic RANSAC: seeded by the caller's RNG (deterministic), MSAC scoring, an adaptive
 //! iteration count from the inlier ratio and the confidence, and a final refit on the inliers.
 
-use rand::Rng;
+use rand::RngExt;
 
 use crate::error::GeometryError;
 
@@ -114,7 +114,7 @@ pub fn required_iterations(w: f64, s: usize, p: f64) -> usize {
 }
 
 /// Runs RANSAC. Samples are drawn from `rng`, so the same seed gives the same result.
-pub fn ransac<E: Estimator, R: Rng + ?Sized>(
+pub fn ransac<E: Estimator, R: RngExt + ?Sized>(
     est: &E,
     params: &RansacParams,
     rng: &mut R,
@@ -141,7 +141,7 @@ pub fn ransac<E: Estimator, R: Rng + ?Sized>(
         iterations += 1;
         // Partial Fisher–Yates: the first s entries of the pool become the sample.
         for k in 0..s {
-            let j = rng.gen_range(k..n);
+            let j = rng.random_range(k..n);
             pool.swap(k, j);
         }
         models.clear();
@@ -305,7 +305,10 @@ mod tests {
         let mut data: Vec<(f64, f64)> =
             (0..100).map(|i| (i as f64, 2.0 * i as f64 + 1.0)).collect();
         for _ in 0..100 {
-            data.push((rng.gen_range(0.0..100.0), rng.gen_range(-500.0..500.0)));
+            data.push((
+                rng.random_range(0.0..100.0),
+                rng.random_range(-500.0..500.0),
+            ));
         }
         let params = RansacParams {
             threshold: 0.5,

@@ -3,7 +3,7 @@
 //! to triangulate from.
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
-use rand::Rng;
+use rand::RngExt;
 
 use crate::error::check_bearings;
 use crate::error::GeometryError;
@@ -89,7 +89,7 @@ pub struct RelativeRotation {
 }
 
 /// Pure-rotation RANSAC on bearing pairs (threshold in pixels through `focal`).
-pub fn estimate_rotation<R: Rng + ?Sized>(
+pub fn estimate_rotation<R: RngExt + ?Sized>(
     f1: &[Vector3<f64>],
     f2: &[Vector3<f64>],
     focal: f64,
@@ -117,7 +117,12 @@ mod tests {
         let r = Rotation3::new(Vector3::new(0.1, -0.3, 0.05));
         let f1: Vec<_> = (0..n)
             .map(|_| {
-                Vector3::new(rng.gen_range(-0.5..0.5), rng.gen_range(-0.4..0.4), 1.0).normalize()
+                Vector3::new(
+                    rng.random_range(-0.5..0.5),
+                    rng.random_range(-0.4..0.4),
+                    1.0,
+                )
+                .normalize()
             })
             .collect();
         let f2 = f1.iter().map(|f| r * f).collect();

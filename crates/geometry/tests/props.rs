@@ -15,7 +15,7 @@ use monocle_geometry::two_view::{
 use monocle_geometry::{CameraFromCamera, CameraFromWorld, GeometryError};
 use nalgebra::{Matrix3, Point2, Point3, Vector3};
 use proptest::prelude::*;
-use rand::{Rng, SeedableRng};
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 const F: f64 = 500.0;
@@ -32,12 +32,12 @@ fn kmat() -> Matrix3<f64> {
 
 fn random_rotation(rng: &mut ChaCha8Rng, max_angle: f64) -> nalgebra::Rotation3<f64> {
     let axis = Vector3::new(
-        rng.gen_range(-1.0..1.0),
-        rng.gen_range(-1.0..1.0),
-        rng.gen_range(-1.0..1.0),
+        rng.random_range(-1.0..1.0),
+        rng.random_range(-1.0..1.0),
+        rng.random_range(-1.0..1.0),
     )
     .normalize();
-    so3_exp(&(axis * rng.gen_range(0.0..max_angle)))
+    so3_exp(&(axis * rng.random_range(0.0..max_angle)))
 }
 
 /// A random `second_from_first` with a baseline of 0.3–2 and points in front of both cameras.
@@ -49,18 +49,18 @@ struct TwoView {
 fn two_view(rng: &mut ChaCha8Rng, n: usize) -> TwoView {
     let r = random_rotation(rng, 0.4);
     let dir = Vector3::new(
-        rng.gen_range(-1.0..1.0),
-        rng.gen_range(-0.5..0.5),
-        rng.gen_range(-1.0..1.0),
+        rng.random_range(-1.0..1.0),
+        rng.random_range(-0.5..0.5),
+        rng.random_range(-1.0..1.0),
     )
     .normalize();
-    let pose = CameraFromCamera::from_parts(r, dir * rng.gen_range(0.3..2.0));
+    let pose = CameraFromCamera::from_parts(r, dir * rng.random_range(0.3..2.0));
     let mut points = Vec::with_capacity(n);
     while points.len() < n {
         let p = Point3::new(
-            rng.gen_range(-5.0..5.0),
-            rng.gen_range(-4.0..4.0),
-            rng.gen_range(4.0..20.0),
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-4.0..4.0),
+            rng.random_range(4.0..20.0),
         );
         if pose.transform_point(&p).z > 1.0 {
             points.push(p);
@@ -84,7 +84,7 @@ fn bearing(p: &Point3<f64>) -> Vector3<f64> {
 /// The pixel of `p` with Gaussian noise, and its bearing.
 fn noisy_bearing(rng: &mut ChaCha8Rng, p: &Point3<f64>, sigma: f64) -> Vector3<f64> {
     let g = |rng: &mut ChaCha8Rng| -> f64 {
-        let (u1, u2): (f64, f64) = (rng.gen_range(1e-12..1.0), rng.gen());
+        let (u1, u2): (f64, f64) = (rng.random_range(1e-12..1.0), rng.random());
         (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
     };
     Vector3::new(
@@ -111,18 +111,18 @@ fn random_world(rng: &mut ChaCha8Rng, n: usize) -> (CameraFromWorld, Vec<Point3<
     let pose = CameraFromWorld::from_parts(
         random_rotation(rng, 3.0),
         Vector3::new(
-            rng.gen_range(-5.0..5.0),
-            rng.gen_range(-5.0..5.0),
-            rng.gen_range(-5.0..5.0),
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-5.0..5.0),
         ),
     );
     let inv = pose.inverse();
     let points = (0..n)
         .map(|_| {
             inv.transform_point(&Point3::new(
-                rng.gen_range(-4.0..4.0),
-                rng.gen_range(-3.0..3.0),
-                rng.gen_range(3.0..15.0),
+                rng.random_range(-4.0..4.0),
+                rng.random_range(-3.0..3.0),
+                rng.random_range(3.0..15.0),
             ))
         })
         .collect();
@@ -163,8 +163,18 @@ fn half_outlier_scene(seed: u64) -> Option<Scene> {
         .map(|p| noisy_bearing(&mut rng, &s.pose.transform_point(p), 0.5))
         .collect();
     for i in 0..100 {
-        f1[i] = Vector3::new(rng.gen_range(-0.6..0.6), rng.gen_range(-0.5..0.5), 1.0).normalize();
-        f2[i] = Vector3::new(rng.gen_range(-0.6..0.6), rng.gen_range(-0.5..0.5), 1.0).normalize();
+        f1[i] = Vector3::new(
+            rng.random_range(-0.6..0.6),
+            rng.random_range(-0.5..0.5),
+            1.0,
+        )
+        .normalize();
+        f2[i] = Vector3::new(
+            rng.random_range(-0.6..0.6),
+            rng.random_range(-0.5..0.5),
+            1.0,
+        )
+        .normalize();
     }
     Some((
         s,
@@ -391,7 +401,7 @@ proptest! {
         let (wp, pts) = random_world(&mut rng, 200);
         let mut bs: Vec<_> = pts.iter().map(|x| noisy_bearing(&mut rng, &wp.transform_point(x), 0.5)).collect();
         for b in bs.iter_mut().take(100) {
-            *b = Vector3::new(rng.gen_range(-0.6..0.6), rng.gen_range(-0.5..0.5), 1.0).normalize();
+            *b = Vector3::new(rng.random_range(-0.6..0.6), rng.random_range(-0.5..0.5), 1.0).normalize();
         }
         let x = solve_pnp_ransac(&bs, &pts, F, &params, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap();
         let y = solve_pnp_ransac(&bs, &pts, F, &params, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap();

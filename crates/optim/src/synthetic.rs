@@ -5,7 +5,7 @@ use monocle_camera::{CameraModel, Intrinsics, Pinhole};
 use monocle_geometry::lie::so3_exp;
 use monocle_geometry::CameraFromWorld;
 use nalgebra::{Point2, Point3, Vector3};
-use rand::{Rng, SeedableRng};
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::{BundleProblem, Observation};
@@ -19,7 +19,7 @@ pub const K: Pinhole = Pinhole::new(Intrinsics {
 });
 
 fn gauss(rng: &mut ChaCha8Rng) -> f64 {
-    let (u1, u2): (f64, f64) = (rng.gen_range(1e-12..1.0), rng.gen());
+    let (u1, u2): (f64, f64) = (rng.random_range(1e-12..1.0), rng.random());
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
@@ -57,9 +57,9 @@ pub fn window_with_tracks(
     let points: Vec<Point3<f64>> = (0..n_points)
         .map(|_| {
             Point3::new(
-                rng.gen_range(-6.0..9.0),
-                rng.gen_range(-3.0..3.0),
-                rng.gen_range(5.0..20.0),
+                rng.random_range(-6.0..9.0),
+                rng.random_range(-3.0..3.0),
+                rng.random_range(5.0..20.0),
             )
         })
         .collect();
@@ -68,7 +68,7 @@ pub fn window_with_tracks(
         let first = if track_len >= n_cams {
             0
         } else {
-            rng.gen_range(0..=n_cams - track_len)
+            rng.random_range(0..=n_cams - track_len)
         };
         for (i, c) in cameras
             .iter()

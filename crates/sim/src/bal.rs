@@ -7,7 +7,7 @@ use monocle_camera::CameraModel;
 use monocle_geometry::lie::so3_log;
 use monocle_io::Dataset;
 use nalgebra::{Point2, Point3, Rotation3, Vector3};
-use rand::{Rng, SeedableRng};
+use rand::{RngExt, SeedableRng};
 
 use crate::sequence::{SimError, SimSequence};
 
@@ -43,8 +43,11 @@ impl SimSequence {
         let mut attempts = 0;
         while points.len() < num_points && attempts < 20 * num_points {
             attempts += 1;
-            let f = rng.gen_range(0..poses.len());
-            let px = Point2::new(rng.gen_range(0.0..w - 1.0), rng.gen_range(0.0..h - 1.0));
+            let f = rng.random_range(0..poses.len());
+            let px = Point2::new(
+                rng.random_range(0.0..w - 1.0),
+                rng.random_range(0.0..h - 1.0),
+            );
             let Some(ray) = camera.unproject(&px) else {
                 continue;
             };
@@ -58,7 +61,7 @@ impl SimSequence {
             }
         }
         let gauss = |rng: &mut rand_chacha::ChaCha8Rng| -> f64 {
-            let (u1, u2): (f64, f64) = (rng.gen_range(1e-12..1.0), rng.gen());
+            let (u1, u2): (f64, f64) = (rng.random_range(1e-12..1.0), rng.random());
             (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
         };
         let mut observations = String::new();

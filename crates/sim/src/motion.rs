@@ -4,7 +4,7 @@ use std::str::FromStr;
 
 use monocle_geometry::WorldFromCamera;
 use nalgebra::{Rotation3, Vector3};
-use rand::Rng;
+use rand::RngExt;
 
 /// The named camera motions of the simulator (frame rate 10 Hz).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -129,8 +129,11 @@ fn stop_and_go_speed(t: f64) -> f64 {
 }
 
 /// Sum of sinusoids with random phases, zero at t = 0.
-fn shake(rng: &mut impl Rng, amplitude: f64, freqs: &[f64]) -> impl Fn(f64) -> f64 {
-    let phases: Vec<f64> = freqs.iter().map(|_| rng.gen_range(0.0..2.0 * PI)).collect();
+fn shake(rng: &mut impl RngExt, amplitude: f64, freqs: &[f64]) -> impl Fn(f64) -> f64 {
+    let phases: Vec<f64> = freqs
+        .iter()
+        .map(|_| rng.random_range(0.0..2.0 * PI))
+        .collect();
     let freqs = freqs.to_vec();
     move |t| {
         freqs
@@ -145,7 +148,7 @@ fn shake(rng: &mut impl Rng, amplitude: f64, freqs: &[f64]) -> impl Fn(f64) -> f
 
 /// The camera-to-world poses of `frames` frames of a motion; the first is the identity
 /// (world = first camera). `rng` draws the hand-held shake.
-pub fn trajectory(motion: Motion, frames: usize, rng: &mut impl Rng) -> Vec<WorldFromCamera> {
+pub fn trajectory(motion: Motion, frames: usize, rng: &mut impl RngExt) -> Vec<WorldFromCamera> {
     match motion {
         Motion::Forward => drive(frames, forward_heading, |_| 0.5),
         Motion::StopAndGo => drive(

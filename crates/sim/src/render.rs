@@ -2,7 +2,7 @@ use image::GrayImage;
 use monocle_camera::{Camera, CameraModel};
 use monocle_geometry::WorldFromCamera;
 use nalgebra::{Point2, Point3, Vector3};
-use rand::{Rng, SeedableRng};
+use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
 
 use crate::scene::Scene;
@@ -320,8 +320,8 @@ fn shade(
 }
 
 /// A standard normal draw (Box–Muller).
-fn gaussian(rng: &mut impl Rng) -> f64 {
-    let u1: f64 = rng.gen_range(f64::MIN_POSITIVE..1.0);
-    let u2: f64 = rng.gen::<f64>();
+fn gaussian(rng: &mut impl RngExt) -> f64 {
+    let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
+    let u2: f64 = rng.random::<f64>();
     (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
 }

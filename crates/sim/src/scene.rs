@@ -1,5 +1,5 @@
 use nalgebra::{Point3, Vector3};
-use rand::Rng;
+use rand::RngExt;
 
 use crate::texture::Texture;
 
@@ -77,7 +77,7 @@ impl Scene {
     /// 30 m of the path, none closer than `clearance` metres to it; the ground `camera_height`
     /// below the first camera; a room 60 m beyond the boxes.
     pub fn around_path(
-        rng: &mut impl Rng,
+        rng: &mut impl RngExt,
         path: &[Point3<f64>],
         camera_height: f64,
         clearance: f64,
@@ -101,9 +101,9 @@ impl Scene {
         let probes: Vec<_> = path.iter().step_by(step).collect();
         let mut boxes = Vec::new();
         for _ in 0..attempts {
-            let (w, d) = (rng.gen_range(1.0..5.0), rng.gen_range(1.0..5.0));
-            let height = rng.gen_range(1.0..8.0);
-            let (cx, cz) = (rng.gen_range(x0..x1), rng.gen_range(z0..z1));
+            let (w, d) = (rng.random_range(1.0..5.0), rng.random_range(1.0..5.0));
+            let height = rng.random_range(1.0..8.0);
+            let (cx, cz) = (rng.random_range(x0..x1), rng.random_range(z0..z1));
             let min = Point3::new(cx - w / 2.0, ground_y - height, cz - d / 2.0);
             let max = Point3::new(cx + w / 2.0, ground_y, cz + d / 2.0);
             let too_close = probes.iter().any(|p| {
@@ -117,9 +117,9 @@ impl Scene {
             boxes.push(SceneBox {
                 min,
                 max,
-                texture: rng.gen_range(0..textures.len()),
-                texel: rng.gen_range(0.025..0.05),
-                offset: (rng.gen_range(0.0..512.0), rng.gen_range(0.0..512.0)),
+                texture: rng.random_range(0..textures.len()),
+                texel: rng.random_range(0.025..0.05),
+                offset: (rng.random_range(0.0..512.0), rng.random_range(0.0..512.0)),
             });
         }
         let room_margin = 60.0;

@@ -1,4 +1,4 @@
-use rand::Rng;
+use rand::RngExt;
 
 /// A square, tileable grayscale texture with its mip pyramid; values in [0, 1].
 #[derive(Debug, Clone)]
@@ -11,9 +11,9 @@ pub struct Texture {
 impl Texture {
     /// A "Mondrian" texture: random solid rectangles at scales from `size / 4` down to 4
     /// texels, drawn on a random base, wrapping at the borders so that the texture tiles.
-    pub fn random(rng: &mut impl Rng, size: usize) -> Self {
+    pub fn random(rng: &mut impl RngExt, size: usize) -> Self {
         let size = size.next_power_of_two().max(16);
-        let mut base = vec![rng.gen_range(0.3..0.7f32); size * size];
+        let mut base = vec![rng.random_range(0.3..0.7f32); size * size];
         let top = size / 4;
         let mut scale = top;
         while scale >= 4 {
@@ -24,11 +24,11 @@ impl Texture {
             let count = count.ceil() as usize;
             for _ in 0..count {
                 let (w, h) = (
-                    rng.gen_range(scale / 2..=scale),
-                    rng.gen_range(scale / 2..=scale),
+                    rng.random_range(scale / 2..=scale),
+                    rng.random_range(scale / 2..=scale),
                 );
-                let (x0, y0) = (rng.gen_range(0..size), rng.gen_range(0..size));
-                let value = rng.gen_range(0.05..0.95f32);
+                let (x0, y0) = (rng.random_range(0..size), rng.random_range(0..size));
+                let value = rng.random_range(0.05..0.95f32);
                 for y in y0..y0 + h {
                     let row = (y % size) * size;
                     for x in x0..x0 + w {

@@ -1,6 +1,6 @@
 use monocle_geometry::lie::so3_exp;
 use nalgebra::{DMatrix, DVector};
-use rand::{Rng, SeedableRng};
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::*;
@@ -139,7 +139,7 @@ fn robust_loss_flags_gross_outliers() {
     let mut injected = vec![false; p.observations.len()];
     for (k, ob) in p.observations.iter_mut().enumerate() {
         if k % 33 == 0 {
-            ob.pixel.x += 30.0 * if rng.gen::<bool>() { 1.0 } else { -1.0 };
+            ob.pixel.x += 30.0 * if rng.random::<bool>() { 1.0 } else { -1.0 };
             injected[k] = true;
         }
     }
