@@ -85,6 +85,16 @@ pub enum TrackError {
         /// Why.
         message: String,
     },
+    /// The images are smaller than the tracking window.
+    #[error("images of {width}x{height} are smaller than the {window}x{window} tracking window")]
+    WindowLargerThanImage {
+        /// Image width.
+        width: usize,
+        /// Image height.
+        height: usize,
+        /// Window side.
+        window: usize,
+    },
     /// Guesses and points differ in number.
     #[error("{guesses} guesses for {points} points")]
     GuessCount {
@@ -345,11 +355,35 @@ impl KltParams {
     }
 }
 
-fn validate(prev: &Pyramid, next: &Pyramid, params: &KltParams) -> Result<(), TrackError> {
+/// Checks the inputs; returns the parameters to track with: `levels` capped to the pyramid
+/// levels at least as large as the window on both sides (a coarser level cannot hold the
+/// window, and contributes nothing a finer level does not).
+fn validate(prev: &Pyramid, next: &Pyramid, params: &KltParams) -> Result<KltParams, TrackError> {
     if prev.size() != next.size() {
         return Err(TrackError::SizeMismatch(prev.size(), next.size()));
     }
-    params.validate()
+    params.validate()?;
+    let win = params.window as usize;
+    let fits = |pyramid: &Pyramid| {
+        pyramid
+            .levels()
+            .iter()
+            .take_while(|l| l.width >= win && l.height >= win)
+            .count()
+    };
+    let usable = fits(prev).min(fits(next));
+    if usable == 0 {
+        let (width, height) = prev.size();
+        return Err(TrackError::WindowLargerThanImage {
+            width,
+            height,
+            window: win,
+        });
+    }
+    Ok(KltParams {
+        levels: params.levels.min(usable as u32),
+        ..*params
+    })
 }
 
 /// Tracks `points` of `prev` into `next` (optionally from predicted `guesses`), with the
@@ -376,7 +410,7 @@ pub fn track_into(
     params: &KltParams,
     out: &mut Vec<Track>,
 ) -> Result<(), TrackError> {
-    validate(prev, next, params)?;
+    let params = &validate(prev, next, params)?;
     if let Some(g) = guesses {
         if g.len() != points.len() {
             return Err(TrackError::GuessCount {

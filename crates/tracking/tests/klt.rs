@@ -365,3 +365,28 @@ fn bad_input_is_an_error_not_a_panic() {
         TrackStatus::Textureless
     );
 }
+
+#[test]
+fn levels_smaller_than_the_window_are_dropped_and_a_window_larger_than_the_image_is_an_error() {
+    // 64x64 with a 51-pixel window: only level 0 holds the window; tracking still works.
+    let (a, b) = (analytic(64, 64, 0.0, 0.0), analytic(64, 64, 1.5, -0.5));
+    let (mut pa, mut pb) = (Pyramid::default(), Pyramid::default());
+    pa.rebuild(&a, 5);
+    pb.rebuild(&b, 5);
+    let params = KltParams {
+        window: 51,
+        levels: 5,
+        ..KltParams::default()
+    };
+    let t = track(&pa, &pb, &[[32.0, 32.0]], None, &params).unwrap();
+    assert_eq!(t[0].status, TrackStatus::Tracked);
+    assert!((t[0].position[0] - 33.5).abs() < 0.1 && (t[0].position[1] - 31.5).abs() < 0.1);
+    // 40x40 cannot hold a 51-pixel window at all.
+    let small = analytic(40, 40, 0.0, 0.0);
+    let mut ps = Pyramid::default();
+    ps.rebuild(&small, 3);
+    assert!(matches!(
+        track(&ps, &ps, &[[20.0, 20.0]], None, &params),
+        Err(TrackError::WindowLargerThanImage { window: 51, .. })
+    ));
+}
