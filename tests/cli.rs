@@ -366,6 +366,17 @@ fn run_rejects_bad_input_clearly() {
         ],
         "mapping.max_reprojection",
     );
+    // A grid finer than the image allows: an error naming the key, not 240 GB.
+    std::fs::write(&cfg, "[features]\nrows = 100000\ncols = 100000\n").unwrap();
+    fails(
+        &[
+            "run",
+            seq.to_str().unwrap(),
+            "--config",
+            cfg.to_str().unwrap(),
+        ],
+        "features.rows",
+    );
     std::fs::write(&cfg, "[mapping]\nalpha = 2.0\n").unwrap();
     fails(
         &[
@@ -384,6 +395,52 @@ fn run_rejects_bad_input_clearly() {
         &["run", seq.to_str().unwrap(), "--frames", "10..20"],
         "selects no frame",
     );
+}
+
+/// A config that passes validation runs, whatever the image size: pyramid levels too small
+/// for the KLT window are dropped instead of crashing the tracker.
+#[test]
+fn large_windows_and_deep_pyramids_run_on_small_and_real_images() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("deep.toml");
+    let seq = dir.path().join("seq");
+    let rendered = monocle(&[
+        "render",
+        "--frames",
+        "6",
+        "--width",
+        "64",
+        "--height",
+        "64",
+        seq.to_str().unwrap(),
+    ]);
+    assert!(rendered.status.success(), "{}", text(&rendered).1);
+    let run = |dataset: &str, levels: u32, frames: &str| {
+        std::fs::write(
+            &cfg,
+            format!("[tracking]\nlevels = {levels}\nwindow = 51\n"),
+        )
+        .unwrap();
+        let out_dir = dir.path().join(format!("out{levels}"));
+        let out = monocle(&[
+            "run",
+            dataset,
+            "--quiet",
+            "--frames",
+            frames,
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            out_dir.to_str().unwrap(),
+        ]);
+        let (_, stderr) = text(&out);
+        assert!(out.status.success(), "{dataset} levels {levels}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    };
+    run(seq.to_str().unwrap(), 3, "0..6");
+    if let Some(data) = data_dir() {
+        run(data.join("kitti06_first51").to_str().unwrap(), 5, "0..10");
+    }
 }
 
 /// `monocle demo` renders, runs and reports the error against the exact ground truth.

@@ -222,7 +222,10 @@ pub fn detect_grid_into(
     corner_response_into(img, &params.response, &mut ws.response_ws, &mut ws.response);
     let resp = &ws.response;
     let (w, h) = (resp.width, resp.height);
-    let (rows, cols) = (params.rows as usize, params.cols as usize);
+    // A cell is at least one pixel: more rows or columns than pixels would only allocate
+    // empty cells.
+    let rows = (params.rows as usize).min(h.max(1));
+    let cols = (params.cols as usize).min(w.max(1));
     let cells = rows * cols;
     ws.candidates.resize_with(cells, Vec::new);
     for c in &mut ws.candidates[..cells] {

@@ -177,6 +177,13 @@ fn bad_input_is_an_error() {
         ..GridParams::default()
     };
     assert!(detect_grid(&img, None, &[], &bad).is_err());
+    // More cells than pixels: one-pixel cells, not a huge allocation.
+    let huge = GridParams {
+        rows: 100_000,
+        cols: 100_000,
+        ..GridParams::default()
+    };
+    assert!(!detect_grid(&img, None, &[], &huge).unwrap().is_empty());
     // Tiny images and NaN existing points do not panic.
     assert!(detect_grid(
         &GrayImage::new(3, 3),

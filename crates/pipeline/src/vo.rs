@@ -68,6 +68,7 @@ impl VisualOdometry {
                 camera.height(),
             ));
         }
+        config.validate_for_image(camera.width(), camera.height())?;
         Ok(Self {
             rng: ChaCha8Rng::seed_from_u64(config.seed),
             frontend: Frontend::new(&camera, &config),

@@ -99,6 +99,14 @@ impl PipelineConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         validate::validate(self)
     }
+
+    /// [`Self::validate`], and the checks that depend on the image size (the detection
+    /// grid's cells must be at least 8 pixels on a side). Pyramid levels smaller than the
+    /// KLT window are not an error: the tracker leaves them out.
+    pub fn validate_for_image(&self, width: u32, height: u32) -> Result<(), ConfigError> {
+        validate::validate(self)?;
+        validate::validate_for_image(self, width, height)
+    }
 }
 
 #[cfg(test)]
@@ -113,6 +121,29 @@ mod tests {
         assert_eq!(back, c);
         // Every key is optional.
         assert_eq!(PipelineConfig::from_toml_str("x", "").unwrap(), c);
+    }
+
+    #[test]
+    fn grids_finer_than_the_image_allows_are_refused() {
+        let mut c = PipelineConfig::default();
+        c.validate_for_image(64, 64).unwrap();
+        c.features.rows = 100_000;
+        c.features.cols = 100_000;
+        // Within the general bound, refused for the image.
+        assert!(c.validate().is_ok());
+        let e = c.validate_for_image(640, 480).unwrap_err().to_string();
+        assert!(
+            e.contains("features.rows") && e.contains("at most 60"),
+            "{e}"
+        );
+        c.features.rows = 60;
+        let e = c.validate_for_image(640, 480).unwrap_err().to_string();
+        assert!(
+            e.contains("features.cols") && e.contains("at most 80"),
+            "{e}"
+        );
+        c.features.cols = 80;
+        c.validate_for_image(640, 480).unwrap();
     }
 
     #[test]

@@ -145,3 +145,38 @@ pub(super) fn validate(config: &PipelineConfig) -> Result<(), ConfigError> {
     positive("ba.outlier_threshold", a.outlier_threshold)?;
     Ok(())
 }
+
+/// Grid cells smaller than this (pixels, on either side) hold no more than one or two corners
+/// after non-maxima suppression: a finer grid only costs memory.
+const MIN_CELL_SIDE: u32 = 8;
+
+/// The checks that need the image size.
+pub(super) fn validate_for_image(
+    config: &PipelineConfig,
+    width: u32,
+    height: u32,
+) -> Result<(), ConfigError> {
+    let f = &config.features;
+    let (max_rows, max_cols) = (height / MIN_CELL_SIDE, width / MIN_CELL_SIDE);
+    if f.rows > max_rows {
+        return invalid(
+            "features.rows",
+            format!(
+                "must be at most {max_rows} for {width}x{height} images (cells of at least \
+                 {MIN_CELL_SIDE} pixels), got {}",
+                f.rows
+            ),
+        );
+    }
+    if f.cols > max_cols {
+        return invalid(
+            "features.cols",
+            format!(
+                "must be at most {max_cols} for {width}x{height} images (cells of at least \
+                 {MIN_CELL_SIDE} pixels), got {}",
+                f.cols
+            ),
+        );
+    }
+    Ok(())
+}
