@@ -26,7 +26,7 @@ pub use folder::open_image_folder;
 pub use kitti::open_kitti;
 pub use malaga::{open_malaga, MALAGA_INTRINSICS};
 pub use prefetch::{frames, prefetch, Frames, Prefetch};
-pub use sequence::ImageSequence;
+pub use sequence::{natural_cmp, ImageSequence};
 
 use monocle_camera::Camera;
 

@@ -124,7 +124,8 @@ impl Dataset for ImageSequence {
 }
 
 /// The image files (png, jpg, jpeg; any case) directly in `dir` whose names pass `keep`,
-/// sorted by name. Errors when there are none.
+/// in natural order ([`natural_cmp`]: `2.png` before `10.png`). Hidden files (a leading dot,
+/// as macOS's `._x.png` resource forks) are not frames. Errors when there are none.
 pub(crate) fn list_images(
     dir: &Path,
     keep: impl Fn(&str) -> bool,
@@ -139,15 +140,53 @@ pub(crate) fn list_images(
             .extension()
             .map(|e| e.to_string_lossy().to_ascii_lowercase())
             .unwrap_or_default();
-        if path.is_file() && matches!(ext.as_str(), "png" | "jpg" | "jpeg") && keep(&name) {
+        let image = matches!(ext.as_str(), "png" | "jpg" | "jpeg");
+        if path.is_file() && image && !name.starts_with('.') && keep(&name) {
             files.push(path);
         }
     }
     if files.is_empty() {
         return Err(IoError::layout(dir, "no images (png, jpg) in this folder"));
     }
-    files.sort();
+    files.sort_by(|a, b| natural_cmp(&a.to_string_lossy(), &b.to_string_lossy()));
     Ok(files)
+}
+
+/// Natural order of names: runs of digits compare as numbers, everything else as text, so
+/// that `img_2.png` comes before `img_10.png`. Equal numbers written with different widths
+/// (`7` and `007`) differ only where nothing else does: the shorter first, so the order is
+/// total.
+pub fn natural_cmp(a: &str, b: &str) -> std::cmp::Ordering {
+    use std::cmp::Ordering;
+    let (a, b) = (a.as_bytes(), b.as_bytes());
+    let (mut i, mut j) = (0, 0);
+    let mut width_tie = Ordering::Equal;
+    while i < a.len() && j < b.len() {
+        if a[i].is_ascii_digit() && b[j].is_ascii_digit() {
+            let run =
+                |s: &[u8], k: usize| k + s[k..].iter().take_while(|c| c.is_ascii_digit()).count();
+            let (ei, ej) = (run(a, i), run(b, j));
+            let strip = |s: &[u8]| {
+                let z = s.iter().take_while(|&&c| c == b'0').count();
+                s[z..].to_vec()
+            };
+            let (na, nb) = (strip(&a[i..ei]), strip(&b[j..ej]));
+            let by_value = na.len().cmp(&nb.len()).then_with(|| na.cmp(&nb));
+            if by_value != Ordering::Equal {
+                return by_value;
+            }
+            width_tie = width_tie.then((ei - i).cmp(&(ej - j)));
+            (i, j) = (ei, ej);
+        } else {
+            match a[i].cmp(&b[j]) {
+                Ordering::Equal => {}
+                o => return o,
+            }
+            i += 1;
+            j += 1;
+        }
+    }
+    (a.len() - i).cmp(&(b.len() - j)).then(width_tie)
 }
 
 /// The size of the first frame: the size of the sequence.

@@ -201,3 +201,38 @@ fn malaga_layout_uses_left_images_and_file_timestamps() {
     assert_eq!(ds.frame(0).unwrap().image.dimensions(), (16, 12));
     assert_eq!(open_dataset(&imgs).unwrap().len(), 2);
 }
+
+#[test]
+fn frames_are_in_natural_order_and_hidden_files_are_not_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    std::fs::create_dir_all(root.join("images")).unwrap();
+    // Unpadded names: 10.png must come after 9.png, not third.
+    for i in 0..12u8 {
+        write_png(&root.join(format!("images/{i}.png")), &gradient(32, 24, i)).unwrap();
+    }
+    std::fs::write(root.join("images/._3.png"), b"resource fork").unwrap();
+    std::fs::write(root.join("K.txt"), "20 0 16\n0 21 12\n0 0 1\n").unwrap();
+    let ds = open_dataset(root).unwrap();
+    assert_eq!(ds.len(), 12);
+    for i in 0..12u8 {
+        assert_eq!(
+            ds.frame(i as usize).unwrap().image,
+            gradient(32, 24, i),
+            "frame {i}"
+        );
+    }
+}
+
+#[test]
+fn natural_order_compares_numbers_as_numbers() {
+    use std::cmp::Ordering::*;
+    assert_eq!(natural_cmp("img_2.png", "img_10.png"), Less);
+    assert_eq!(natural_cmp("10.png", "9.png"), Greater);
+    assert_eq!(natural_cmp("000010.png", "000009.png"), Greater);
+    assert_eq!(natural_cmp("a1b2", "a1b10"), Less);
+    assert_eq!(natural_cmp("7.png", "007.png"), Less);
+    assert_eq!(natural_cmp("007a", "7b"), Less);
+    assert_eq!(natural_cmp("x.png", "x.png"), Equal);
+    assert_eq!(natural_cmp("x", "x1"), Less);
+}
