@@ -147,10 +147,16 @@ pub fn parse_bal(name: &str, text: &str) -> Result<BalProblem, BalError> {
         Ok((line, v))
     };
     let count = |v: (usize, f64), what: &str| -> Result<usize, BalError> {
-        if v.1 < 0.0 || v.1.fract() != 0.0 || v.1 > 1e9 {
+        if v.1 < 0.0 || v.1.fract() != 0.0 {
             return Err(err(
                 v.0,
                 format!("{what} must be a non-negative integer, got {}", v.1),
+            ));
+        }
+        if v.1 > u32::MAX as f64 {
+            return Err(err(
+                v.0,
+                format!("{what} {} is too large (at most {})", v.1, u32::MAX),
             ));
         }
         Ok(v.1 as usize)
@@ -158,7 +164,11 @@ pub fn parse_bal(name: &str, text: &str) -> Result<BalProblem, BalError> {
     let nc = count(next("the camera count")?, "the camera count")?;
     let np = count(next("the point count")?, "the point count")?;
     let no = count(next("the observation count")?, "the observation count")?;
-    let mut observations = Vec::with_capacity(no);
+    // Reserve no more than the file can hold: a header's counts are only claims (a header of
+    // 10⁹ cameras would otherwise reserve 96 GB before the first number is read).
+    let numbers = text.split_whitespace().count();
+    let reserve = |count: usize, per_item: usize| count.min(numbers / per_item);
+    let mut observations = Vec::with_capacity(reserve(no, 4));
     for k in 0..no {
         let c = next("an observation's camera")?;
         let camera = count(c, "a camera index")?;
@@ -176,8 +186,8 @@ pub fn parse_bal(name: &str, text: &str) -> Result<BalProblem, BalError> {
             pixel: Point2::new(x, y),
         });
     }
-    let mut cameras = Vec::with_capacity(nc);
-    let mut intrinsics = Vec::with_capacity(nc);
+    let mut cameras = Vec::with_capacity(reserve(nc, 9));
+    let mut intrinsics = Vec::with_capacity(reserve(nc, 9));
     for _ in 0..nc {
         let mut v = [0.0; 9];
         for x in v.iter_mut() {
@@ -193,10 +203,16 @@ pub fn parse_bal(name: &str, text: &str) -> Result<BalProblem, BalError> {
             k2: v[8],
         });
     }
-    let mut points = Vec::with_capacity(np);
+    let mut points = Vec::with_capacity(reserve(np, 3));
     for _ in 0..np {
         let (x, y, z) = (next("a point")?.1, next("a point")?.1, next("a point")?.1);
         points.push(Point3::new(x, y, z));
+    }
+    if let Some((line, t)) = tokens.next() {
+        return Err(err(
+            line,
+            format!("'{t}': data after the last point (the header's counts are {nc} {np} {no})"),
+        ));
     }
     Ok(BalProblem {
         problem: BundleProblem::new(cameras, points, observations),
@@ -374,5 +390,24 @@ mod tests {
             .to_string();
         assert!(e.contains("file ends"), "{e}");
         assert!(parse_bal("a.bal", "-1 0 0").is_err());
+        // Absurd counts end in "file ends", having reserved only what the file holds.
+        let e = parse_bal("a.bal", "1000000000 1 1\n0 0 1.0 2.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("file ends"), "{e}");
+        let e = parse_bal("a.bal", "4 30 10000000000\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("too large"), "{e}");
+        // More data than the header claims: an error naming the first extra number.
+        let one = "1 1 1\n0 0 1.0 2.0\n0 0 0 0 0 0 500 0 0\n0 0 1\n";
+        assert!(parse_bal("a.bal", one).is_ok());
+        let e = parse_bal("a.bal", &format!("{one}7\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 5") && e.contains("after the last point"),
+            "{e}"
+        );
     }
 }
