@@ -391,6 +391,28 @@ fn run_rejects_bad_input_clearly() {
         &["run", seq.to_str().unwrap(), "--frames", "5..2"],
         "frame range",
     );
+    // An --out that cannot hold the outputs fails before the first frame, naming the path.
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    fails(
+        &[
+            "run",
+            seq.to_str().unwrap(),
+            "--out",
+            file.to_str().unwrap(),
+        ],
+        "is not a folder",
+    );
+    let below_file = file.join("out");
+    fails(
+        &[
+            "run",
+            seq.to_str().unwrap(),
+            "--out",
+            below_file.to_str().unwrap(),
+        ],
+        "cannot create the folder",
+    );
     fails(
         &["run", seq.to_str().unwrap(), "--frames", "10..20"],
         "selects no frame",

@@ -141,6 +141,21 @@ fn bench_line(
     ))
 }
 
+/// Creates `out` if needed and checks, before the first frame, that files can be written
+/// there: a run must not be lost at its end to a typo in `--out`.
+pub fn prepare_output_folder(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    if out.exists() && !out.is_dir() {
+        return Err(format!("--out {}: exists and is not a folder", out.display()).into());
+    }
+    std::fs::create_dir_all(out)
+        .map_err(|e| format!("--out {}: cannot create the folder: {e}", out.display()))?;
+    let probe = out.join(".monocle-write-test");
+    std::fs::write(&probe, b"")
+        .map_err(|e| format!("--out {}: cannot write there: {e}", out.display()))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
 /// One run of the pipeline and where its outputs go.
 pub struct Job<'a> {
     pub ds: Arc<dyn Dataset>,
@@ -169,7 +184,7 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
         progress,
         mut viz,
     } = job;
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    prepare_output_folder(out)?;
     let start = Instant::now();
     let frames = range.end.min(ds.len()).saturating_sub(range.start);
     let bar = if progress {
