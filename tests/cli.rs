@@ -391,6 +391,17 @@ fn run_rejects_bad_input_clearly() {
         &["run", seq.to_str().unwrap(), "--frames", "5..2"],
         "frame range",
     );
+    fails(
+        &[
+            "run",
+            seq.to_str().unwrap(),
+            "--viz",
+            "v",
+            "--viz-every",
+            "0",
+        ],
+        "viz-every",
+    );
     // An --out that cannot hold the outputs fails before the first frame, naming the path.
     let file = dir.path().join("a-file");
     std::fs::write(&file, "x").unwrap();

@@ -42,14 +42,16 @@ pub fn run(args: &DemoArgs, progress: bool) -> Result<(), Box<dyn std::error::Er
     } else {
         temp.path().join("dataset")
     };
-    println!(
-        "rendering {} {} frames ({}x{}) into {} ...",
-        sim.frames,
-        sim.motion,
-        sim.width,
-        sim.height,
-        dataset_dir.display()
-    );
+    if progress {
+        println!(
+            "rendering {} {} frames ({}x{}) into {} ...",
+            sim.frames,
+            sim.motion,
+            sim.width,
+            sim.height,
+            dataset_dir.display()
+        );
+    }
     let seq = SimSequence::new(&sim)?;
     let length = monocle_eval::path_length(seq.poses());
     seq.write_dataset(&dataset_dir)?;

@@ -39,9 +39,9 @@ pub struct RunArgs {
     /// ffmpeg is on PATH).
     #[arg(long)]
     pub viz: Option<PathBuf>,
-    /// With --viz: draw every N-th frame.
-    #[arg(long, default_value_t = 1)]
-    pub viz_every: usize,
+    /// With --viz: draw every N-th frame (at least 1).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    pub viz_every: u64,
 }
 
 /// `A..B`, `A..` or `..B`.
@@ -92,7 +92,7 @@ pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Err
     let mut viz = args
         .viz
         .as_deref()
-        .map(|d| crate::viz::Viz::new(d, args.viz_every))
+        .map(|d| crate::viz::Viz::new(d, args.viz_every as usize))
         .transpose()?;
     let job = Job {
         ds: ds.clone(),
@@ -271,7 +271,7 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
         wall
     );
     if let Some(a) = ate {
-        line += &format!(", ATE {:.4} (Sim(3)-aligned RMSE)", a.translation.rmse);
+        line += &format!(", ATE {:.4} m (Sim(3)-aligned RMSE)", a.translation.rmse);
     }
     line += &format!(" -> {}", out.display());
     Ok((line, output))

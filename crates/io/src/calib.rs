@@ -9,8 +9,13 @@ use crate::IoError;
 use monocle_camera::{Distortion, Intrinsics};
 
 /// Reads a text file, naming it in the error.
+/// A text file, without the byte-order mark some editors write at its start.
 pub(crate) fn read_text(path: &Path) -> Result<String, IoError> {
-    std::fs::read_to_string(path).map_err(|e| IoError::file(path, e))
+    let text = std::fs::read_to_string(path).map_err(|e| IoError::file(path, e))?;
+    Ok(match text.strip_prefix('\u{feff}') {
+        Some(rest) => rest.to_string(),
+        None => text,
+    })
 }
 
 /// Splits a line into numbers separated by whitespace and/or commas; names the line on error.

@@ -202,7 +202,18 @@ pub(crate) fn read_times(path: &Path) -> Result<Vec<f64>, IoError> {
         let v = parse_numbers(path, i + 1, line)?;
         match v.len() {
             0 => continue,
-            1 => out.push(v[0]),
+            1 => {
+                if let Some(&last) = out.last() {
+                    if !(v[0] > last) {
+                        return Err(IoError::parse(
+                            path,
+                            i + 1,
+                            format!("timestamps must increase: {} follows {last}", v[0]),
+                        ));
+                    }
+                }
+                out.push(v[0])
+            }
             n => {
                 return Err(IoError::parse(
                     path,

@@ -236,3 +236,17 @@ fn natural_order_compares_numbers_as_numbers() {
     assert_eq!(natural_cmp("x.png", "x.png"), Equal);
     assert_eq!(natural_cmp("x", "x1"), Less);
 }
+
+#[test]
+fn a_byte_order_mark_is_ignored_and_timestamps_must_increase() {
+    let dir = tempfile::tempdir().unwrap();
+    image_folder(dir.path(), "\u{feff}20 0 16\n0 21 12\n0 0 1\n");
+    let ds = open_dataset(dir.path()).unwrap();
+    assert_eq!(ds.camera().intrinsics().fx, 20.0);
+    std::fs::write(dir.path().join("times.txt"), "0.0\n0.2\n0.1\n0.3\n").unwrap();
+    let e = open_dataset(dir.path()).err().unwrap().to_string();
+    assert!(
+        e.contains("times.txt:3") && e.contains("must increase"),
+        "{e}"
+    );
+}
