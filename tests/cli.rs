@@ -476,6 +476,33 @@ fn large_windows_and_deep_pyramids_run_on_small_and_real_images() {
     }
 }
 
+/// A sequence that never initialises (blank frames) reports no ATE rather than "ATE 0".
+#[test]
+fn a_run_that_never_initialises_reports_no_error_figure() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    assert!(monocle(&["render", "--frames", "5", seq.to_str().unwrap()])
+        .status
+        .success());
+    for f in std::fs::read_dir(seq.join("images")).unwrap() {
+        let path = f.unwrap().path();
+        let (w, h) = image::image_dimensions(&path).unwrap();
+        image::GrayImage::new(w, h).save(&path).unwrap();
+    }
+    let out_dir = dir.path().join("out");
+    let out = monocle(&[
+        "run",
+        seq.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    assert!(!stdout.contains("ATE"), "{stdout}");
+    assert!(stderr.contains("no trajectory error"), "{stderr}");
+    assert!(!out_dir.join("eval.json").exists());
+}
+
 /// `monocle demo` renders, runs and reports the error against the exact ground truth.
 #[test]
 fn demo_runs_on_a_rendered_sequence() {
@@ -634,4 +661,88 @@ fn eval_measures_known_errors_and_agrees_with_evo() {
         .unwrap();
     let evo_rpe = evo_rmse("evo_rpe");
     assert!((rpe - evo_rpe).abs() < 1e-6, "ours {rpe} evo {evo_rpe}");
+}
+
+/// `monocle eval` on evo's own test trajectories gives evo's figures (evo 1.38, recorded in
+/// `evo_test/SOURCE.txt`), matching poses by evo's rule; swapped lines do not change the
+/// result, and a bad `--max-dt` is refused.
+#[test]
+fn eval_matches_evo_on_its_own_test_data() {
+    let Some(data) = data_dir() else { return };
+    let dir = data.join("evo_test");
+    let eval = |est: &str, gt: &str, align: &str| -> (String, String) {
+        let (e, g) = (dir.join(est), dir.join(gt));
+        let out = monocle(&[
+            "eval",
+            e.to_str().unwrap(),
+            g.to_str().unwrap(),
+            "--align",
+            align,
+        ]);
+        let (stdout, stderr) = text(&out);
+        assert!(out.status.success(), "{est}: {stderr}");
+        let ate = line(&stdout, "ATE   rmse")
+            .split_whitespace()
+            .nth(2)
+            .unwrap()
+            .to_string();
+        (ate, line(&stdout, "matched").to_string())
+    };
+    for (est, gt, align, ate) in [
+        ("KITTI_00_ORB.txt", "KITTI_00_gt.txt", "se3", "1.303450"),
+        ("KITTI_00_ORB.txt", "KITTI_00_gt.txt", "sim3", "0.937709"),
+        ("KITTI_00_SPTAM.txt", "KITTI_00_gt.txt", "se3", "3.738488"),
+        (
+            "fr2_desk_ORB.txt",
+            "fr2_desk_groundtruth.txt",
+            "se3",
+            "0.008119",
+        ),
+        (
+            "fr2_desk_ORB_kf_mono.txt",
+            "fr2_desk_groundtruth.txt",
+            "sim3",
+            "0.007729",
+        ),
+        (
+            "freiburg1_xyz-ORB_kf_mono.txt",
+            "freiburg1_xyz-groundtruth.txt",
+            "sim3",
+            "0.009755",
+        ),
+        (
+            "freiburg1_xyz-rgbdslam.txt",
+            "freiburg1_xyz-groundtruth.txt",
+            "se3",
+            "0.013470",
+        ),
+    ] {
+        assert_eq!(eval(est, gt, align).0, ate, "{est} --align {align}");
+    }
+    let (ate, matched) = eval("V102.txt", "V102_groundtruth.csv", "se3");
+    assert_eq!(ate, "0.091727");
+    assert!(matched.starts_with("matched 798 "), "{matched}");
+
+    // Two lines swapped: the same figures as the file in order.
+    let tmp = tempfile::tempdir().unwrap();
+    let text_of_file = std::fs::read_to_string(dir.join("fr2_desk_ORB.txt")).unwrap();
+    let mut lines: Vec<&str> = text_of_file.lines().collect();
+    let first_pose = lines.iter().position(|l| !l.starts_with('#')).unwrap();
+    lines.swap(first_pose + 10, first_pose + 11);
+    let swapped = tmp.path().join("swapped.txt");
+    std::fs::write(&swapped, lines.join("\n") + "\n").unwrap();
+    let gt = dir.join("fr2_desk_groundtruth.txt");
+    let out = monocle(&[
+        "eval",
+        swapped.to_str().unwrap(),
+        gt.to_str().unwrap(),
+        "--align",
+        "se3",
+    ]);
+    assert!(line(&text(&out).0, "ATE   rmse").contains("0.008119"));
+    for bad in ["--max-dt=-1", "--max-dt=NaN"] {
+        let out = monocle(&["eval", swapped.to_str().unwrap(), gt.to_str().unwrap(), bad]);
+        assert!(!out.status.success());
+        assert!(text(&out).1.contains("--max-dt"), "{}", text(&out).1);
+    }
 }

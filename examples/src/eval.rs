@@ -122,10 +122,21 @@ pub fn evaluate(
     Ok(Evaluation { text, json, ate })
 }
 
+/// Orders stamped poses by time, stably: a file with swapped lines matches as its sorted
+/// self, and poses sharing a timestamp keep their file order (evo's argmin takes the first).
+fn sort_by_time(poses: &mut [monocle_io::trajectory::StampedPose]) {
+    poses.sort_by(|a, b| a.timestamp.total_cmp(&b.timestamp));
+}
+
 pub fn run(args: &EvalArgs) -> Result<(), Box<dyn std::error::Error>> {
-    let (est, est_stamped) = read_trajectory(&args.estimate)?;
-    let (gt, gt_stamped) = read_trajectory(&args.reference)?;
+    if !(args.max_dt.is_finite() && args.max_dt >= 0.0) {
+        return Err(format!("--max-dt must be a finite number ≥ 0, got {}", args.max_dt).into());
+    }
+    let (mut est, est_stamped) = read_trajectory(&args.estimate)?;
+    let (mut gt, gt_stamped) = read_trajectory(&args.reference)?;
     let pairs: Vec<(usize, usize)> = if est_stamped && gt_stamped {
+        sort_by_time(&mut est);
+        sort_by_time(&mut gt);
         let te: Vec<f64> = est.iter().map(|p| p.timestamp).collect();
         let tg: Vec<f64> = gt.iter().map(|p| p.timestamp).collect();
         associate(&te, &tg, args.max_dt)

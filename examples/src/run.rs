@@ -156,6 +156,9 @@ pub fn prepare_output_folder(out: &Path) -> Result<(), Box<dyn std::error::Error
     Ok(())
 }
 
+/// Frames localised against a map below which a run reports no trajectory error.
+const MIN_FRAMES_FOR_ATE: usize = 3;
+
 /// One run of the pipeline and where its outputs go.
 pub struct Job<'a> {
     pub ds: Arc<dyn Dataset>,
@@ -235,8 +238,18 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
         );
     }
     std::fs::write(out.join("frames.csv"), csv).map_err(|e| format!("{}: {e}", out.display()))?;
+    // An ATE needs an estimate: fewer than three frames localised against a map (a sequence
+    // that never initialised) have none worth aligning.
+    let evaluable = output.frames_tracked() >= MIN_FRAMES_FOR_ATE;
+    if ds.ground_truth().is_some() && !evaluable {
+        tracing::warn!(
+            tracked = output.frames_tracked(),
+            "fewer than {MIN_FRAMES_FOR_ATE} frames were localised: no trajectory error"
+        );
+    }
     let evaluation = ds
         .ground_truth()
+        .filter(|_| evaluable)
         .map(|gt| evaluate(&output.poses(), &gt[output.range.clone()], Alignment::Sim3))
         .transpose()?;
     let ate = evaluation.as_ref().map(|e| &e.ate);
