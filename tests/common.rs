@@ -26,3 +26,11 @@ pub fn text(out: &Output) -> (String, String) {
         String::from_utf8_lossy(&out.stderr).to_string(),
     )
 }
+
+/// The first line of `stdout` that starts with `key`.
+pub fn line<'a>(stdout: &'a str, key: &str) -> &'a str {
+    stdout
+        .lines()
+        .find(|l| l.starts_with(key))
+        .unwrap_or_else(|| panic!("no '{key}' line in:\n{stdout}"))
+}
