@@ -24,18 +24,10 @@ fn nearest_pairs(short: &[f64], long: &[f64], max_dt: f64) -> Vec<(usize, usize)
     for (i, &t) in short.iter().enumerate() {
         // The first of `long` at or after t, and the one before it.
         let after = long.partition_point(|&u| u < t);
-        // Among equal stamps before t, the first (argmin's choice).
+        // The stamp before t, at its first occurrence (argmin's choice among equals).
         let before = after
             .checked_sub(1)
-            .map(|k| {
-                long[..k]
-                    .iter()
-                    .rev()
-                    .take_while(|&&u| u == long[k])
-                    .count()
-            })
-            .zip(after.checked_sub(1))
-            .map(|(run, k)| k - run);
+            .map(|k| long.partition_point(|&u| u < long[k]));
         let candidates = [before, (after < long.len()).then_some(after)];
         let mut best: Option<(usize, f64)> = None;
         for j in candidates.into_iter().flatten() {
