@@ -70,11 +70,8 @@ pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
             &config.mapping,
         );
         step.frontend.apply(&thinned);
-        let budget = config
-            .mapping
-            .max_candidates
-            .saturating_sub(step.frontend.tracks().count_candidates());
-        if let Err(e) = step.frontend.detect(step.image, index, Some(budget)) {
+        let cap = config.mapping.max_candidates;
+        if let Err(e) = step.frontend.detect_candidates(step.image, index, cap) {
             result.fail(Stage::Detection, &e);
         }
         step.backend.record_keyframe(index, step.frontend.tracks());

@@ -15,7 +15,7 @@ use crate::backend::{ba_options, build_problem, FrameRecord};
 use crate::context::Step;
 use crate::frame::{FrameResult, Stage};
 use crate::frontend::TrackChanges;
-use crate::support::{bearing, pixel};
+use crate::support::{bearing, pixel, retain_by};
 
 impl Bootstrap {
     /// Initialises the map on the current frame (the second keyframe).
@@ -128,22 +128,15 @@ impl Bootstrap {
         let records = records
             .into_iter()
             .map(|mut r| {
-                let mut p = 0;
-                r.observations.retain(|_| {
-                    p += 1;
-                    good[p - 1]
-                });
+                retain_by(&mut r.observations, &good);
                 r
             })
             .collect();
         step.frontend.apply(&changes);
         let keypoints = step.frontend.tracks().count_landmarks();
         backend.start_window(records, keypoints);
-        let budget = config
-            .mapping
-            .max_candidates
-            .saturating_sub(step.frontend.tracks().count_candidates());
-        if let Err(e) = step.frontend.detect(step.image, step.index, Some(budget)) {
+        let cap = config.mapping.max_candidates;
+        if let Err(e) = step.frontend.detect_candidates(step.image, step.index, cap) {
             result.fail(Stage::Detection, &e);
         }
         let tracks = step.frontend.tracks();

@@ -206,6 +206,18 @@ impl Frontend {
         Ok(added)
     }
 
+    /// New candidates on `image` (frame `frame`), the strongest first, until there are
+    /// `max_candidates`.
+    pub fn detect_candidates(
+        &mut self,
+        image: &GrayImage,
+        frame: usize,
+        max_candidates: usize,
+    ) -> Result<usize, DetectError> {
+        let budget = max_candidates.saturating_sub(self.tracks.count_candidates());
+        self.detect(image, frame, Some(budget))
+    }
+
     /// Applies the backend's changes to the track store.
     pub fn apply(&mut self, changes: &TrackChanges) {
         self.tracks.apply(changes);
