@@ -27,38 +27,39 @@ pub(crate) struct Localised {
     pub refine_error: Option<OptimError>,
 }
 
+/// A pose fitted to 2D–3D correspondences.
+#[derive(Debug)]
+pub(crate) struct PoseFit {
+    pub camera_from_world: CameraFromWorld,
+    /// `inlier[k]`: correspondence `k` reprojects within the threshold of the refined pose.
+    pub inlier: Vec<bool>,
+    pub inliers: usize,
+    /// The refinement's error, when it failed and the RANSAC pose was kept.
+    pub refine_error: Option<OptimError>,
+}
+
 impl Backend {
-    /// The pose of the current frame from its keypoints; `None` when too few inliers remain
-    /// (tracking is lost).
-    pub fn localise(
+    /// P3P RANSAC on `bearings` against `points`, then the motion-only refinement on the
+    /// inliers' `pixels`; `None` when fewer than `cfg.min_inliers` remain.
+    pub fn fit_pose(
         &self,
-        tracks: &Tracks,
+        bearings: &[Vector3<f64>],
+        points: &[Point3<f64>],
+        pixels: &[Point2<f64>],
         cfg: &LocalisationConfig,
         rng: &mut ChaCha8Rng,
-    ) -> Option<Localised> {
-        let mut idx = Vec::new();
-        let mut bearings: Vec<Vector3<f64>> = Vec::new();
-        let mut points: Vec<Point3<f64>> = Vec::new();
-        for i in 0..tracks.len() {
-            let l = tracks.landmark[i];
-            if l == CANDIDATE {
-                continue;
-            }
-            idx.push(i);
-            bearings.push(tracks.bearing[i]);
-            points.push(self.map.points[l as usize].position);
-        }
-        if idx.len() < cfg.min_inliers {
+    ) -> Option<PoseFit> {
+        if points.len() < cfg.min_inliers {
             return None;
         }
-        let pnp = solve_pnp_ransac(&bearings, &points, self.focal, &cfg.ransac(), rng).ok()?;
-        let inlier_points: Vec<Point3<f64>> = (0..idx.len())
+        let pnp = solve_pnp_ransac(bearings, points, self.focal, &cfg.ransac(), rng).ok()?;
+        let inlier_points: Vec<Point3<f64>> = (0..points.len())
             .filter(|&k| pnp.inliers[k])
             .map(|k| points[k])
             .collect();
-        let inlier_pixels: Vec<Point2<f64>> = (0..idx.len())
+        let inlier_pixels: Vec<Point2<f64>> = (0..points.len())
             .filter(|&k| pnp.inliers[k])
-            .map(|k| pixel(tracks.px[idx[k]]))
+            .map(|k| pixels[k])
             .collect();
         let options = BaOptions {
             loss: RobustLoss::Huber(cfg.huber),
@@ -77,25 +78,57 @@ impl Backend {
             Ok((pose, _)) => (pose, None),
             Err(e) => (pnp.camera_from_world, Some(e)),
         };
-        let mut keep = vec![true; tracks.len()];
-        let mut inliers = 0;
-        for (k, &i) in idx.iter().enumerate() {
-            let e = reprojection_error(&self.camera, &pose, &points[k], &pixel(tracks.px[i]));
-            if e.is_some_and(|e| e < cfg.ransac_threshold) {
-                inliers += 1;
-            } else {
-                keep[i] = false;
+        let inlier: Vec<bool> = points
+            .iter()
+            .zip(pixels)
+            .map(|(x, px)| {
+                reprojection_error(&self.camera, &pose, x, px)
+                    .is_some_and(|e| e < cfg.ransac_threshold)
+            })
+            .collect();
+        let inliers = inlier.iter().filter(|&&b| b).count();
+        (inliers >= cfg.min_inliers).then_some(PoseFit {
+            camera_from_world: pose,
+            inlier,
+            inliers,
+            refine_error,
+        })
+    }
+
+    /// The pose of the current frame from its keypoints; `None` when too few inliers remain
+    /// (tracking is lost).
+    pub fn localise(
+        &self,
+        tracks: &Tracks,
+        cfg: &LocalisationConfig,
+        rng: &mut ChaCha8Rng,
+    ) -> Option<Localised> {
+        let mut idx = Vec::new();
+        let mut bearings: Vec<Vector3<f64>> = Vec::new();
+        let mut points: Vec<Point3<f64>> = Vec::new();
+        let mut pixels: Vec<Point2<f64>> = Vec::new();
+        for i in 0..tracks.len() {
+            let l = tracks.landmark[i];
+            if l == CANDIDATE {
+                continue;
             }
+            idx.push(i);
+            bearings.push(tracks.bearing[i]);
+            points.push(self.map.points[l as usize].position);
+            pixels.push(pixel(tracks.px[i]));
         }
-        if inliers < cfg.min_inliers {
-            return None;
+        let fit = self.fit_pose(&bearings, &points, &pixels, cfg, rng)?;
+        let mut keep = vec![true; tracks.len()];
+        for (k, &i) in idx.iter().enumerate() {
+            keep[i] = fit.inlier[k];
         }
+        let pose = fit.camera_from_world;
         Some(Localised {
             camera_from_world: pose,
-            inliers,
+            inliers: fit.inliers,
             median_depth: median_depth(&pose, points.iter()),
             changes: TrackChanges::keep(keep),
-            refine_error,
+            refine_error: fit.refine_error,
         })
     }
 }

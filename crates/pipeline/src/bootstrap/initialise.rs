@@ -9,6 +9,7 @@ use monocle_geometry::{CameraFromCamera, CameraFromWorld};
 use monocle_optim::bundle_adjust;
 use nalgebra::{Point3, Vector3};
 
+use super::backfill;
 use super::two_view::TwoView;
 use super::Bootstrap;
 use crate::backend::{ba_options, build_problem, FrameRecord};
@@ -115,12 +116,14 @@ impl Bootstrap {
         // The good corners become keypoints with landmarks; the rest are dropped.
         let tracks = step.frontend.tracks();
         let mut changes = TrackChanges::keep(vec![false; tracks.len()]);
+        let mut in_reference = Vec::new();
         for (p, &c) in corners.iter().enumerate() {
             if !bad[p] {
                 let point = job.problem.points[point_index[p]];
                 let landmark = backend.map.push(point, tracks.id[c]);
                 changes.keep[c] = true;
                 changes.promoted.push((c, landmark));
+                in_reference.push((landmark, self.history[0][c]));
             }
         }
         // Every bootstrap frame enters the window as a keyframe.
@@ -139,6 +142,8 @@ impl Bootstrap {
         if let Err(e) = step.frontend.detect_candidates(step.image, step.index, cap) {
             result.fail(Stage::Detection, &e);
         }
+        backfill::backfill(step, &self.backlog, self.ref_index, &in_reference);
+        let backend = &*step.backend;
         let tracks = step.frontend.tracks();
         result.pose = backend.poses[step.index];
         result.inliers = keypoints;

@@ -8,6 +8,7 @@
 //! The corners live in the frontend's track store as candidates; the bootstrap keeps their
 //! pixel in every frame since the reference.
 
+mod backfill;
 mod initialise;
 mod two_view;
 
@@ -47,6 +48,8 @@ pub(crate) struct Bootstrap {
     /// `history[k][i]`: pixel of corner `i` (the frontend's track `i`) in frame
     /// `ref_index + k`. Empty before the reference is seeded.
     history: Vec<Vec<[f32; 2]>>,
+    /// The frames since the bootstrap began, for the backfill.
+    backlog: backfill::Backlog,
 }
 
 impl Bootstrap {
@@ -56,6 +59,7 @@ impl Bootstrap {
             ref_index: 0,
             ref_pose: Pose::identity(),
             history: Vec::new(),
+            backlog: backfill::Backlog::default(),
         }
     }
 
@@ -67,6 +71,7 @@ impl Bootstrap {
             ref_index: step.index,
             ref_pose: pose,
             history: Vec::new(),
+            backlog: backfill::Backlog::default(),
         };
         b.seed(step, result);
         b
@@ -81,6 +86,14 @@ impl Bootstrap {
             result.fail(Stage::Detection, &e);
         }
         self.history.push(step.frontend.tracks().px.clone());
+        self.remember(step);
+    }
+
+    /// Keeps the frame's image for the backfill.
+    fn remember(&mut self, step: &Step) {
+        let keep = step.config.bootstrap.backfill_frames;
+        self.backlog
+            .push(step.index, step.image, self.ref_index, keep);
     }
 
     /// One frame: the rotation from the reference as its pose and, when the parallax can
@@ -107,6 +120,7 @@ impl Bootstrap {
         let tracks = step.frontend.tracks();
         self.history.push(tracks.px.clone());
         step.times.tracking = t0.elapsed();
+        self.remember(step);
         result.tracked = tracks.len();
 
         // The pure rotation from the reference: this frame's pose until initialisation.

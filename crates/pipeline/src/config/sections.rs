@@ -140,6 +140,10 @@ pub struct BootstrapConfig {
     pub pnp_ransac_iterations: usize,
     /// Give up on a reference frame after this many frames and take a later one.
     pub max_frames: usize,
+    /// Once the map exists, the frames before the reference (posed by rotation only until
+    /// then) are localised against it, tracking its points back through them; this many of
+    /// the latest such frames are kept for that (their equalised images), 0 for none.
+    pub backfill_frames: usize,
 }
 
 impl Default for BootstrapConfig {
@@ -157,6 +161,7 @@ impl Default for BootstrapConfig {
             pnp_ransac_threshold: 2.0,
             pnp_ransac_iterations: 1000,
             max_frames: 30,
+            backfill_frames: 120,
         }
     }
 }

@@ -103,6 +103,7 @@ pub(super) fn validate(config: &PipelineConfig) -> Result<(), ConfigError> {
         1,
     )?;
     count("bootstrap.max_frames", b.max_frames, 1)?;
+    count("bootstrap.backfill_frames", b.backfill_frames, 0)?;
     let l = &config.localisation;
     positive("localisation.ransac_threshold", l.ransac_threshold)?;
     count("localisation.ransac_iterations", l.ransac_iterations, 1)?;

@@ -101,6 +101,16 @@ impl Frontend {
         image
     }
 
+    /// The pyramid of an image prepared earlier, as [`Self::prepare`] builds it.
+    pub fn pyramid_of(&self, image: &GrayImage) -> Pyramid {
+        Pyramid::new(image, self.levels)
+    }
+
+    /// The KLT settings of every track.
+    pub fn klt(&self) -> &KltParams {
+        &self.klt
+    }
+
     /// The observations of the current frame: every live track.
     pub fn tracks(&self) -> &Tracks {
         &self.tracks
