@@ -280,3 +280,49 @@ fn tracking_lost_in_a_blackout_recovers() {
         whole.translation.rmse
     );
 }
+
+/// Once the map exists no frame keeps a placeholder pose: a bootstrap whose references are
+/// replaced (they may wait only three frames) initialises late, and the frames before its last
+/// reference are localised against the map afterwards. On a forward drive every pose is finite
+/// and every translation from frame 1 on is non-zero and near the ground truth.
+#[test]
+fn no_frame_keeps_a_placeholder_pose_once_the_map_exists() {
+    let seq = SimSequence::new(&SimConfig {
+        motion: Motion::Forward,
+        frames: 60,
+        ..SimConfig::default()
+    })
+    .unwrap();
+    let mut config = PipelineConfig::default();
+    config.bootstrap.max_frames = 3;
+    config.bootstrap.min_baseline_ratio = 0.04;
+    let mut vo = VisualOdometry::new(seq.camera().clone(), config).unwrap();
+    let mut statuses = Vec::new();
+    for i in 0..60 {
+        statuses.push(vo.process(&seq.frame(i).unwrap().image).unwrap().status);
+    }
+    let initialised = statuses
+        .iter()
+        .position(|s| *s == FrameStatus::Initialised)
+        .expect("initialised");
+    eprintln!("initialised on frame {initialised}");
+    assert!(initialised > 3, "a reference was replaced: {statuses:?}");
+    let poses = vo.trajectory();
+    assert!(poses
+        .iter()
+        .all(|p| p.translation().iter().all(|v| v.is_finite())));
+    for (i, p) in poses.iter().enumerate().skip(1) {
+        assert!(p.translation().norm() > 0.0, "frame {i} at the origin");
+    }
+    let ate = absolute_trajectory_error(poses, seq.poses(), Alignment::Sim3).unwrap();
+    let length = monocle_eval::path_length(seq.poses());
+    eprintln!(
+        "late bootstrap: ATE {:.4} over {length:.2}",
+        ate.translation.rmse
+    );
+    assert!(
+        ate.translation.rmse <= 0.0015 * length,
+        "ATE {}",
+        ate.translation.rmse
+    );
+}

@@ -4,12 +4,15 @@
 //! back from the reference, frame by frame, through the frames' stored images, and each frame
 //! is posed by P3P RANSAC and motion-only refinement, as tracking poses a frame going forward.
 //! A frame that cannot be posed stops the walk; it and the frames before it keep their
-//! placeholder poses, moved by the translation that the earliest frame posed received, so the
-//! trajectory stays continuous.
+//! placeholder poses. The new map and its frames are then moved rigidly so that the earliest
+//! frame posed keeps its placeholder pose: the world stays the first camera's (or, after a
+//! loss, the trajectory continues from the frame of the loss) and the trajectory is continuous.
 
 use std::collections::VecDeque;
+use std::ops::Range;
 
 use image::GrayImage;
+use monocle_geometry::{Pose, World};
 use monocle_tracking::{track_into, TrackStatus};
 use nalgebra::{Point2, Point3, Vector3};
 
@@ -23,10 +26,12 @@ pub(super) struct Backlog {
 }
 
 impl Backlog {
-    /// Keeps frame `index`'s image, then forgets the oldest frames while more than `keep`
-    /// precede `reference`.
+    /// Keeps frame `index`'s image (once), then forgets the oldest frames while more than
+    /// `keep` precede `reference`.
     pub fn push(&mut self, index: usize, image: &GrayImage, reference: usize, keep: usize) {
-        self.frames.push_back((index, image.clone()));
+        if self.frames.back().is_none_or(|f| f.0 != index) {
+            self.frames.push_back((index, image.clone()));
+        }
         while self
             .frames
             .front()
@@ -49,12 +54,14 @@ impl Backlog {
 }
 
 /// Poses the frames of `backlog` before `reference` from the landmarks (`(landmark, pixel in
-/// the reference)`). Returns how many frames were posed.
+/// the reference)`), and re-anchors the map whose points are `new_landmarks` and the frames
+/// from the earliest one posed on. Returns how many frames were posed.
 pub(super) fn backfill(
     step: &mut Step,
     backlog: &Backlog,
     reference: usize,
     landmarks: &[(u32, [f32; 2])],
+    new_landmarks: Range<usize>,
 ) -> usize {
     let (Some(first), Some(ref_image)) = (backlog.first(), backlog.image(reference)) else {
         return 0;
@@ -75,12 +82,16 @@ pub(super) fn backfill(
     let mut pixels: Vec<Point2<f64>> = Vec::new();
     let mut posed = 0;
     let mut earliest = reference;
-    let mut shift = Vector3::zeros();
+    let mut placeholder = backend.poses[reference];
     for j in (first..reference).rev() {
         let Some(image) = backlog.image(j) else { break };
         let to = frontend.pyramid_of(image);
         guesses.clear();
-        guesses.extend(px.iter().zip(&flow).map(|(p, f)| [p[0] + f[0], p[1] + f[1]]));
+        guesses.extend(
+            px.iter()
+                .zip(&flow)
+                .map(|(p, f)| [p[0] + f[0], p[1] + f[1]]),
+        );
         if track_into(&from, &to, &px, Some(&guesses), frontend.klt(), &mut out).is_err() {
             break;
         }
@@ -112,9 +123,8 @@ pub(super) fn backfill(
         let Some(fit) = backend.fit_pose(&bearings, &points, &pixels, cfg, step.rng) else {
             break;
         };
-        let old = *backend.poses[j].translation();
+        placeholder = backend.poses[j];
         backend.poses[j] = fit.camera_from_world.inverse();
-        shift = backend.poses[j].translation() - old;
         posed += 1;
         earliest = j;
         // Only the inliers walk on.
@@ -132,8 +142,15 @@ pub(super) fn backfill(
         ids.truncate(m);
         from = to;
     }
-    for pose in &mut backend.poses[first..earliest] {
-        *pose = monocle_geometry::Pose::from_parts(*pose.rotation(), pose.translation() + shift);
+    if posed > 0 {
+        // world_placeholder_from_world_map, on the earliest frame posed.
+        let anchor: Pose<World, World> = placeholder * backend.poses[earliest].inverse();
+        for pose in &mut backend.poses[earliest..] {
+            *pose = anchor * *pose;
+        }
+        for point in &mut backend.map.points[new_landmarks] {
+            point.position = anchor.transform_point(&point.position);
+        }
     }
     tracing::debug!(reference, posed, left = earliest - first, "backfill");
     posed

@@ -117,6 +117,7 @@ impl Bootstrap {
         let tracks = step.frontend.tracks();
         let mut changes = TrackChanges::keep(vec![false; tracks.len()]);
         let mut in_reference = Vec::new();
+        let first_landmark = backend.map.points.len();
         for (p, &c) in corners.iter().enumerate() {
             if !bad[p] {
                 let point = job.problem.points[point_index[p]];
@@ -142,7 +143,14 @@ impl Bootstrap {
         if let Err(e) = step.frontend.detect_candidates(step.image, step.index, cap) {
             result.fail(Stage::Detection, &e);
         }
-        backfill::backfill(step, &self.backlog, self.ref_index, &in_reference);
+        let new_landmarks = first_landmark..step.backend.map.points.len();
+        backfill::backfill(
+            step,
+            &self.backlog,
+            self.ref_index,
+            &in_reference,
+            new_landmarks,
+        );
         let backend = &*step.backend;
         let tracks = step.frontend.tracks();
         result.pose = backend.poses[step.index];
