@@ -158,12 +158,19 @@ fn an_invalid_config_is_refused() {
     assert!(e.to_string().contains("mapping.max_reprojection"), "{e}");
 }
 
+/// The bars of the real sequences, metres: what the default config measures (seed 0) plus
+/// 20 %; `docs/pipeline.md` has the figures.
+const PARKING_BAR: f64 = 0.187;
+const KITTI06_BAR: f64 = 0.036;
+const KITTI00_BAR: f64 = 1.59;
+const VAMR_EX2_BAR: f64 = 0.00198;
+
 fn data_dir() -> Option<PathBuf> {
     monocle_sim::data::test_data("")
 }
 
-/// The accuracy bars: Sim(3)-aligned ATE ≤ 0.25 m on parking and ≤ 0.10 m on the first 51
-/// KITTI 06 frames, every frame posed, with the default config for both.
+/// Sim(3)-aligned ATE over every frame at most `bar` (20 % above what the default config
+/// measured, seed 0), every frame posed, with the default config for every sequence.
 fn check_real(name: &str, bar: f64) {
     let Some(dir) = data_dir() else { return };
     let ds: Arc<dyn Dataset> = Arc::from(open_dataset(&dir.join(name)).unwrap());
@@ -186,12 +193,22 @@ fn check_real(name: &str, bar: f64) {
 
 #[test]
 fn parking_meets_the_bar() {
-    check_real("parking", 0.25);
+    check_real("parking", PARKING_BAR);
 }
 
 #[test]
 fn kitti06_first51_meets_the_bar() {
-    check_real("kitti06_first51", 0.10);
+    check_real("kitti06_first51", KITTI06_BAR);
+}
+
+#[test]
+fn kitti00_first200_meets_the_bar() {
+    check_real("kitti00_first200", KITTI00_BAR);
+}
+
+#[test]
+fn vamr_ex2_meets_the_bar() {
+    check_real("vamr_ex2", VAMR_EX2_BAR);
 }
 
 /// Distorted cameras go through the same pipeline: bearings and projections come from the

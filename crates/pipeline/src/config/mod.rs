@@ -133,16 +133,16 @@ mod tests {
         assert!(c.validate().is_ok());
         let e = c.validate_for_image(640, 480).unwrap_err().to_string();
         assert!(
-            e.contains("features.rows") && e.contains("at most 60"),
+            e.contains("features.rows") && e.contains("at most 80"),
             "{e}"
         );
-        c.features.rows = 60;
+        c.features.rows = 80;
         let e = c.validate_for_image(640, 480).unwrap_err().to_string();
         assert!(
-            e.contains("features.cols") && e.contains("at most 80"),
+            e.contains("features.cols") && e.contains("at most 106"),
             "{e}"
         );
-        c.features.cols = 80;
+        c.features.cols = 106;
         c.validate_for_image(640, 480).unwrap();
     }
 

@@ -48,9 +48,9 @@ pub struct FeatureConfig {
 impl Default for FeatureConfig {
     fn default() -> Self {
         Self {
-            rows: 4,
-            cols: 5,
-            per_cell: 40,
+            rows: 8,
+            cols: 10,
+            per_cell: 12,
             nms_radius: 7.0,
             min_quality: 0.01,
             min_distance: 5.0,
@@ -281,7 +281,7 @@ impl Default for MappingConfig {
             promote_pixels: 35.0,
             max_reprojection: 2.0,
             max_depth_over_map_median: 20.0,
-            max_landmarks: 800,
+            max_landmarks: 1500,
             thinning_radius: 8.0,
             max_candidates: 1500,
         }
@@ -338,10 +338,10 @@ impl Default for BaConfig {
         Self {
             enabled: true,
             period: 1,
-            window: 25,
-            fixed: 7,
+            window: 30,
+            fixed: 10,
             max_iterations: 5,
-            huber: 1.0,
+            huber: 2.0,
             outlier_threshold: 2.0,
         }
     }

@@ -149,7 +149,7 @@ pub(super) fn validate(config: &PipelineConfig) -> Result<(), ConfigError> {
 
 /// Grid cells smaller than this (pixels, on either side) hold no more than one or two corners
 /// after non-maxima suppression: a finer grid only costs memory.
-const MIN_CELL_SIDE: u32 = 8;
+const MIN_CELL_SIDE: u32 = 6;
 
 /// The checks that need the image size.
 pub(super) fn validate_for_image(
