@@ -17,7 +17,7 @@ mod loss;
 pub mod synthetic;
 
 pub use ba::{
-    bundle_adjust, bundle_adjust_cameras, motion_only, BaOptions, BaSummary, BundleProblem,
-    LinearSolver, Observation, OptimError,
+    bundle_adjust, bundle_adjust_cameras, marginalise, motion_only, BaOptions, BaSummary,
+    BundleProblem, LinearSolver, Observation, OptimError, PosePrior,
 };
 pub use loss::RobustLoss;

@@ -101,6 +101,7 @@ pub fn window_with_tracks(
             observations,
             fixed_cameras: fixed,
             fixed_points: vec![],
+            prior: None,
         },
         cameras,
         points,

@@ -22,13 +22,17 @@ use crate::loss::RobustLoss;
 pub(crate) type Matrix2x6 = SMatrix<f64, 2, 6>;
 pub(crate) type Matrix6x3 = SMatrix<f64, 6, 3>;
 
+mod marginal;
 mod normal;
+mod prior;
 mod problem;
 mod schur;
 mod solve;
 mod structure;
 
+pub use marginal::marginalise;
 pub(crate) use normal::*;
+pub use prior::PosePrior;
 pub(crate) use problem::*;
 pub use problem::{BaOptions, BaSummary, BundleProblem, LinearSolver, Observation, OptimError};
 pub(crate) use schur::*;

@@ -36,8 +36,11 @@ pub(crate) fn cost<P: CameraModel + Sync>(
             }
         })
         .collect();
-    per.iter()
-        .fold((0.0, 0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2))
+    let (c, sq, n) = per
+        .iter()
+        .fold((0.0, 0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
+    let prior = p.prior.as_ref().map_or(0.0, |prior| prior.cost(&p.cameras));
+    (c + prior, sq, n)
 }
 
 pub(crate) fn linearise<P: CameraModel + Sync>(
@@ -107,6 +110,17 @@ pub(crate) fn accumulate(p: &BundleProblem, s: &Structure, lin: &[Linearised], n
             let wjp = l.jp.transpose() * l.w;
             n.v[ob.point] += wjp * l.jp;
             n.gp[ob.point] += wjp * l.r;
+        }
+    }
+    // The prior's diagonal blocks and gradient (its off-diagonal blocks enter the reduced
+    // system directly, `Structure::prior_blocks`).
+    if let Some(prior) = &p.prior {
+        let g = prior.half_gradient(&p.cameras);
+        for (k, &c) in prior.cameras.iter().enumerate() {
+            if s.free[c].is_some() {
+                n.u[c] += prior.block(k, k);
+                n.gc[c] += g.fixed_rows::<6>(6 * k);
+            }
         }
     }
 }

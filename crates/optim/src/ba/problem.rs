@@ -27,6 +27,8 @@ pub struct BundleProblem {
     pub fixed_cameras: Vec<bool>,
     /// Per point: held fixed (empty = none fixed).
     pub fixed_points: Vec<bool>,
+    /// A prior on some of the cameras (what marginalisation left), if any.
+    pub prior: Option<PosePrior>,
 }
 
 impl BundleProblem {
@@ -42,6 +44,7 @@ impl BundleProblem {
             observations,
             fixed_cameras: vec![],
             fixed_points: vec![],
+            prior: None,
         }
     }
 }
@@ -106,7 +109,7 @@ impl Default for BaOptions {
 /// What a solve did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BaSummary {
-    /// Robust cost before (Σ ρ(|r|²), pixels²).
+    /// Robust cost before (Σ ρ(|r|²), pixels², plus the prior's).
     pub initial_cost: f64,
     /// Robust cost after.
     pub final_cost: f64,
@@ -153,6 +156,9 @@ pub(crate) fn validate(p: &BundleProblem, o: &BaOptions) -> Result<(), OptimErro
             p.fixed_points.len(),
             p.points.len()
         ));
+    }
+    if let Some(prior) = &p.prior {
+        prior.validate(p.cameras.len())?;
     }
     for (k, ob) in p.observations.iter().enumerate() {
         if ob.camera >= p.cameras.len() || ob.point >= p.points.len() {

@@ -51,6 +51,11 @@ pub(crate) fn schur_step(
             blocks[block as usize] -= n.wk[k1 as usize] * vinv_j * n.wk[k2 as usize].transpose();
         }
     }
+    if let Some(prior) = &p.prior {
+        for &(k, l, block) in &s.prior_blocks {
+            blocks[block] += prior.block(k, l);
+        }
+    }
     let dense = match solver {
         LinearSolver::Dense => true,
         LinearSolver::Sparse => false,

@@ -134,6 +134,7 @@ pub fn motion_only<P: CameraModel + Sync>(
             .collect(),
         fixed_cameras: vec![false],
         fixed_points: vec![true; points.len()],
+        prior: None,
     };
     let summary = bundle_adjust(&mut problem, projector, options)?;
     Ok((problem.cameras[0], summary))

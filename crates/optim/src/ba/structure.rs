@@ -30,6 +30,9 @@ pub(crate) struct Structure {
     /// observations from free cameras whose block is `(cam(k1), cam(k2))`.
     pub(crate) contrib_start: Vec<usize>,
     pub(crate) contrib: Vec<(u32, u32, u32)>,
+    /// `(k, l, block)`: the prior's off-diagonal block `(k, l)` (of free cameras, `k` the
+    /// first of the pair in the reduced system) adds to that block.
+    pub(crate) prior_blocks: Vec<(usize, usize, usize)>,
     /// The sparse pattern and its symbolic Cholesky factorisation, made at the first sparse
     /// solve and reused by every later one.
     pub(crate) sparse: std::sync::OnceLock<Option<SparsePattern>>,
@@ -76,6 +79,7 @@ impl Structure {
             diag: Vec::new(),
             contrib_start: vec![0],
             contrib: Vec::new(),
+            prior_blocks: Vec::new(),
             sparse: std::sync::OnceLock::new(),
         };
         this.build_pattern(p);
@@ -115,6 +119,24 @@ impl Structure {
                 }
             }
             self.contrib_start.push(self.contrib.len());
+        }
+        if let Some(prior) = &p.prior {
+            for (k, &ck) in prior.cameras.iter().enumerate() {
+                for (l, &cl) in prior.cameras.iter().enumerate() {
+                    let (Some(a), Some(b)) = (self.free[ck], self.free[cl]) else {
+                        continue;
+                    };
+                    if b <= a {
+                        continue;
+                    }
+                    let next = self.pairs.len();
+                    let block = *index.entry((a, b)).or_insert(next);
+                    if block == next {
+                        self.pairs.push((a, b));
+                    }
+                    self.prior_blocks.push((k, l, block));
+                }
+            }
         }
     }
 

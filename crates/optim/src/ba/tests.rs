@@ -260,3 +260,105 @@ fn bad_problems_are_errors() {
         0
     );
 }
+
+/// Marginalising a camera and its points at the optimum leaves a prior under which the rest of
+/// the problem keeps that optimum: perturbed and re-solved, the other cameras return to where
+/// the full problem put them. Without the prior they do not (the information of the camera
+/// and its points is lost).
+#[test]
+fn a_marginalised_camera_leaves_the_optimum_in_place() {
+    let (mut full, _, _) = crate::synthetic::window_with_tracks(5, 8, 400, 1.0, 4);
+    // Cameras 1 and 2 hold the gauge (seven degrees: pose and scale), in both problems; camera
+    // 0 is free, so that the full optimum is stationary in it too.
+    full.fixed_cameras = (0..full.cameras.len()).map(|c| c == 1 || c == 2).collect();
+    let options = BaOptions {
+        loss: RobustLoss::Squared,
+        max_iterations: 100,
+        function_tolerance: 1e-15,
+        ..BaOptions::default()
+    };
+    bundle_adjust(&mut full, &K, &options).unwrap();
+    // Camera 0 and every point it sees go.
+    let seen: Vec<bool> = (0..full.points.len())
+        .map(|j| {
+            full.observations
+                .iter()
+                .any(|o| o.point == j && o.camera == 0)
+        })
+        .collect();
+    let gone: Vec<usize> = (0..full.points.len()).filter(|&j| seen[j]).collect();
+    let prior = marginalise(&full, &K, &RobustLoss::Squared, 0, &gone)
+        .unwrap()
+        .expect("a prior");
+    assert!(!prior.cameras.contains(&0));
+    let mut point_index = vec![usize::MAX; full.points.len()];
+    let mut points = Vec::new();
+    for j in (0..full.points.len()).filter(|&j| !seen[j]) {
+        point_index[j] = points.len();
+        points.push(full.points[j]);
+    }
+    let observations = full
+        .observations
+        .iter()
+        .filter(|o| !seen[o.point])
+        .map(|o| Observation {
+            camera: o.camera - 1,
+            point: point_index[o.point],
+            pixel: o.pixel,
+        })
+        .collect();
+    let mut fixed = vec![false; full.cameras.len() - 1];
+    fixed[0] = true;
+    fixed[1] = true;
+    let optimum = full.cameras[1..].to_vec();
+    let reduced = BundleProblem {
+        cameras: optimum.clone(),
+        points,
+        observations,
+        fixed_cameras: fixed,
+        fixed_points: vec![],
+        prior: Some(PosePrior {
+            cameras: prior.cameras.iter().map(|c| c - 1).collect(),
+            ..prior
+        }),
+    };
+    let distance = |cams: &[CameraFromWorld]| {
+        cams.iter()
+            .zip(&optimum)
+            .map(|(a, b)| (a.translation() - b.translation()).norm())
+            .fold(0.0, f64::max)
+    };
+    let mut with_prior = reduced.clone();
+    perturb(&mut with_prior, 9);
+    let mut without = with_prior.clone();
+    without.prior = None;
+    bundle_adjust(&mut with_prior, &K, &options).unwrap();
+    bundle_adjust(&mut without, &K, &options).unwrap();
+    let (d_with, d_without) = (distance(&with_prior.cameras), distance(&without.cameras));
+    // Measured: 1.8e-10 with the prior, 8.4e-3 without.
+    assert!(d_with < 1e-5, "with the prior the cameras moved {d_with}");
+    assert!(
+        d_without > 10.0 * d_with.max(1e-7),
+        "without the prior {d_without}, with {d_with}"
+    );
+}
+
+#[test]
+fn a_bad_prior_is_an_error_not_a_panic() {
+    let (mut p, _, _) = window(3, 4, 50, 0.5);
+    p.prior = Some(PosePrior {
+        cameras: vec![1, 1],
+        means: vec![p.cameras[1]; 2],
+        information: DMatrix::zeros(12, 12),
+        gradient: DVector::zeros(12),
+    });
+    assert!(bundle_adjust(&mut p, &K, &BaOptions::default()).is_err());
+    p.prior = Some(PosePrior {
+        cameras: vec![1],
+        means: vec![p.cameras[1]],
+        information: DMatrix::zeros(6, 5),
+        gradient: DVector::zeros(6),
+    });
+    assert!(bundle_adjust(&mut p, &K, &BaOptions::default()).is_err());
+    assert!(marginalise(&p, &K, &RobustLoss::Squared, 9, &[]).is_err());
+}

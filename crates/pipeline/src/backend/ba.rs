@@ -96,6 +96,7 @@ pub(crate) fn build_problem<'a>(
             observations,
             fixed_cameras,
             fixed_points: vec![],
+            prior: None,
         },
         keys,
         tracks,
