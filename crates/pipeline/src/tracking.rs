@@ -74,7 +74,8 @@ pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
         if let Err(e) = step.frontend.detect_candidates(step.image, index, cap) {
             result.fail(Stage::Detection, &e);
         }
-        step.backend.record_keyframe(index, step.frontend.tracks());
+        step.backend
+            .record_keyframe(index, step.frontend.tracks(), &config.ba);
     }
     step.times.mapping = t2.elapsed();
 

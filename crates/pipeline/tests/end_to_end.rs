@@ -160,9 +160,9 @@ fn an_invalid_config_is_refused() {
 
 /// The bars of the real sequences, metres: what the default config measures (seed 0) plus
 /// 20 %; `docs/pipeline.md` has the figures.
-const PARKING_BAR: f64 = 0.187;
-const KITTI06_BAR: f64 = 0.036;
-const KITTI00_BAR: f64 = 1.59;
+const PARKING_BAR: f64 = 0.159;
+const KITTI06_BAR: f64 = 0.028;
+const KITTI00_BAR: f64 = 1.55;
 const VAMR_EX2_BAR: f64 = 0.00198;
 
 fn data_dir() -> Option<PathBuf> {

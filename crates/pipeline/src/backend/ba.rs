@@ -124,16 +124,21 @@ impl Backend {
             .iter()
             .map(|r| self.poses[r.index].inverse())
             .collect::<Vec<_>>();
+        let frames: Vec<usize> = records.iter().map(|r| r.index).collect();
+        // The oldest keyframes hold the gauge; the prior ties the window to the keyframes
+        // that left it. (Holding fewer with the prior — 2, 5 — lets the free chain diverge
+        // on parking and KITTI 00, as without it; docs/pipeline.md.)
+        let prior = self.prior.as_ref().and_then(|p| p.for_window(&frames));
         let fixed = (0..cameras.len()).map(|c| c < cfg.fixed).collect();
         let map = &self.map;
         let job = build_problem(records.iter(), cameras, fixed, |id| {
-            map.of_track(id)
+            map.adjustable(id)
                 .map(|l| (l, map.points[l as usize].position))
         });
         let Some(mut job) = job else {
             return Ok(TrackChanges::default());
         };
-        let frames: Vec<usize> = records.iter().map(|r| r.index).collect();
+        job.problem.prior = prior;
         let options = ba_options(cfg, cfg.outlier_threshold);
         let summary = bundle_adjust(&mut job.problem, &self.camera, &options)?;
         Ok(self.apply_ba(&job, &frames, cfg.fixed, &summary, current, tracks))

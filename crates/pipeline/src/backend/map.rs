@@ -21,6 +21,8 @@ pub struct MapPoint {
 pub(crate) struct Map {
     pub points: Vec<MapPoint>,
     by_track: HashMap<u64, u32>,
+    /// Marginalised out of the window: no longer adjusted.
+    frozen: Vec<bool>,
 }
 
 impl Map {
@@ -31,6 +33,7 @@ impl Map {
             track,
             bad: false,
         });
+        self.frozen.push(false);
         self.by_track.insert(track, index);
         index
     }
@@ -41,6 +44,16 @@ impl Map {
             .get(&track)
             .copied()
             .filter(|&l| !self.points[l as usize].bad)
+    }
+
+    /// The landmark of a track that bundle adjustment may move: usable and not marginalised.
+    pub fn adjustable(&self, track: u64) -> Option<u32> {
+        self.of_track(track).filter(|&l| !self.frozen[l as usize])
+    }
+
+    /// Takes a landmark out of bundle adjustment (it was marginalised).
+    pub fn freeze(&mut self, landmark: u32) {
+        self.frozen[landmark as usize] = true;
     }
 }
 

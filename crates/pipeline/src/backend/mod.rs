@@ -7,6 +7,7 @@ mod ba;
 mod localise;
 mod map;
 mod mapping;
+mod marginalisation;
 mod triangulation;
 
 use monocle_camera::{Camera, CameraModel};
@@ -20,7 +21,7 @@ pub(crate) use map::{FrameRecord, Map, Window};
 pub(crate) use mapping::thin_keypoints;
 pub(crate) use triangulation::{triangulate_checked, TriangulationLimits};
 
-use crate::config::{KeyframeConfig, PipelineConfig};
+use crate::config::{BaConfig, KeyframeConfig, PipelineConfig};
 use crate::frontend::{TrackChanges, Tracks, CANDIDATE};
 use crate::support::{focal, pixel, upper_median};
 
@@ -38,6 +39,8 @@ pub(crate) struct Backend {
     pub keyframes_since_ba: usize,
     /// Keypoints when the last keyframe was recorded.
     keyframe_keypoints: usize,
+    /// What the keyframes that left the window left on those in it.
+    pub prior: Option<marginalisation::WindowPrior>,
 }
 
 impl Backend {
@@ -50,6 +53,7 @@ impl Backend {
             window: Window::new(config.ba.window),
             keyframes_since_ba: 0,
             keyframe_keypoints: 0,
+            prior: None,
         }
     }
 
@@ -120,8 +124,12 @@ impl Backend {
         upper_median(&mut parallax).is_some_and(|m| m >= cfg.parallax_deg.to_radians())
     }
 
-    /// Pushes frame `index`'s observations of every track into the window: a keyframe.
-    pub fn record_keyframe(&mut self, index: usize, tracks: &Tracks) {
+    /// Pushes frame `index`'s observations of every track into the window: a keyframe. A full
+    /// window first marginalises its oldest keyframe (with `ba.marginalise`).
+    pub fn record_keyframe(&mut self, index: usize, tracks: &Tracks, cfg: &BaConfig) {
+        if cfg.enabled && cfg.marginalise && self.window.records.len() >= self.window.capacity {
+            self.marginalise_oldest(tracks, cfg);
+        }
         self.keyframe_keypoints = tracks.count_landmarks();
         let observations = tracks
             .id
@@ -137,12 +145,18 @@ impl Backend {
 
     /// Starts a new map's window from the bootstrap's frames (every one a keyframe).
     pub fn start_window(&mut self, records: Vec<FrameRecord>, keypoints: usize) {
-        self.window.records.clear();
+        self.clear_window();
         self.keyframe_keypoints = keypoints;
         for r in records {
             self.window.push(r);
         }
         self.keyframes_since_ba = 0;
+    }
+
+    /// Forgets the window and its prior (a new map).
+    pub fn clear_window(&mut self) {
+        self.window.records.clear();
+        self.prior = None;
     }
 
     /// The keep mask that drops the tracks with these ids (sorted ascending).

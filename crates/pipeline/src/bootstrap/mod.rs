@@ -66,7 +66,7 @@ impl Bootstrap {
     /// A bootstrap with frame `step.index` (already posed at `pose`) as the reference: every
     /// track and the window are dropped, and the reference corners detected.
     pub fn begin(step: &mut Step, pose: WorldFromCamera, result: &mut FrameResult) -> Self {
-        step.backend.window.records.clear();
+        step.backend.clear_window();
         let mut b = Self {
             ref_index: step.index,
             ref_pose: pose,

@@ -331,6 +331,9 @@ pub struct BaConfig {
     /// Observations left farther than this (pixels) after the adjustment are outliers: they
     /// detach their keypoint, and a landmark with a majority of them is rejected.
     pub outlier_threshold: f64,
+    /// Marginalise the keyframes that leave the window into a prior on the others (they are
+    /// otherwise forgotten).
+    pub marginalise: bool,
 }
 
 impl Default for BaConfig {
@@ -343,6 +346,7 @@ impl Default for BaConfig {
             max_iterations: 5,
             huber: 2.0,
             outlier_threshold: 2.0,
+            marginalise: true,
         }
     }
 }
