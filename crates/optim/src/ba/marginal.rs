@@ -65,9 +65,26 @@ pub fn marginalise<P: CameraModel + Sync>(
     let m = cameras.len();
     let mut h = DMatrix::<f64>::zeros(6 * m, 6 * m);
     let mut b = DVector::<f64>::zeros(6 * m);
-    let projectors = std::slice::from_ref(projector);
+    // Only the observations of the chosen points are linearised.
+    let needed: Vec<usize> = points
+        .iter()
+        .filter(|&&j| of_point[j].len() >= 2)
+        .flat_map(|&j| of_point[j].iter().copied())
+        .collect();
+    let sub = BundleProblem {
+        cameras: problem.cameras.clone(),
+        points: problem.points.clone(),
+        observations: needed.iter().map(|&k| problem.observations[k]).collect(),
+        fixed_cameras: vec![],
+        fixed_points: vec![],
+        prior: None,
+    };
+    let mut sub_lin = vec![Linearised::default(); needed.len()];
+    linearise(&sub, std::slice::from_ref(projector), loss, &mut sub_lin);
     let mut lin = vec![Linearised::default(); problem.observations.len()];
-    linearise(problem, projectors, loss, &mut lin);
+    for (&k, l) in needed.iter().zip(sub_lin) {
+        lin[k] = l;
+    }
 
     // Each point: its observations' blocks, then the point Schur-complemented out.
     let mut wk: Vec<(usize, Matrix6x3)> = Vec::new();
