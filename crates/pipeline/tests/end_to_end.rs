@@ -285,16 +285,28 @@ fn tracking_lost_in_a_blackout_recovers() {
         .all(|p| p.translation().iter().all(|v| v.is_finite())));
     // The whole run under one alignment: the new map continues the old one (placed at the
     // extrapolated pose, scaled by the speed before the loss).
-    let whole = absolute_trajectory_error(vo.trajectory(), seq.poses(), Alignment::Sim3).unwrap();
-    let total = monocle_eval::path_length(seq.poses());
-    eprintln!(
-        "whole run with the blackout: ATE {:.4} over {total:.2}",
-        whole.translation.rmse
+    assert_ate_within(
+        vo.trajectory(),
+        seq.poses(),
+        0.015,
+        "whole run with the blackout",
     );
+}
+
+/// The Sim(3)-aligned ATE of `poses` against `truth` is at most `fraction` of the path length.
+fn assert_ate_within(
+    poses: &[monocle_geometry::WorldFromCamera],
+    truth: &[monocle_geometry::WorldFromCamera],
+    fraction: f64,
+    what: &str,
+) {
+    let ate = absolute_trajectory_error(poses, truth, Alignment::Sim3).unwrap();
+    let length = monocle_eval::path_length(truth);
+    eprintln!("{what}: ATE {:.4} over {length:.2}", ate.translation.rmse);
     assert!(
-        whole.translation.rmse <= 0.015 * total,
-        "ATE {}",
-        whole.translation.rmse
+        ate.translation.rmse <= fraction * length,
+        "{what}: ATE {}",
+        ate.translation.rmse
     );
 }
 
@@ -331,15 +343,5 @@ fn no_frame_keeps_a_placeholder_pose_once_the_map_exists() {
     for (i, p) in poses.iter().enumerate().skip(1) {
         assert!(p.translation().norm() > 0.0, "frame {i} at the origin");
     }
-    let ate = absolute_trajectory_error(poses, seq.poses(), Alignment::Sim3).unwrap();
-    let length = monocle_eval::path_length(seq.poses());
-    eprintln!(
-        "late bootstrap: ATE {:.4} over {length:.2}",
-        ate.translation.rmse
-    );
-    assert!(
-        ate.translation.rmse <= 0.0015 * length,
-        "ATE {}",
-        ate.translation.rmse
-    );
+    assert_ate_within(poses, seq.poses(), 0.0015, "late bootstrap");
 }
