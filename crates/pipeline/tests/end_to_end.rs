@@ -162,7 +162,7 @@ fn an_invalid_config_is_refused() {
 /// 20 %; `docs/pipeline.md` has the figures.
 const PARKING_BAR: f64 = 0.159;
 const KITTI06_BAR: f64 = 0.028;
-const KITTI00_BAR: f64 = 1.55;
+const KITTI00_BAR: f64 = 1.47;
 const VAMR_EX2_BAR: f64 = 0.00198;
 
 fn data_dir() -> Option<PathBuf> {

@@ -344,8 +344,8 @@ impl Default for BaConfig {
             window: 30,
             fixed: 10,
             max_iterations: 5,
-            huber: 2.0,
-            outlier_threshold: 2.0,
+            huber: 3.0,
+            outlier_threshold: 3.0,
             marginalise: true,
         }
     }
