@@ -79,25 +79,24 @@ pub fn marginalise<P: CameraModel + Sync>(
         fixed_points: vec![],
         prior: None,
     };
-    let mut sub_lin = vec![Linearised::default(); needed.len()];
-    linearise(&sub, std::slice::from_ref(projector), loss, &mut sub_lin);
-    let mut lin = vec![Linearised::default(); problem.observations.len()];
-    for (&k, l) in needed.iter().zip(sub_lin) {
-        lin[k] = l;
-    }
+    let mut lin = vec![Linearised::default(); needed.len()];
+    linearise(&sub, std::slice::from_ref(projector), loss, &mut lin);
 
-    // Each point: its observations' blocks, then the point Schur-complemented out.
+    // Each point: its observations' blocks, then the point Schur-complemented out. The points
+    // are visited in the order `needed` lists their observations.
     let mut wk: Vec<(usize, Matrix6x3)> = Vec::new();
+    let mut offset = 0;
     for &j in points {
         let obs = &of_point[j];
         if obs.len() < 2 {
             continue;
         }
+        let point_lin = &lin[offset..offset + obs.len()];
+        offset += obs.len();
         let mut v = Matrix3::<f64>::zeros();
         let mut gp = Vector3::<f64>::zeros();
         wk.clear();
-        for &k in obs {
-            let l = &lin[k];
+        for (&k, l) in obs.iter().zip(point_lin) {
             if !l.valid {
                 continue;
             }

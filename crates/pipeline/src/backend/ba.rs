@@ -108,6 +108,22 @@ pub(crate) fn build_problem<'a>(
 const MAX_OUTLIER_FRACTION: f64 = 0.5;
 
 impl Backend {
+    /// The problem over the window's keyframes at their current poses (`fixed` per keyframe),
+    /// with the landmarks bundle adjustment may move and the prior, if any; and the frame of
+    /// each keyframe. `None` when no landmark is seen twice.
+    pub(crate) fn window_problem(&self, fixed: Vec<bool>) -> Option<(BaJob, Vec<usize>)> {
+        let records = &self.window.records;
+        let frames: Vec<usize> = records.iter().map(|r| r.index).collect();
+        let cameras = frames.iter().map(|&f| self.poses[f].inverse()).collect();
+        let map = &self.map;
+        let mut job = build_problem(records.iter(), cameras, fixed, |id| {
+            map.adjustable(id)
+                .map(|l| (l, map.points[l as usize].position))
+        })?;
+        job.problem.prior = self.prior.as_ref().and_then(|p| p.for_window(&frames));
+        Some((job, frames))
+    }
+
     /// Adjusts the window and applies the result; `current` is the frame just processed.
     /// Returns the changes of the track store (keypoints detached by outliers).
     pub fn windowed_ba(
@@ -120,25 +136,13 @@ impl Backend {
         if records.len() < cfg.fixed + 2 {
             return Ok(TrackChanges::default());
         }
-        let cameras = records
-            .iter()
-            .map(|r| self.poses[r.index].inverse())
-            .collect::<Vec<_>>();
-        let frames: Vec<usize> = records.iter().map(|r| r.index).collect();
         // The oldest keyframes hold the gauge; the prior ties the window to the keyframes
         // that left it. (Holding fewer with the prior — 2, 5 — lets the free chain diverge
         // on parking and KITTI 00, as without it; docs/pipeline.md.)
-        let prior = self.prior.as_ref().and_then(|p| p.for_window(&frames));
-        let fixed = (0..cameras.len()).map(|c| c < cfg.fixed).collect();
-        let map = &self.map;
-        let job = build_problem(records.iter(), cameras, fixed, |id| {
-            map.adjustable(id)
-                .map(|l| (l, map.points[l as usize].position))
-        });
-        let Some(mut job) = job else {
+        let fixed = (0..records.len()).map(|c| c < cfg.fixed).collect();
+        let Some((mut job, frames)) = self.window_problem(fixed) else {
             return Ok(TrackChanges::default());
         };
-        job.problem.prior = prior;
         let options = ba_options(cfg, cfg.outlier_threshold);
         let summary = bundle_adjust(&mut job.problem, &self.camera, &options)?;
         Ok(self.apply_ba(&job, &frames, cfg.fixed, &summary, current, tracks))

@@ -8,7 +8,7 @@ use std::collections::HashSet;
 
 use monocle_optim::{marginalise, PosePrior, RobustLoss};
 
-use super::{build_problem, Backend};
+use super::Backend;
 use crate::config::BaConfig;
 use crate::frontend::{Tracks, CANDIDATE};
 
@@ -40,18 +40,10 @@ impl WindowPrior {
 impl Backend {
     /// Marginalises the window's oldest keyframe before it is dropped (see the module).
     pub fn marginalise_oldest(&mut self, tracks: &Tracks, cfg: &BaConfig) {
-        let records = &self.window.records;
-        if records.len() < 2 {
+        if self.window.records.len() < 2 {
             return;
         }
-        let frames: Vec<usize> = records.iter().map(|r| r.index).collect();
-        let cameras = frames.iter().map(|&f| self.poses[f].inverse()).collect();
-        let map = &self.map;
-        let job = build_problem(records.iter(), cameras, vec![], |id| {
-            map.adjustable(id)
-                .map(|l| (l, map.points[l as usize].position))
-        });
-        let Some(mut job) = job else {
+        let Some((mut job, frames)) = self.window_problem(vec![]) else {
             return;
         };
         let alive: HashSet<u32> = tracks
@@ -70,7 +62,6 @@ impl Backend {
         job.problem
             .observations
             .retain(|o| !(o.camera == 0 && alive_point[o.point]));
-        job.problem.prior = self.prior.as_ref().and_then(|p| p.for_window(&frames));
         let points: Vec<usize> = (0..gone.len()).filter(|&j| gone[j]).collect();
         let loss = RobustLoss::Huber(cfg.huber);
         match marginalise(&job.problem, &self.camera, &loss, 0, &points) {
