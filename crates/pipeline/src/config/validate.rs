@@ -158,26 +158,20 @@ pub(super) fn validate_for_image(
     height: u32,
 ) -> Result<(), ConfigError> {
     let f = &config.features;
-    let (max_rows, max_cols) = (height / MIN_CELL_SIDE, width / MIN_CELL_SIDE);
-    if f.rows > max_rows {
-        return invalid(
-            "features.rows",
-            format!(
-                "must be at most {max_rows} for {width}x{height} images (cells of at least \
-                 {MIN_CELL_SIDE} pixels), got {}",
-                f.rows
-            ),
-        );
-    }
-    if f.cols > max_cols {
-        return invalid(
-            "features.cols",
-            format!(
-                "must be at most {max_cols} for {width}x{height} images (cells of at least \
-                 {MIN_CELL_SIDE} pixels), got {}",
-                f.cols
-            ),
-        );
+    let sides = [
+        ("features.rows", f.rows, height / MIN_CELL_SIDE),
+        ("features.cols", f.cols, width / MIN_CELL_SIDE),
+    ];
+    for (key, cells, max) in sides {
+        if cells > max {
+            return invalid(
+                key,
+                format!(
+                    "must be at most {max} for {width}x{height} images (cells of at least \
+                     {MIN_CELL_SIDE} pixels), got {cells}"
+                ),
+            );
+        }
     }
     Ok(())
 }
