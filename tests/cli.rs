@@ -512,3 +512,33 @@ fn demo_runs_on_a_rendered_sequence() {
     assert!(stdout.contains("ATE"), "{stdout}");
     assert!(dir.path().join("trajectory.tum").is_file());
 }
+
+/// Timestamps come out of `trajectory.tum` exactly as `times.txt` gave them, even nanosecond
+/// stamps one apart that an f64 cannot tell apart.
+#[test]
+fn run_keeps_nanosecond_timestamps_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    assert!(monocle(&["render", "--frames", "6", seq.to_str().unwrap()])
+        .status
+        .success());
+    let stamps: Vec<String> = (0..6u64)
+        .map(|i| (1_403_636_579_763_555_584 + i).to_string())
+        .collect();
+    std::fs::write(seq.join("times.txt"), stamps.join("\n") + "\n").unwrap();
+    let out_dir = dir.path().join("out");
+    let out = monocle(&[
+        "run",
+        seq.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out).1);
+    let written: Vec<String> = std::fs::read_to_string(out_dir.join("trajectory.tum"))
+        .unwrap()
+        .lines()
+        .map(|l| l.split_whitespace().next().unwrap().to_string())
+        .collect();
+    assert_eq!(written, stamps);
+}

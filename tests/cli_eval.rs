@@ -231,3 +231,41 @@ fn eval_matches_evo_on_its_own_test_data() {
         assert!(text(&out).1.contains("--max-dt"), "{}", text(&out).1);
     }
 }
+
+/// Sim(3) alignment onto a reference that never moves is an error (not "scale 0, ATE 0"); a
+/// repeated timestamp is warned about.
+#[test]
+fn eval_refuses_a_motionless_reference_and_warns_on_repeated_stamps() {
+    let dir = tempfile::tempdir().unwrap();
+    let still: String = (0..10).map(|i| format!("{i} 1 2 3 0 0 0 1\n")).collect();
+    let moving: String = (0..10)
+        .map(|i| format!("{i} {} 0 0 0 0 0 1\n", i as f64 * 0.3))
+        .collect();
+    let (est, gt) = (dir.path().join("est.tum"), dir.path().join("gt.tum"));
+    std::fs::write(&est, &moving).unwrap();
+    std::fs::write(&gt, &still).unwrap();
+    let out = monocle(&["eval", est.to_str().unwrap(), gt.to_str().unwrap()]);
+    let (stdout, stderr) = text(&out);
+    assert!(!out.status.success(), "{stdout}");
+    assert!(stderr.contains("does not move"), "{stderr}");
+    let se3 = monocle(&[
+        "eval",
+        est.to_str().unwrap(),
+        gt.to_str().unwrap(),
+        "--align",
+        "se3",
+    ]);
+    assert!(se3.status.success(), "{}", text(&se3).1);
+
+    let mut repeated = moving.clone();
+    repeated.push_str("9 2.7 0.1 0 0 0 0 1\n");
+    std::fs::write(&est, &repeated).unwrap();
+    std::fs::write(&gt, &moving).unwrap();
+    let out = monocle(&["eval", est.to_str().unwrap(), gt.to_str().unwrap()]);
+    let (_, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("est.tum") && stderr.contains("repeat the timestamp"),
+        "{stderr}"
+    );
+}

@@ -1,4 +1,4 @@
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use monocle_eval::{
@@ -125,7 +125,25 @@ pub fn evaluate(
 /// Orders stamped poses by time, stably: a file with swapped lines matches as its sorted
 /// self, and poses sharing a timestamp keep their file order (evo's argmin takes the first).
 fn sort_by_time(poses: &mut [monocle_io::trajectory::StampedPose]) {
-    poses.sort_by(|a, b| a.timestamp.total_cmp(&b.timestamp));
+    poses.sort_by(|a, b| a.timestamp.cmp(&b.timestamp));
+}
+
+/// Warns when timestamps repeat in a sorted trajectory: which pose such a stamp matches is
+/// ambiguous. evo keeps them (its own EuRoC and TUM test files have some), and so do we, to
+/// give its figures.
+fn warn_on_repeated_timestamps(path: &Path, poses: &[monocle_io::trajectory::StampedPose]) {
+    let repeats: Vec<_> = poses
+        .windows(2)
+        .filter(|w| w[0].timestamp == w[1].timestamp)
+        .map(|w| &w[1].timestamp)
+        .collect();
+    if let Some(first) = repeats.first() {
+        tracing::warn!(
+            "{}: {} poses repeat the timestamp of the pose before them (first {first}): which of them a pose matches is ambiguous; they are kept, as evo keeps them",
+            path.display(),
+            repeats.len()
+        );
+    }
 }
 
 pub fn run(args: &EvalArgs) -> Result<(), Box<dyn std::error::Error>> {
@@ -137,8 +155,10 @@ pub fn run(args: &EvalArgs) -> Result<(), Box<dyn std::error::Error>> {
     let pairs: Vec<(usize, usize)> = if est_stamped && gt_stamped {
         sort_by_time(&mut est);
         sort_by_time(&mut gt);
-        let te: Vec<f64> = est.iter().map(|p| p.timestamp).collect();
-        let tg: Vec<f64> = gt.iter().map(|p| p.timestamp).collect();
+        warn_on_repeated_timestamps(&args.estimate, &est);
+        warn_on_repeated_timestamps(&args.reference, &gt);
+        let te: Vec<f64> = est.iter().map(|p| p.timestamp.value()).collect();
+        let tg: Vec<f64> = gt.iter().map(|p| p.timestamp.value()).collect();
         associate(&te, &tg, args.max_dt)
     } else {
         if est.len() != gt.len() {

@@ -30,11 +30,19 @@ pub fn run(args: &InfoArgs) -> Result<(), Box<dyn std::error::Error>> {
     );
     let t = ds.timestamps();
     if ds.has_timestamps() && t.len() > 1 {
-        let span = t[t.len() - 1] - t[0];
+        let span = t[t.len() - 1].value() - t[0].value();
+        // Frame steps of a million units or more are nanoseconds (EuRoC), else seconds.
+        let seconds = if span / (t.len() - 1) as f64 >= 1e6 {
+            span * 1e-9
+        } else {
+            span
+        };
         println!(
-            "timestamps:   yes ({:.3} s, {:.2} Hz)",
-            span,
-            (t.len() - 1) as f64 / span.max(1e-12)
+            "timestamps:   yes ({} to {}: {:.3} s, {:.2} Hz)",
+            t[0],
+            t[t.len() - 1],
+            seconds,
+            (t.len() - 1) as f64 / seconds.max(1e-12)
         );
     } else {
         println!("timestamps:   no (frame index)");

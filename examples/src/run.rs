@@ -247,11 +247,17 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
             "fewer than {MIN_FRAMES_FOR_ATE} frames were localised: no trajectory error"
         );
     }
-    let evaluation = ds
-        .ground_truth()
-        .filter(|_| evaluable)
-        .map(|gt| evaluate(&output.poses(), &gt[output.range.clone()], Alignment::Sim3))
-        .transpose()?;
+    // The outputs are worth keeping when the ground truth cannot be aligned to (one that
+    // never moves): say why there is no error figure instead of failing the run.
+    let evaluation = ds.ground_truth().filter(|_| evaluable).and_then(|gt| {
+        match evaluate(&output.poses(), &gt[output.range.clone()], Alignment::Sim3) {
+            Ok(e) => Some(e),
+            Err(e) => {
+                tracing::warn!("no trajectory error: {e}");
+                None
+            }
+        }
+    });
     let ate = evaluation.as_ref().map(|e| &e.ate);
     let accuracy = ate.map(|a| AccuracyStats {
         rmse: a.translation.rmse,

@@ -43,8 +43,10 @@ impl Similarity {
     }
 }
 
-/// The similarity that best maps `estimate` onto `reference` in least squares. With fewer than
-/// two distinct positions (a camera that only rotated) the scale is undetermined and kept at 1.
+/// The similarity that best maps `estimate` onto `reference` in least squares. When the
+/// estimate does not move (a camera that only rotated) the scale is undetermined and kept at 1;
+/// a Sim(3) alignment onto a reference that does not move is an error (any scale, 0 included,
+/// would fit it, and an ATE of 0 would say nothing).
 pub fn align(
     estimate: &[Point3<f64>],
     reference: &[Point3<f64>],
@@ -74,14 +76,20 @@ pub fn align(
     let (mu_x, mu_y) = (mean(estimate), mean(reference));
     // Σxy = 1/n Σ (yᵢ − μy)(xᵢ − μx)ᵀ and σx² = 1/n Σ |xᵢ − μx|² (eqs. 36, 38).
     let mut sigma = Matrix3::zeros();
-    let mut var_x = 0.0;
+    let (mut var_x, mut var_y) = (0.0, 0.0);
     for (x, y) in estimate.iter().zip(reference) {
         let (dx, dy) = (x.coords - mu_x, y.coords - mu_y);
         sigma += dy * dx.transpose();
         var_x += dx.norm_squared();
+        var_y += dy.norm_squared();
     }
     sigma /= n as f64;
     var_x /= n as f64;
+    var_y /= n as f64;
+    // A spread below a billionth of the positions' size is rounding, not motion.
+    if kind == Alignment::Sim3 && var_y.sqrt() <= 1e-9 * (1.0 + mu_y.norm()) {
+        return Err(EvalError::MotionlessReference { poses: n });
+    }
     let svd = sigma.svd(true, true);
     let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
         return Ok(Similarity::identity());
@@ -151,8 +159,20 @@ mod tests {
 
     #[test]
     fn a_camera_that_only_rotates_keeps_unit_scale() {
-        let a = vec![Point3::origin(); 5];
-        let s = align(&a, &a, Alignment::Sim3).unwrap();
+        let still = vec![Point3::origin(); 5];
+        let moving: Vec<_> = (0..5).map(|i| Point3::new(i as f64, 0.0, 0.0)).collect();
+        let s = align(&still, &moving, Alignment::Sim3).unwrap();
         assert_eq!(s.scale, 1.0);
+    }
+
+    #[test]
+    fn a_motionless_reference_cannot_be_sim3_aligned() {
+        let still = vec![Point3::new(3.0, -2.0, 1e4); 5];
+        let moving: Vec<_> = (0..5).map(|i| Point3::new(i as f64, 0.0, 0.0)).collect();
+        assert_eq!(
+            align(&moving, &still, Alignment::Sim3),
+            Err(EvalError::MotionlessReference { poses: 5 })
+        );
+        assert!(align(&moving, &still, Alignment::Se3).is_ok());
     }
 }

@@ -35,4 +35,10 @@ pub enum EvalError {
     /// A NaN or infinity in a pose.
     #[error("non-finite pose {0}")]
     NonFinite(usize),
+    /// Sim(3) alignment onto a reference that does not move: no scale fits it.
+    #[error("the reference does not move (its {poses} matched positions coincide): a Sim(3) alignment has no scale to fit; align with se3 or none")]
+    MotionlessReference {
+        /// Matched poses.
+        poses: usize,
+    },
 }

@@ -6,6 +6,7 @@
 //! - [`dataset`]: the [`dataset::Dataset`] trait and loaders for image folders, the official
 //!   KITTI odometry layout, the Malaga extract and the VAMR parking layout, auto-detected.
 //! - [`trajectory`]: TUM and KITTI trajectory files; [`ply`]: point clouds.
+//! - [`timestamp`]: timestamps kept exactly as the dataset wrote them.
 //!
 //! Every malformed input is an [`IoError`] that names the file (and the line where there is one).
 
@@ -14,8 +15,10 @@ pub mod dataset;
 mod error;
 pub mod image_io;
 pub mod ply;
+pub mod timestamp;
 pub mod trajectory;
 pub mod undistort;
 
 pub use dataset::{open_dataset, Dataset, Frame, Layout};
 pub use error::IoError;
+pub use timestamp::Timestamp;

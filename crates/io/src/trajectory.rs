@@ -3,9 +3,10 @@
 //! - TUM: `timestamp tx ty tz qx qy qz qw` per line, camera-to-world; `#` starts a comment.
 //! - KITTI: the 12 numbers of the row-major 3x4 camera-to-world matrix `[R | t]` per line.
 //!
-//! Numbers are written in Rust's shortest round-trip form, so reading a written file gives
-//! back the same timestamps, translations and matrices bit for bit (TUM rotations pass through
-//! a quaternion and come back to within a few ulps).
+//! Timestamps are written exactly as they were read ([`Timestamp`] keeps the text). Numbers
+//! are written in Rust's shortest round-trip form, so reading a written file gives back the
+//! same translations and matrices bit for bit (TUM rotations pass through a quaternion and
+//! come back to within a few ulps).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -15,16 +16,17 @@ use monocle_geometry::WorldFromCamera;
 use nalgebra::{Matrix3x4, Quaternion, Rotation3, UnitQuaternion, Vector3};
 
 use crate::calib::{parse_numbers, read_text};
-use crate::IoError;
+use crate::{IoError, Timestamp};
 
 /// Tolerance on `RᵀR − I` when reading rotations from files printed with few digits.
 pub const ROTATION_TOLERANCE: f64 = 1e-3;
 
-/// A camera pose with its timestamp (seconds, or the frame index when there is none).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// A camera pose with its timestamp (as the dataset wrote it, or the frame index when there
+/// is none).
+#[derive(Debug, Clone, PartialEq)]
 pub struct StampedPose {
-    /// Seconds.
-    pub timestamp: f64,
+    /// Exactly as read; [`Timestamp::value`] gives seconds for TUM and EuRoC files.
+    pub timestamp: Timestamp,
     /// Camera-to-world.
     pub pose: WorldFromCamera,
 }
@@ -57,6 +59,25 @@ pub fn tum_string(poses: &[StampedPose]) -> String {
 /// Writes a TUM trajectory.
 pub fn write_tum(path: &Path, poses: &[StampedPose]) -> Result<(), IoError> {
     write_file(path, &tum_string(poses))
+}
+
+/// The first field of a line (fields end at whitespace or a comma) and the rest.
+fn first_field(line: &str) -> (&str, &str) {
+    let line = line.trim_start();
+    line.split_once(|c: char| c.is_whitespace() || c == ',')
+        .map(|(a, b)| (a.trim_end(), b))
+        .unwrap_or((line, ""))
+}
+
+/// The timestamp in `field`, naming the line when it is not a finite decimal number.
+fn parse_timestamp(path: &Path, line: usize, field: &str) -> Result<Timestamp, IoError> {
+    Timestamp::parse(field).ok_or_else(|| {
+        IoError::parse(
+            path,
+            line,
+            format!("timestamp '{field}' is not a finite decimal number"),
+        )
+    })
 }
 
 /// A camera-to-world pose from a quaternion that must be unit (within `ROTATION_TOLERANCE`)
@@ -94,21 +115,23 @@ pub fn parse_tum(path: &Path, text: &str) -> Result<Vec<StampedPose>, IoError> {
         if line.is_empty() || line.starts_with('#') {
             continue;
         }
-        let v = parse_numbers(path, i + 1, line)?;
-        if v.len() != 8 {
+        let (stamp, rest) = first_field(line);
+        let timestamp = parse_timestamp(path, i + 1, stamp)?;
+        let v = parse_numbers(path, i + 1, rest)?;
+        if v.len() != 7 {
             return Err(IoError::parse(
                 path,
                 i + 1,
                 format!(
                     "a TUM line needs 8 numbers (timestamp tx ty tz qx qy qz qw), found {}",
-                    v.len()
+                    v.len() + 1
                 ),
             ));
         }
-        let q = Quaternion::new(v[7], v[4], v[5], v[6]);
+        let q = Quaternion::new(v[6], v[3], v[4], v[5]);
         out.push(StampedPose {
-            timestamp: v[0],
-            pose: pose_from_quaternion(path, i + 1, q, Vector3::new(v[1], v[2], v[3]))?,
+            timestamp,
+            pose: pose_from_quaternion(path, i + 1, q, Vector3::new(v[0], v[1], v[2]))?,
         });
     }
     Ok(out)
@@ -186,21 +209,27 @@ pub fn parse_euroc(path: &Path, text: &str) -> Result<Vec<StampedPose>, IoError>
         if line.is_empty() || line.starts_with('#') {
             continue;
         }
-        let v = parse_numbers(path, i + 1, &line.replace(',', " "))?;
-        if v.len() < 8 {
+        let (stamp, rest) = first_field(line);
+        let ns = parse_timestamp(path, i + 1, stamp)?;
+        let v = parse_numbers(path, i + 1, rest)?;
+        if v.len() < 7 {
             return Err(IoError::parse(
                 path,
                 i + 1,
                 format!(
                     "a EuRoC line needs at least 8 numbers (timestamp px py pz qw qx qy qz), found {}",
-                    v.len()
+                    v.len() + 1
                 ),
             ));
         }
-        let q = Quaternion::new(v[4], v[5], v[6], v[7]);
+        // Exact decimal seconds as text; the f64 is the one evo computes.
+        let timestamp = ns.scaled(-9, ns.value() * 1e-9).ok_or_else(|| {
+            IoError::parse(path, i + 1, format!("timestamp '{ns}' is out of range"))
+        })?;
+        let q = Quaternion::new(v[3], v[4], v[5], v[6]);
         out.push(StampedPose {
-            timestamp: v[0] * 1e-9,
-            pose: pose_from_quaternion(path, i + 1, q, Vector3::new(v[1], v[2], v[3]))?,
+            timestamp,
+            pose: pose_from_quaternion(path, i + 1, q, Vector3::new(v[0], v[1], v[2]))?,
         });
     }
     Ok(out)
@@ -228,7 +257,7 @@ pub fn read_trajectory(path: &Path) -> Result<(Vec<StampedPose>, bool), IoError>
             .into_iter()
             .enumerate()
             .map(|(i, pose)| StampedPose {
-                timestamp: i as f64,
+                timestamp: Timestamp::from_index(i),
                 pose,
             })
             .collect();
@@ -259,12 +288,12 @@ mod tests {
 
         #[test]
         fn tum_round_trips(a in prop::collection::vec(prop::array::uniform6(-3.0..3.0f64), 1..20), t0 in 0.0..2e9f64) {
-            let poses: Vec<_> = a.iter().enumerate().map(|(i, x)| StampedPose { timestamp: t0 + i as f64 * 0.1, pose: pose(*x) }).collect();
+            let poses: Vec<_> = a.iter().enumerate().map(|(i, x)| StampedPose { timestamp: Timestamp::from_seconds(t0 + i as f64 * 0.1).unwrap(), pose: pose(*x) }).collect();
             let text = tum_string(&poses);
             let back = parse_tum(Path::new("t.tum"), &text).unwrap();
             prop_assert_eq!(back.len(), poses.len());
             for (b, p) in back.iter().zip(&poses) {
-                prop_assert_eq!(b.timestamp, p.timestamp);
+                prop_assert_eq!(b.timestamp.as_str(), p.timestamp.as_str());
                 prop_assert_eq!(b.pose.translation(), p.pose.translation());
                 // Through a quaternion and back: equal to a few ulps.
                 prop_assert!((b.pose.rotation().matrix() - p.pose.rotation().matrix()).abs().max() < 4e-15);
@@ -299,7 +328,8 @@ mod tests {
         let text = "#timestamp, p_x, p_y, p_z, q_w, q_x, q_y, q_z, v_x\n1403636579758555392,4.68,-1.78,0.78,0.534,-0.153,-0.827,-0.082,0.1\n";
         let p = parse_euroc(Path::new("data.csv"), text).unwrap();
         assert_eq!(p.len(), 1);
-        assert!((p[0].timestamp - 1_403_636_579.758_555_4).abs() < 1e-6);
+        assert!((p[0].timestamp.value() - 1_403_636_579.758_555_4).abs() < 1e-6);
+        assert_eq!(p[0].timestamp.as_str(), "1403636579.758555392");
         assert_eq!(p[0].pose.translation().x, 4.68);
         assert!(parse_euroc(Path::new("data.csv"), "1,2,3\n").is_err());
     }

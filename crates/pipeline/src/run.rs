@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use monocle_io::dataset::{prefetch, Dataset};
 use monocle_io::trajectory::StampedPose;
-use monocle_io::IoError;
+use monocle_io::{IoError, Timestamp};
 use nalgebra::Point3;
 
 use crate::error::PipelineError;
@@ -146,9 +146,9 @@ pub fn run_dataset_from(
             let i = range.start + k;
             StampedPose {
                 timestamp: if dataset.has_timestamps() {
-                    stamps[i]
+                    stamps[i].clone()
                 } else {
-                    i as f64
+                    Timestamp::from_index(i)
                 },
                 pose: *pose,
             }

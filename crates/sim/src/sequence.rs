@@ -8,7 +8,7 @@ use monocle_io::calib::camera_toml_string;
 use monocle_io::dataset::{Dataset, Frame, Layout};
 use monocle_io::image_io::write_png;
 use monocle_io::trajectory::kitti_string;
-use monocle_io::IoError;
+use monocle_io::{IoError, Timestamp};
 use rand::SeedableRng;
 use rayon::prelude::*;
 
@@ -157,7 +157,7 @@ pub struct SimSequence {
     config: SimConfig,
     camera: Camera,
     poses: Vec<WorldFromCamera>,
-    timestamps: Vec<f64>,
+    timestamps: Vec<Timestamp>,
     scene: Scene,
     renderer: Renderer,
 }
@@ -192,7 +192,13 @@ impl SimSequence {
         let path: Vec<_> = poses.iter().map(|p| p.centre()).collect();
         let scene = Scene::around_path(&mut rng, &path, 1.5, 3.0);
         let renderer = Renderer::new(&camera);
-        let timestamps = (0..config.frames).map(|i| i as f64 / config.fps).collect();
+        let timestamps = (0..config.frames)
+            .map(|i| {
+                Timestamp::from_seconds(i as f64 / config.fps).ok_or_else(|| {
+                    SimError::InvalidConfig(format!("fps {} gives infinite times", config.fps))
+                })
+            })
+            .collect::<Result<_, _>>()?;
         Ok(Self {
             config: config.clone(),
             camera,
@@ -298,7 +304,7 @@ impl Dataset for SimSequence {
     fn camera(&self) -> &Camera {
         &self.camera
     }
-    fn timestamps(&self) -> &[f64] {
+    fn timestamps(&self) -> &[Timestamp] {
         &self.timestamps
     }
     fn has_timestamps(&self) -> bool {
@@ -310,7 +316,7 @@ impl Dataset for SimSequence {
     fn frame(&self, index: usize) -> Result<Frame, IoError> {
         Ok(Frame {
             index,
-            timestamp: self.timestamps[index.min(self.timestamps.len() - 1)],
+            timestamp: self.timestamps[index.min(self.timestamps.len() - 1)].clone(),
             image: self.render(index)?,
         })
     }

@@ -5,7 +5,7 @@ use super::{ImageSequence, Layout};
 use monocle_camera::Camera;
 use monocle_camera::Intrinsics;
 
-use crate::IoError;
+use crate::{IoError, Timestamp};
 
 /// The published intrinsics of the rectified 800x600 Malaga extract (left camera), as the VAMR
 /// course distributes them: fx = fy = 621.18428, cx = 404.00760, cy = 309.05989.
@@ -44,11 +44,11 @@ pub(super) fn looks_like_malaga(root: &Path) -> bool {
 }
 
 /// The timestamp in a Malaga file name, `img_CAMERA1_1261229981.580023_left.jpg`.
-fn timestamp_of(path: &Path) -> Option<f64> {
+fn timestamp_of(path: &Path) -> Option<Timestamp> {
     let stem = path.file_stem()?.to_string_lossy().to_string();
     let mut parts = stem.rsplit('_');
     parts.next()?; // "left"
-    parts.next()?.parse().ok()
+    Timestamp::parse(parts.next()?)
 }
 
 /// Opens the Malaga extract (left images only) with [`MALAGA_INTRINSICS`]; it has no ground
@@ -61,7 +61,7 @@ pub fn open_malaga(root: &Path) -> Result<ImageSequence, IoError> {
     })?;
     let (w, h) = first_frame_size(&files)?;
     let camera = Camera::pinhole(w, h, MALAGA_INTRINSICS)?;
-    let stamps: Option<Vec<f64>> = files.iter().map(|f| timestamp_of(f)).collect();
+    let stamps: Option<Vec<Timestamp>> = files.iter().map(|f| timestamp_of(f)).collect();
     ImageSequence::new(
         Layout::Malaga,
         files,
@@ -78,7 +78,7 @@ mod tests {
     #[test]
     fn timestamps_come_from_file_names() {
         let p = Path::new("img_CAMERA1_1261229981.580023_left.jpg");
-        assert_eq!(timestamp_of(p), Some(1261229981.580023));
+        assert_eq!(timestamp_of(p).unwrap().as_str(), "1261229981.580023");
         assert_eq!(timestamp_of(Path::new("frame.jpg")), None);
     }
 }

@@ -30,15 +30,15 @@ pub use sequence::{natural_cmp, ImageSequence};
 
 use monocle_camera::Camera;
 
-use crate::IoError;
+use crate::{IoError, Timestamp};
 
 /// One frame of a sequence.
 #[derive(Debug, Clone)]
 pub struct Frame {
     /// 0-based position in the sequence.
     pub index: usize,
-    /// Seconds; the frame index when the dataset has no timestamps.
-    pub timestamp: f64,
+    /// As the dataset wrote it; the frame index when the dataset has no timestamps.
+    pub timestamp: Timestamp,
     /// 8-bit grayscale.
     pub image: GrayImage,
 }
@@ -82,8 +82,9 @@ pub trait Dataset: Send + Sync {
     }
     /// The camera (its size is the size of every frame).
     fn camera(&self) -> &Camera;
-    /// One timestamp per frame, in seconds (the frame index when the dataset has none).
-    fn timestamps(&self) -> &[f64];
+    /// One timestamp per frame, exactly as the dataset wrote it (the frame index when the
+    /// dataset has none).
+    fn timestamps(&self) -> &[Timestamp];
     /// Whether the timestamps came from the dataset rather than from frame indices.
     fn has_timestamps(&self) -> bool;
     /// Ground truth, one camera-to-world pose per frame, if the dataset has it.

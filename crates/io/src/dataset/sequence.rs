@@ -3,12 +3,12 @@ use std::path::{Path, PathBuf};
 use monocle_geometry::WorldFromCamera;
 
 use super::{Dataset, Frame, Layout};
-use crate::calib::{parse_numbers, read_text};
+use crate::calib::read_text;
 use crate::image_io::{read_dimensions, read_gray};
 use crate::trajectory::read_kitti;
 use monocle_camera::Camera;
 
-use crate::IoError;
+use crate::{IoError, Timestamp};
 
 /// A dataset of image files on disk: every loader builds one of these.
 #[derive(Debug, Clone)]
@@ -16,7 +16,7 @@ pub struct ImageSequence {
     layout: Layout,
     files: Vec<PathBuf>,
     camera: Camera,
-    timestamps: Vec<f64>,
+    timestamps: Vec<Timestamp>,
     has_timestamps: bool,
     ground_truth: Option<Vec<WorldFromCamera>>,
 }
@@ -27,7 +27,7 @@ impl ImageSequence {
         layout: Layout,
         files: Vec<PathBuf>,
         camera: Camera,
-        timestamps: Option<(PathBuf, Vec<f64>)>,
+        timestamps: Option<(PathBuf, Vec<Timestamp>)>,
         ground_truth: Option<(PathBuf, Vec<WorldFromCamera>)>,
     ) -> Result<Self, IoError> {
         let n = files.len();
@@ -42,7 +42,7 @@ impl ImageSequence {
                 }
                 t
             }
-            None => (0..n).map(|i| i as f64).collect(),
+            None => (0..n).map(Timestamp::from_index).collect(),
         };
         let ground_truth = match ground_truth {
             Some((path, g)) => {
@@ -82,7 +82,7 @@ impl Dataset for ImageSequence {
     fn camera(&self) -> &Camera {
         &self.camera
     }
-    fn timestamps(&self) -> &[f64] {
+    fn timestamps(&self) -> &[Timestamp] {
         &self.timestamps
     }
     fn has_timestamps(&self) -> bool {
@@ -110,7 +110,7 @@ impl Dataset for ImageSequence {
         }
         Ok(Frame {
             index,
-            timestamp: self.timestamps[index],
+            timestamp: self.timestamps[index].clone(),
             image,
         })
     }
@@ -194,34 +194,44 @@ pub(crate) fn first_frame_size(files: &[PathBuf]) -> Result<(u32, u32), IoError>
     read_dimensions(&files[0])
 }
 
-/// Reads a `times.txt`: one number (seconds) per non-empty line.
-pub(crate) fn read_times(path: &Path) -> Result<Vec<f64>, IoError> {
+/// Reads a `times.txt`: one timestamp per non-empty line, kept exactly as written, strictly
+/// increasing (compared exactly: nanosecond stamps an f64 cannot tell apart still count).
+pub(crate) fn read_times(path: &Path) -> Result<Vec<Timestamp>, IoError> {
     let text = read_text(path)?;
-    let mut out = Vec::new();
+    let mut out: Vec<Timestamp> = Vec::new();
     for (i, line) in text.lines().enumerate() {
-        let v = parse_numbers(path, i + 1, line)?;
-        match v.len() {
-            0 => continue,
-            1 => {
-                if let Some(&last) = out.last() {
-                    if !(v[0] > last) {
-                        return Err(IoError::parse(
-                            path,
-                            i + 1,
-                            format!("timestamps must increase: {} follows {last}", v[0]),
-                        ));
-                    }
-                }
-                out.push(v[0])
-            }
-            n => {
+        let fields: Vec<&str> = line
+            .split(|c: char| c.is_whitespace() || c == ',')
+            .filter(|s| !s.is_empty())
+            .collect();
+        let field = match fields.as_slice() {
+            [] => continue,
+            [one] => *one,
+            more => {
                 return Err(IoError::parse(
                     path,
                     i + 1,
-                    format!("expected 1 timestamp, found {n} numbers"),
+                    format!("expected 1 timestamp, found {} fields", more.len()),
                 ))
             }
+        };
+        let t = Timestamp::parse(field).ok_or_else(|| {
+            IoError::parse(
+                path,
+                i + 1,
+                format!("'{field}' is not a finite decimal number"),
+            )
+        })?;
+        if let Some(last) = out.last() {
+            if t <= *last {
+                return Err(IoError::parse(
+                    path,
+                    i + 1,
+                    format!("timestamps must increase: {t} follows {last}"),
+                ));
+            }
         }
+        out.push(t);
     }
     Ok(out)
 }

@@ -35,7 +35,7 @@ fn image_folder_is_detected_and_read() {
     assert_eq!(ds.layout(), Layout::ImageFolder);
     assert_eq!(ds.len(), 4);
     assert_eq!((ds.camera().width(), ds.camera().height()), (32, 24));
-    assert_eq!(ds.timestamps()[2], 0.2);
+    assert_eq!(ds.timestamps()[2].as_str(), "0.2");
     assert!(ds.has_timestamps());
     assert_eq!(ds.ground_truth().unwrap().len(), 4);
     let f = ds.frame(3).unwrap();
@@ -196,7 +196,7 @@ fn malaga_layout_uses_left_images_and_file_timestamps() {
     let ds = open_dataset(dir.path()).unwrap();
     assert_eq!(ds.layout(), Layout::Malaga);
     assert_eq!(ds.len(), 2);
-    assert_eq!(ds.timestamps()[1], 1261229981.630046);
+    assert_eq!(ds.timestamps()[1].as_str(), "1261229981.630046");
     assert!(ds.ground_truth().is_none());
     assert_eq!(ds.frame(0).unwrap().image.dimensions(), (16, 12));
     assert_eq!(open_dataset(&imgs).unwrap().len(), 2);
@@ -247,6 +247,33 @@ fn a_byte_order_mark_is_ignored_and_timestamps_must_increase() {
     let e = open_dataset(dir.path()).err().unwrap().to_string();
     assert!(
         e.contains("times.txt:3") && e.contains("must increase"),
+        "{e}"
+    );
+}
+
+/// Nanosecond stamps one apart, which an f64 cannot tell apart, are kept exactly and in order.
+#[test]
+fn nanosecond_timestamps_are_kept_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    image_folder(dir.path(), "20 0 16\n0 21 12\n0 0 1\n");
+    let stamps =
+        "1403636579763555584\n1403636579763555585\n1.403636579763555586e18\n1403636579813555456\n";
+    std::fs::write(dir.path().join("times.txt"), stamps).unwrap();
+    let ds = open_dataset(dir.path()).unwrap();
+    let texts: Vec<&str> = ds.timestamps().iter().map(|t| t.as_str()).collect();
+    assert_eq!(texts, stamps.lines().collect::<Vec<_>>());
+    assert_eq!(
+        ds.frame(1).unwrap().timestamp.as_str(),
+        "1403636579763555585"
+    );
+    std::fs::write(
+        dir.path().join("times.txt"),
+        "1403636579763555584\n1403636579763555585\n1403636579763555585\n1403636579813555456\n",
+    )
+    .unwrap();
+    let e = open_dataset(dir.path()).err().unwrap().to_string();
+    assert!(
+        e.contains("times.txt:3") && e.contains("1403636579763555585 follows 1403636579763555585"),
         "{e}"
     );
 }
