@@ -55,9 +55,13 @@ pub fn run(args: &DemoArgs, progress: bool) -> Result<(), Box<dyn std::error::Er
     let seq = SimSequence::new(&sim)?;
     let length = monocle_eval::path_length(seq.poses());
     seq.write_dataset(&dataset_dir)?;
+    if crate::interrupt::requested() {
+        // The temporary dataset goes with `temp`.
+        return Err(crate::interrupt::Interrupted("interrupted while rendering".into()).into());
+    }
     let ds: Arc<dyn Dataset> = Arc::from(monocle_io::open_dataset(&dataset_dir)?);
     let label = format!("rendered {} sequence ({} frames)", sim.motion, sim.frames);
-    let (line, _) = run_and_write(Job {
+    let (line, output) = run_and_write(Job {
         ds,
         range: 0..usize::MAX,
         config: &config,
@@ -68,6 +72,9 @@ pub fn run(args: &DemoArgs, progress: bool) -> Result<(), Box<dyn std::error::Er
         viz: None,
     })?;
     println!("{line}");
+    if output.stopped {
+        return Err(crate::run::interrupted(&output, &args.out).into());
+    }
     println!("ground-truth path length {length:.2}; the ATE above is after Sim(3) alignment (evo_ape -as)");
     Ok(())
 }

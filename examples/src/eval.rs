@@ -195,8 +195,8 @@ pub fn run(args: &EvalArgs) -> Result<(), Box<dyn std::error::Error>> {
         ev.text
     );
     if let Some(path) = &args.json {
-        std::fs::write(path, serde_json::to_string_pretty(&ev.json)? + "\n")
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+        let json = serde_json::to_string_pretty(&ev.json)? + "\n";
+        monocle_io::atomic::write_atomic(path, json.as_bytes())?;
     }
     Ok(())
 }

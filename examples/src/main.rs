@@ -4,6 +4,8 @@ mod ba;
 mod demo;
 mod eval;
 mod info;
+mod interrupt;
+mod output;
 mod plots;
 mod render;
 mod report;
@@ -64,6 +66,7 @@ fn main() -> ExitCode {
         .with_target(false)
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
+    interrupt::install();
     let result = match cli.command {
         Command::Render(args) => render::run(&args),
         Command::Info(args) => info::run(&args),
@@ -74,6 +77,10 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.is::<interrupt::Interrupted>() => {
+            eprintln!("monocle: {e}");
+            ExitCode::from(interrupt::EXIT_CODE)
+        }
         Err(e) => {
             eprintln!("monocle: error: {e}");
             ExitCode::FAILURE

@@ -13,10 +13,23 @@ type PlotResult = Result<(), Box<dyn std::error::Error>>;
 
 /// Writes an RGB canvas as PNG, with `image`'s encoder (plotters' own encoder would build a
 /// second, older version of `image`).
+/// The file is written atomically, and every error names it.
 pub fn save_png(path: &Path, w: u32, h: u32, canvas: Vec<u8>) -> PlotResult {
-    let img = image::RgbImage::from_raw(w, h, canvas).ok_or("plot canvas of the wrong size")?;
-    img.save(path)
-        .map_err(|e| format!("{}: {e}", path.display()).into())
+    let img = image::RgbImage::from_raw(w, h, canvas)
+        .ok_or_else(|| format!("{}: plot canvas of the wrong size", path.display()))?;
+    Ok(monocle_io::image_io::write_rgb_png(path, &img)?)
+}
+
+/// Names `path` in the error of drawing it (plotters' errors name nothing).
+fn naming(path: &Path, drawn: PlotResult) -> PlotResult {
+    drawn.map_err(|e| {
+        let message = e.to_string();
+        if message.contains(&path.display().to_string()) {
+            e
+        } else {
+            format!("{}: {message}", path.display()).into()
+        }
+    })
 }
 
 const FONTS: [&str; 4] = [
@@ -60,6 +73,10 @@ fn plane_axes(points: &[Point3<f64>]) -> (usize, usize) {
 
 /// The top-down trajectory (estimate aligned to the reference), equal axes.
 pub fn trajectory(path: &Path, estimate: &[Point3<f64>], reference: &[Point3<f64>]) -> PlotResult {
+    naming(path, draw_trajectory(path, estimate, reference))
+}
+
+fn draw_trajectory(path: &Path, estimate: &[Point3<f64>], reference: &[Point3<f64>]) -> PlotResult {
     let (w, h) = (900u32, 700u32);
     let mut canvas = vec![0u8; 3 * w as usize * h as usize];
     {
@@ -144,6 +161,15 @@ fn draw_legend<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>) -> PlotResult {
 
 /// One or more series over the frame index.
 pub fn series(
+    path: &Path,
+    title: &str,
+    y_label: &str,
+    lines: &[(&str, RGBColor, Vec<f64>)],
+) -> PlotResult {
+    naming(path, draw_series(path, title, y_label, lines))
+}
+
+fn draw_series(
     path: &Path,
     title: &str,
     y_label: &str,

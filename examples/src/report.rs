@@ -16,7 +16,7 @@ use crate::plots;
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
 
 fn write(path: &Path, bytes: impl AsRef<[u8]>) -> Res<()> {
-    std::fs::write(path, bytes).map_err(|e| format!("{}: {e}", path.display()).into())
+    Ok(monocle_io::atomic::write_atomic(path, bytes.as_ref())?)
 }
 
 /// What a report is about.

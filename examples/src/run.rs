@@ -1,4 +1,4 @@
-use std::ops::Range;
+use std::ops::{ControlFlow, Range};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
@@ -8,7 +8,7 @@ use monocle_eval::Alignment;
 
 use crate::eval::evaluate;
 use monocle_io::dataset::{open_dataset, Dataset};
-use monocle_io::{ply, trajectory};
+use monocle_io::{atomic, ply, trajectory};
 use monocle_pipeline::{
     run_dataset_from, AccuracyStats, FrameSource, PipelineConfig, RunOutput, RunStats, TimeStats,
 };
@@ -109,10 +109,24 @@ pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Err
     if let Some(v) = &viz {
         println!("viz: {}", v.finish());
     }
+    if output.stopped {
+        return Err(interrupted(&output, &args.out).into());
+    }
     if args.bench {
         println!("{}", bench_line(&*ds, &output, &config)?);
     }
     Ok(())
+}
+
+/// What a run stopped by a signal says: where it stopped and what it wrote.
+pub fn interrupted(output: &RunOutput, out: &Path) -> crate::interrupt::Interrupted {
+    crate::interrupt::Interrupted(format!(
+        "interrupted at frame {}: the outputs in {} cover frames {}..{} (stats.json says \"interrupted\": true)",
+        output.range.end,
+        out.display(),
+        output.range.start,
+        output.range.end
+    ))
 }
 
 /// The pipeline's median frame time against a baseline timed on the same frames now.
@@ -139,21 +153,6 @@ fn bench_line(
         config.tracking.levels,
         baseline.median_ms
     ))
-}
-
-/// Creates `out` if needed and checks, before the first frame, that files can be written
-/// there: a run must not be lost at its end to a typo in `--out`.
-pub fn prepare_output_folder(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
-    if out.exists() && !out.is_dir() {
-        return Err(format!("--out {}: exists and is not a folder", out.display()).into());
-    }
-    std::fs::create_dir_all(out)
-        .map_err(|e| format!("--out {}: cannot create the folder: {e}", out.display()))?;
-    let probe = out.join(".monocle-write-test");
-    std::fs::write(&probe, b"")
-        .map_err(|e| format!("--out {}: cannot write there: {e}", out.display()))?;
-    let _ = std::fs::remove_file(&probe);
-    Ok(())
 }
 
 /// Frames localised against a map below which a run reports no trajectory error.
@@ -187,7 +186,7 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
         progress,
         mut viz,
     } = job;
-    prepare_output_folder(out)?;
+    crate::output::claim(out, "--out")?;
     let start = Instant::now();
     let frames = range.end.min(ds.len()).saturating_sub(range.start);
     let bar = if progress {
@@ -211,6 +210,11 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
         }
         if r.index % 10 == 0 {
             bar.set_message(format!("{} keypoints", r.keypoints));
+        }
+        if crate::interrupt::requested() {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
         }
     });
     bar.finish_and_clear();
@@ -237,7 +241,7 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
             f.times.total.as_secs_f64() * 1e3
         );
     }
-    std::fs::write(out.join("frames.csv"), csv).map_err(|e| format!("{}: {e}", out.display()))?;
+    atomic::write_atomic(&out.join("frames.csv"), csv.as_bytes())?;
     // An ATE needs an estimate: fewer than three frames localised against a map (a sequence
     // that never initialised) have none worth aligning.
     let evaluable = output.frames_tracked() >= MIN_FRAMES_FOR_ATE;
@@ -264,11 +268,10 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
         rotation_rmse_rad: a.rotation.rmse,
     });
     let stats = RunStats::of(&output, accuracy);
-    std::fs::write(
-        out.join("stats.json"),
-        serde_json::to_string_pretty(&stats)? + "\n",
-    )
-    .map_err(|e| format!("{}: {e}", out.display()))?;
+    atomic::write_atomic(
+        &out.join("stats.json"),
+        (serde_json::to_string_pretty(&stats)? + "\n").as_bytes(),
+    )?;
     crate::report::write_all(&crate::report::Run {
         out,
         dataset_path: label,

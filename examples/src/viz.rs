@@ -28,7 +28,7 @@ pub struct Viz {
 
 impl Viz {
     pub fn new(dir: &Path, every: usize) -> Res<Self> {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        crate::output::claim(dir, "--viz")?;
         Ok(Self {
             dir: dir.to_path_buf(),
             every: every.max(1),
@@ -78,16 +78,16 @@ impl Viz {
             root.present()?;
         }
         let path = self.dir.join(format!("frame_{:06}.png", self.written));
-        canvas
-            .save(&path)
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+        monocle_io::image_io::write_rgb_png(&path, &canvas)?;
         self.written += 1;
         Ok(())
     }
 
     /// Assembles `run.mp4` with ffmpeg if it is installed; says what it did.
     pub fn finish(&self) -> String {
-        let mp4 = self.dir.join("run.mp4");
+        let mp4 = self.dir.join(crate::output::VIZ_VIDEO);
+        // Encoded under a temporary name and renamed: no reader sees half a video.
+        let temp = monocle_io::atomic::temp_path(&mp4);
         let status = std::process::Command::new("ffmpeg")
             .args(["-y", "-loglevel", "error", "-framerate", "10", "-i"])
             .arg(self.dir.join("frame_%06d.png"))
@@ -97,10 +97,12 @@ impl Viz {
                 "-vf",
                 "pad=ceil(iw/2)*2:ceil(ih/2)*2",
             ])
-            .arg(&mp4)
+            .arg(&temp)
             .status();
+        let status = status.map(|s| s.success() && std::fs::rename(&temp, &mp4).is_ok());
+        let _ = std::fs::remove_file(&temp);
         match status {
-            Ok(s) if s.success() => format!(
+            Ok(true) => format!(
                 "{} frames and {} in {}",
                 self.written,
                 mp4.display(),

@@ -68,7 +68,8 @@ pub enum IoError {
 }
 
 impl IoError {
-    pub(crate) fn file(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+    /// An OS error on `path`.
+    pub fn file(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         IoError::File {
             path: path.into(),
             source,

@@ -76,16 +76,27 @@ pub fn read_dimensions(path: &Path) -> Result<(u32, u32), IoError> {
     })
 }
 
-/// Writes an 8-bit grayscale PNG.
+/// Writes an 8-bit grayscale PNG, atomically ([`crate::atomic`]).
 pub fn write_png(path: &Path, img: &GrayImage) -> Result<(), IoError> {
-    img.save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| match e {
-            image::ImageError::IoError(io) => IoError::file(path, io),
-            other => IoError::Image {
-                path: path.to_path_buf(),
-                message: other.to_string(),
-            },
-        })
+    write_encoded(path, |w| img.write_to(w, image::ImageFormat::Png))
+}
+
+/// Writes an 8-bit RGB PNG, atomically ([`crate::atomic`]).
+pub fn write_rgb_png(path: &Path, img: &image::RgbImage) -> Result<(), IoError> {
+    write_encoded(path, |w| img.write_to(w, image::ImageFormat::Png))
+}
+
+/// Encodes in memory with `encode`, then writes atomically.
+fn write_encoded(
+    path: &Path,
+    encode: impl FnOnce(&mut std::io::Cursor<Vec<u8>>) -> image::ImageResult<()>,
+) -> Result<(), IoError> {
+    let mut buffer = std::io::Cursor::new(Vec::new());
+    encode(&mut buffer).map_err(|e| IoError::Image {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    crate::atomic::write_atomic(path, buffer.get_ref())
 }
 
 #[cfg(test)]

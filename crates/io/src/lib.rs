@@ -8,8 +8,9 @@
 //! - [`trajectory`]: TUM and KITTI trajectory files; [`ply`]: point clouds.
 //! - [`timestamp`]: timestamps kept exactly as the dataset wrote them.
 //!
-//! Every malformed input is an [`IoError`] that names the file (and the line where there is one).
+//! Every file is written atomically ([`atomic`]). Every malformed input is an [`IoError`] that names the file (and the line where there is one).
 
+pub mod atomic;
 pub mod calib;
 pub mod dataset;
 mod error;

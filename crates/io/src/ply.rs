@@ -40,14 +40,14 @@ pub fn ply_bytes(points: &[Point3<f64>], colors: Option<&[[u8; 3]]>) -> Result<V
     Ok(out)
 }
 
-/// Writes a binary little-endian PLY file.
+/// Writes a binary little-endian PLY file, atomically ([`crate::atomic`]).
 pub fn write_ply(
     path: &Path,
     points: &[Point3<f64>],
     colors: Option<&[[u8; 3]]>,
 ) -> Result<(), IoError> {
     let bytes = ply_bytes(points, colors)?;
-    std::fs::write(path, bytes).map_err(|e| IoError::file(path, e))
+    crate::atomic::write_atomic(path, &bytes)
 }
 
 #[cfg(test)]

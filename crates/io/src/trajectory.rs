@@ -32,7 +32,7 @@ pub struct StampedPose {
 }
 
 fn write_file(path: &Path, text: &str) -> Result<(), IoError> {
-    std::fs::write(path, text).map_err(|e| IoError::file(path, e))
+    crate::atomic::write_atomic(path, text.as_bytes())
 }
 
 /// The TUM text of a trajectory.

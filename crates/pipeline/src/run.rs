@@ -1,7 +1,7 @@
 //! Driving the pipeline over a whole dataset: every frame in order, and what a run reports
 //! (poses, landmarks, counters, time per stage).
 
-use std::ops::Range;
+use std::ops::{ControlFlow, Range};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -40,8 +40,10 @@ pub enum RunError {
 /// The outcome of a run.
 #[derive(Debug, Clone)]
 pub struct RunOutput {
-    /// The dataset frames that were processed.
+    /// The dataset frames that were processed (up to the stop, if the run was stopped).
     pub range: Range<usize>,
+    /// Whether the run was stopped before the end of the requested range.
+    pub stopped: bool,
     /// Per processed frame, as reported when it was processed.
     pub frames: Vec<FrameResult>,
     /// Final poses (after every refinement), one per processed frame, with the dataset's
@@ -91,18 +93,29 @@ pub fn run_dataset(
     dataset: Arc<dyn Dataset>,
     range: Range<usize>,
     config: &PipelineConfig,
-    on_frame: impl FnMut(&FrameResult, &VisualOdometry, &image::GrayImage),
+    mut on_frame: impl FnMut(&FrameResult, &VisualOdometry, &image::GrayImage),
 ) -> Result<RunOutput, RunError> {
-    run_dataset_from(dataset, range, config, FrameSource::Prefetch, on_frame)
+    run_dataset_from(
+        dataset,
+        range,
+        config,
+        FrameSource::Prefetch,
+        |r, vo, image| {
+            on_frame(r, vo, image);
+            ControlFlow::Continue(())
+        },
+    )
 }
 
-/// [`run_dataset`] with a choice of how frames are read.
+/// [`run_dataset`] with a choice of how frames are read, and a way to stop: when `on_frame`
+/// breaks, the run ends after that frame, and its output covers the frames processed so far
+/// (with `stopped` set).
 pub fn run_dataset_from(
     dataset: Arc<dyn Dataset>,
     range: Range<usize>,
     config: &PipelineConfig,
     source: FrameSource,
-    mut on_frame: impl FnMut(&FrameResult, &VisualOdometry, &image::GrayImage),
+    mut on_frame: impl FnMut(&FrameResult, &VisualOdometry, &image::GrayImage) -> ControlFlow<()>,
 ) -> Result<RunOutput, RunError> {
     let end = range.end.min(dataset.len());
     if range.start >= end {
@@ -115,16 +128,20 @@ pub fn run_dataset_from(
     let range = range.start..end;
     let mut vo = VisualOdometry::new(dataset.camera().clone(), config.clone())?;
     let mut frames = Vec::with_capacity(range.len());
-    let mut step = |image: &image::GrayImage| -> Result<(), RunError> {
+    let mut step = |image: &image::GrayImage| -> Result<ControlFlow<()>, RunError> {
         let result = vo.process(image)?;
-        on_frame(&result, &vo, image);
+        let flow = on_frame(&result, &vo, image);
         frames.push(result);
-        Ok(())
+        Ok(flow)
     };
+    let mut stopped = false;
     match source {
         FrameSource::Prefetch => {
             for frame in prefetch(dataset.clone(), range.clone(), 4) {
-                step(&frame?.image)?;
+                if step(&frame?.image)?.is_break() {
+                    stopped = true;
+                    break;
+                }
             }
         }
         FrameSource::Preload => {
@@ -133,10 +150,14 @@ pub fn run_dataset_from(
                 .map(|i| dataset.frame(i).map(|f| f.image))
                 .collect::<Result<Vec<_>, _>>()?;
             for image in &images {
-                step(image)?;
+                if step(image)?.is_break() {
+                    stopped = true;
+                    break;
+                }
             }
         }
     }
+    let range = range.start..range.start + frames.len();
     let stamps = dataset.timestamps();
     let trajectory = vo
         .trajectory()
@@ -156,6 +177,7 @@ pub fn run_dataset_from(
         .collect();
     Ok(RunOutput {
         range,
+        stopped,
         frames,
         trajectory,
         landmarks: vo.landmarks().map(|p| p.position).collect(),

@@ -66,6 +66,13 @@ pub struct AccuracyStats {
 pub struct RunStats {
     /// Frames processed.
     pub frames: usize,
+    /// The dataset indices of the frames processed, `[first, end)`.
+    #[serde(default)]
+    pub frame_range: [usize; 2],
+    /// Whether the run was stopped (by a signal) before the end of its frames: the outputs
+    /// then cover `frame_range` only.
+    #[serde(default)]
+    pub interrupted: bool,
     /// Frames localised against a map (tracked or initialised).
     pub frames_tracked: usize,
     /// Times tracking was lost and the map re-initialised.
@@ -89,6 +96,8 @@ impl RunStats {
         let stage = |f: fn(&StageTimes) -> Duration| output.stage(f);
         Self {
             frames: output.frames.len(),
+            frame_range: [output.range.start, output.range.end],
+            interrupted: output.stopped,
             frames_tracked: output.frames_tracked(),
             reinitialisations: output.reinitialisations,
             stage_failures: output.frames.iter().map(|f| f.failures.len()).sum(),

@@ -256,12 +256,9 @@ impl SimSequence {
             path: images.clone(),
             source: e,
         })?;
-        let write = |path: &Path, text: String| {
-            std::fs::write(path, text).map_err(|e| IoError::File {
-                path: path.to_path_buf(),
-                source: e,
-            })
-        };
+        let write =
+            |path: &Path, text: String| monocle_io::atomic::write_atomic(path, text.as_bytes());
+        remove_stale_frames(&images, self.poses.len())?;
         let k = self.camera.intrinsics();
         write(
             &dir.join("K.txt"),
@@ -292,6 +289,24 @@ impl SimSequence {
                 Ok(())
             })
     }
+}
+
+/// Removes `NNNNNN.png` frames at index `frames` or above, left by a longer earlier render
+/// into the same folder (they would become frames of this dataset).
+fn remove_stale_frames(images: &Path, frames: usize) -> Result<(), IoError> {
+    let entries = std::fs::read_dir(images).map_err(|e| IoError::file(images, e))?;
+    for entry in entries {
+        let path = entry.map_err(|e| IoError::file(images, e))?.path();
+        let index = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(|n| n.strip_suffix(".png"))
+            .and_then(|n| n.parse::<usize>().ok());
+        if index.is_some_and(|i| i >= frames) {
+            std::fs::remove_file(&path).map_err(|e| IoError::file(&path, e))?;
+        }
+    }
+    Ok(())
 }
 
 impl Dataset for SimSequence {

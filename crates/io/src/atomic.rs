@@ -1,0 +1,77 @@
+//! Writing files so that no reader ever sees half of one.
+//!
+//! Each file is written under a temporary name in its own folder, flushed to disk, and renamed
+//! into place: a rename within a folder is atomic, so the file at `path` is either the previous
+//! one or the new one, whole. A full disk or a crash leaves at most the temporary file, whose
+//! name starts with [`TEMP_PREFIX`].
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use crate::IoError;
+
+/// How the temporary names start: `.tmp.` + the file name (keeping its extension).
+pub const TEMP_PREFIX: &str = ".tmp.";
+
+/// The temporary name `path` is written under before it is renamed into place.
+pub fn temp_path(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!("{TEMP_PREFIX}{name}"))
+}
+
+/// Writes `bytes` to `path` atomically; the error names `path`.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
+    let temp = temp_path(path);
+    let written = (|| {
+        let mut file = std::fs::File::create(&temp)?;
+        file.write_all(bytes)?;
+        file.sync_all()
+    })();
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&temp);
+        return Err(IoError::file(path, e));
+    }
+    std::fs::rename(&temp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&temp);
+        IoError::file(path, e)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_written_file_replaces_the_old_one_whole_and_leaves_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.txt");
+        write_atomic(&path, b"old").unwrap();
+        write_atomic(&path, b"new contents").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"new contents");
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("t.txt")]);
+    }
+
+    #[test]
+    fn a_failed_write_names_the_file_and_keeps_the_old_one() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.txt");
+        write_atomic(&path, b"old").unwrap();
+        // A folder where the temporary file would go: the write fails before the rename.
+        std::fs::create_dir(temp_path(&path)).unwrap();
+        let e = write_atomic(&path, b"new").unwrap_err().to_string();
+        assert!(e.contains("t.txt"), "{e}");
+        assert_eq!(std::fs::read(&path).unwrap(), b"old");
+        let missing = dir.path().join("no/such/folder/x.txt");
+        assert!(write_atomic(&missing, b"x")
+            .unwrap_err()
+            .to_string()
+            .contains("x.txt"));
+    }
+}
