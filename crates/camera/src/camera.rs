@@ -66,7 +66,10 @@ pub struct Camera {
 }
 
 impl Camera {
-    /// A camera of the given size, intrinsics and distortion; rejects non-finite coefficients.
+    /// A camera of the given size, intrinsics and distortion. Rejects non-finite coefficients,
+    /// a principal point outside the image, and a distortion that folds back inside the image
+    /// (a pixel on the image border with no bearing: the coefficients describe no lens there,
+    /// as radial-tangential `k1 = -1.5` on a normal field of view).
     pub fn new(
         width: u32,
         height: u32,
@@ -89,11 +92,48 @@ impl Camera {
             }
             Distortion::VamrRadial { k1, k2 } => Model::VamrRadial(VamrRadial::new(k, [k1, k2])?),
         };
-        Ok(Self {
+        let camera = Self {
             width,
             height,
             model,
-        })
+        };
+        camera.check_covers_image()?;
+        Ok(camera)
+    }
+
+    /// The principal point lies in the image, and every pixel of the image border (its
+    /// corners and edge midpoints: the radial models' largest radii) has a bearing.
+    fn check_covers_image(&self) -> Result<(), CameraError> {
+        let k = self.intrinsics();
+        let (w, h) = (self.width as f64 - 0.5, self.height as f64 - 0.5);
+        if !self.contains(&Point2::new(k.cx, k.cy)) {
+            return Err(CameraError(format!(
+                "principal point ({}, {}) lies outside the {}x{} image",
+                k.cx, k.cy, self.width, self.height
+            )));
+        }
+        let (mx, my) = ((w - 0.5) / 2.0, (h - 0.5) / 2.0);
+        let border = [
+            (-0.5, -0.5),
+            (w, -0.5),
+            (-0.5, h),
+            (w, h),
+            (mx, -0.5),
+            (mx, h),
+            (-0.5, my),
+            (w, my),
+        ];
+        for (x, y) in border {
+            if self.unproject(&Point2::new(x, y)).is_none() {
+                return Err(CameraError(format!(
+                    "the distortion of '{}' folds back inside the {}x{} image: pixel ({x}, {y}) has no unique bearing, so the coefficients describe no lens over this image",
+                    self.describe(),
+                    self.width,
+                    self.height
+                )));
+            }
+        }
+        Ok(())
     }
 
     /// A pinhole camera.

@@ -100,3 +100,66 @@ fn invalid_parameters_are_rejected() {
     )
     .is_err());
 }
+
+/// A principal point outside the image, or a distortion that folds back inside it (no lens
+/// looks like that), is an error naming the cause; the realistic presets all pass.
+#[test]
+fn cameras_that_cannot_cover_their_image_are_rejected() {
+    let kk = k(480.0, 480.0, 319.5, 239.5);
+    let e = Camera::new(640, 480, k(500.0, 500.0, 5000.0, 240.0), Distortion::None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("principal point") && e.contains("outside"),
+        "{e}"
+    );
+    let folding = [
+        Distortion::RadialTangential {
+            k1: -1.5,
+            k2: 0.0,
+            p1: 0.0,
+            p2: 0.0,
+            k3: 0.0,
+        },
+        Distortion::KannalaBrandt {
+            k1: -1.0,
+            k2: 0.0,
+            k3: 0.0,
+            k4: 0.0,
+        },
+        Distortion::VamrRadial { k1: -1e-5, k2: 0.0 },
+    ];
+    for d in folding {
+        let e = Camera::new(640, 480, kk, d).unwrap_err().to_string();
+        assert!(e.contains("folds back"), "{d:?}: {e}");
+    }
+    // Mild versions of the same models are fine.
+    for d in [
+        Distortion::RadialTangential {
+            k1: -0.28,
+            k2: 0.07,
+            p1: 0.0002,
+            p2: 0.00002,
+            k3: 0.0,
+        },
+        Distortion::KannalaBrandt {
+            k1: -0.01,
+            k2: 0.05,
+            k3: -0.05,
+            k4: 0.01,
+        },
+        Distortion::VamrRadial {
+            k1: -1.6e-7,
+            k2: 2e-13,
+        },
+    ] {
+        assert!(Camera::new(640, 480, kk, d).is_ok(), "{d:?}");
+    }
+    for (camera, _) in cameras() {
+        let d = camera.distortion();
+        assert!(
+            Camera::new(camera.width(), camera.height(), camera.intrinsics(), d).is_ok(),
+            "{d:?}"
+        );
+    }
+}

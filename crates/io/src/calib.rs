@@ -89,7 +89,11 @@ fn intrinsics_from_k(path: &Path, k: &[f64]) -> Result<Intrinsics, IoError> {
 
 /// Reads the intrinsics of the left camera from a KITTI `calib.txt` (its `P0:` line).
 pub fn read_kitti_calib(path: &Path) -> Result<Intrinsics, IoError> {
-    let text = read_text(path)?;
+    parse_kitti_calib(path, &read_text(path)?)
+}
+
+/// Parses the text of a KITTI `calib.txt` (see [`read_kitti_calib`]).
+pub fn parse_kitti_calib(path: &Path, text: &str) -> Result<Intrinsics, IoError> {
     for (i, line) in text.lines().enumerate() {
         let Some(rest) = line.trim_start().strip_prefix("P0:") else {
             continue;
@@ -144,6 +148,32 @@ pub fn parse_camera_toml(path: &Path, text: &str) -> Result<Distortion, IoError>
             .unwrap_or(1);
         IoError::parse(path, line, e.message().to_string())
     })?;
+    // serde lets a unit variant carry extra keys; `model = "none"` with `k1` is a mistake
+    // (the other models reject unknown keys), so refuse it too.
+    if parsed.distortion == Distortion::None {
+        let table: toml::Table = toml::from_str(text).unwrap_or_default();
+        let extra: Vec<&str> = table
+            .get("distortion")
+            .and_then(|d| d.as_table())
+            .map(|d| {
+                d.keys()
+                    .map(String::as_str)
+                    .filter(|k| *k != "model")
+                    .collect()
+            })
+            .unwrap_or_default();
+        if let Some(key) = extra.first() {
+            let line = text
+                .lines()
+                .position(|l| l.trim_start().starts_with(key))
+                .map_or(1, |i| i + 1);
+            return Err(IoError::parse(
+                path,
+                line,
+                format!("model \"none\" has no coefficients, but `{key}` is given"),
+            ));
+        }
+    }
     Ok(parsed.distortion)
 }
 
@@ -202,6 +232,16 @@ mod tests {
         // The distortion table is a tagged enum, which serde buffers: the error points at the
         // table's header line and names the key.
         assert!(e.contains("camera.toml:1") && e.contains("k9"), "{e}");
+        let none_with_k1 = "[distortion]\nmodel = \"none\"\nk1 = 0.3\n";
+        let e = parse_camera_toml(Path::new("camera.toml"), none_with_k1)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("camera.toml:3") && e.contains("k1"), "{e}");
+        let none = "[distortion]\nmodel = \"none\"\n";
+        assert_eq!(
+            parse_camera_toml(Path::new("camera.toml"), none).unwrap(),
+            Distortion::None
+        );
     }
 }
 

@@ -14,6 +14,11 @@ use monocle_pipeline::{
 use monocle_sim::{Motion, SimConfig, SimSequence};
 
 fn run(ds: Arc<dyn Dataset>) -> (RunOutput, TrajectoryError) {
+    run_aligned(ds, Alignment::Sim3)
+}
+
+/// [`run`] with a choice of alignment (a camera that only rotates has no scale to align).
+fn run_aligned(ds: Arc<dyn Dataset>, align: Alignment) -> (RunOutput, TrajectoryError) {
     let out = run_dataset(
         ds.clone(),
         0..usize::MAX,
@@ -22,7 +27,7 @@ fn run(ds: Arc<dyn Dataset>) -> (RunOutput, TrajectoryError) {
     )
     .unwrap();
     let gt = ds.ground_truth().expect("ground truth");
-    let ate = absolute_trajectory_error(&out.poses(), gt, Alignment::Sim3).unwrap();
+    let ate = absolute_trajectory_error(&out.poses(), gt, align).unwrap();
     (out, ate)
 }
 
@@ -95,7 +100,7 @@ fn handheld_motion_is_recovered() {
 #[test]
 fn pure_rotation_is_tracked_without_a_map() {
     let ds = sim(Motion::Rotation, 150);
-    let (out, ate) = run(ds);
+    let (out, ate) = run_aligned(ds, Alignment::Se3);
     eprintln!(
         "rotation: ATE {:.5}, rotation RMSE {:.5} rad",
         ate.translation.rmse, ate.rotation.rmse

@@ -153,7 +153,7 @@ fn kitti_layout_reads_calib_times_and_official_poses() {
     for i in 0..3 {
         write_png(
             &seq.join(format!("image_0/{i:06}.png")),
-            &gradient(40, 20, 0),
+            &gradient(1241, 376, 0),
         )
         .unwrap();
     }
@@ -188,7 +188,7 @@ fn malaga_layout_uses_left_images_and_file_timestamps() {
         .enumerate()
     {
         for side in ["left", "right"] {
-            let rgb = image::RgbImage::from_pixel(16, 12, image::Rgb([10 * i as u8, 100, 200]));
+            let rgb = image::RgbImage::from_pixel(800, 600, image::Rgb([10 * i as u8, 100, 200]));
             rgb.save(imgs.join(format!("img_CAMERA1_{t}_{side}.jpg")))
                 .unwrap();
         }
@@ -198,7 +198,7 @@ fn malaga_layout_uses_left_images_and_file_timestamps() {
     assert_eq!(ds.len(), 2);
     assert_eq!(ds.timestamps()[1].as_str(), "1261229981.630046");
     assert!(ds.ground_truth().is_none());
-    assert_eq!(ds.frame(0).unwrap().image.dimensions(), (16, 12));
+    assert_eq!(ds.frame(0).unwrap().image.dimensions(), (800, 600));
     assert_eq!(open_dataset(&imgs).unwrap().len(), 2);
 }
 
@@ -276,4 +276,52 @@ fn nanosecond_timestamps_are_kept_exactly() {
         e.contains("times.txt:3") && e.contains("1403636579763555585 follows 1403636579763555585"),
         "{e}"
     );
+}
+
+/// Unpadded frame numbers are taken in numeric order with a warning; `.pgm` frames are read
+/// beside `.png` ones (with a warning that formats mix); other files are left out with a
+/// warning; macOS resource forks are not frames.
+#[test]
+fn frame_listing_warns_about_widths_formats_and_left_out_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    std::fs::create_dir_all(root.join("images")).unwrap();
+    std::fs::write(root.join("K.txt"), "20 0 16\n0 21 12\n0 0 1\n").unwrap();
+    for i in 0..11 {
+        write_png(
+            &root.join(format!("images/{i}.png")),
+            &gradient(32, 24, i as u8),
+        )
+        .unwrap();
+    }
+    std::fs::write(root.join("images/._3.png"), "not an image").unwrap();
+    let ds = open_dataset(root).unwrap();
+    assert_eq!(ds.len(), 11);
+    assert_eq!(ds.frame(10).unwrap().image, gradient(32, 24, 10));
+    let w = ds.warnings();
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(
+        w[0].contains("2 widths") && w[0].contains("0.png … 10.png"),
+        "{w:?}"
+    );
+
+    let pgm = root.join("images/11.pgm");
+    image::DynamicImage::ImageLuma8(gradient(32, 24, 11))
+        .save(&pgm)
+        .unwrap();
+    std::fs::write(root.join("images/notes.txt"), "x").unwrap();
+    let ds = open_dataset(root).unwrap();
+    assert_eq!(ds.len(), 12);
+    assert_eq!(ds.frame(11).unwrap().image, gradient(32, 24, 11));
+    let w = ds.warnings().join("\n");
+    assert!(w.contains("mix formats (pgm, png)"), "{w}");
+    assert!(
+        w.contains("1 files are not images") && w.contains("notes.txt"),
+        "{w}"
+    );
+
+    // Zero-padded names of one format: no warning.
+    let clean = tempfile::tempdir().unwrap();
+    image_folder(clean.path(), "20 0 16\n0 21 12\n0 0 1\n");
+    assert!(open_dataset(clean.path()).unwrap().warnings().is_empty());
 }
