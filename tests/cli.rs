@@ -493,6 +493,7 @@ fn a_run_that_never_initialises_reports_no_error_figure() {
     assert!(out.status.success(), "{stderr}");
     assert!(!stdout.contains("ATE"), "{stdout}");
     assert!(stderr.contains("no trajectory error"), "{stderr}");
+    assert!(stderr.contains("no map was ever initialised"), "{stderr}");
     assert!(!out_dir.join("eval.json").exists());
 }
 

@@ -17,6 +17,9 @@ pub struct InfoArgs {
 
 pub fn run(args: &InfoArgs) -> Result<(), Box<dyn std::error::Error>> {
     let ds: Arc<dyn Dataset> = Arc::from(open_dataset(&args.dataset)?);
+    for warning in ds.warnings() {
+        tracing::warn!("{warning}");
+    }
     let cam = ds.camera();
     println!("dataset:      {}", args.dataset.display());
     println!("layout:       {}", ds.layout());

@@ -82,6 +82,9 @@ pub fn load_config(
 pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Error>> {
     let config = load_config(args.config.as_deref(), args.seed)?;
     let ds: Arc<dyn Dataset> = Arc::from(open_dataset(&args.dataset)?);
+    for warning in ds.warnings() {
+        tracing::warn!("{warning}");
+    }
     let range = args.frames.clone().unwrap_or(0..usize::MAX);
     let source = if args.bench {
         FrameSource::Preload
@@ -245,6 +248,12 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
     // An ATE needs an estimate: fewer than three frames localised against a map (a sequence
     // that never initialised) have none worth aligning.
     let evaluable = output.frames_tracked() >= MIN_FRAMES_FOR_ATE;
+    if output.frames_tracked() == 0 {
+        tracing::warn!(
+            "no map was ever initialised: all {} frames stayed bootstrapping, so the trajectory is a placeholder; the frames may lack texture (blank, saturated or noise) or the camera did not move enough",
+            output.frames.len()
+        );
+    }
     if ds.ground_truth().is_some() && !evaluable {
         tracing::warn!(
             tracked = output.frames_tracked(),

@@ -61,7 +61,7 @@ pub fn open_malaga(root: &Path) -> Result<ImageSequence, IoError> {
     })?;
     let (w, h) = first_frame_size(&files)?;
     let camera = Camera::pinhole(w, h, MALAGA_INTRINSICS)?;
-    let stamps: Option<Vec<Timestamp>> = files.iter().map(|f| timestamp_of(f)).collect();
+    let stamps: Option<Vec<Timestamp>> = files.files.iter().map(|f| timestamp_of(f)).collect();
     ImageSequence::new(
         Layout::Malaga,
         files,

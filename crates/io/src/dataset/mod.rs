@@ -26,7 +26,7 @@ pub use folder::open_image_folder;
 pub use kitti::open_kitti;
 pub use malaga::{open_malaga, MALAGA_INTRINSICS};
 pub use prefetch::{frames, prefetch, Frames, Prefetch};
-pub use sequence::{natural_cmp, ImageSequence};
+pub use sequence::{natural_cmp, parse_times, read_times, ImageSequence, FRAME_EXTENSIONS};
 
 use monocle_camera::Camera;
 
@@ -87,6 +87,11 @@ pub trait Dataset: Send + Sync {
     fn timestamps(&self) -> &[Timestamp];
     /// Whether the timestamps came from the dataset rather than from frame indices.
     fn has_timestamps(&self) -> bool;
+    /// What a user should hear about how the dataset was read: frame names in mixed widths
+    /// (ordered as numbers), mixed formats, files left out. Empty for a clean dataset.
+    fn warnings(&self) -> Vec<String> {
+        Vec::new()
+    }
     /// Ground truth, one camera-to-world pose per frame, if the dataset has it.
     fn ground_truth(&self) -> Option<&[WorldFromCamera]>;
     /// Decodes frame `index`.

@@ -19,17 +19,28 @@ pub struct ImageSequence {
     timestamps: Vec<Timestamp>,
     has_timestamps: bool,
     ground_truth: Option<Vec<WorldFromCamera>>,
+    warnings: Vec<String>,
+}
+
+/// The frames found in a folder, and what a user should hear about them.
+#[derive(Debug, Clone)]
+pub(crate) struct ImageList {
+    /// The frame files, in natural order.
+    pub files: Vec<PathBuf>,
+    /// Doubts about the order or the files left out (see [`Dataset::warnings`]).
+    pub warnings: Vec<String>,
 }
 
 impl ImageSequence {
     /// Assembles a sequence, checking that timestamps and ground truth have one entry per file.
     pub(crate) fn new(
         layout: Layout,
-        files: Vec<PathBuf>,
+        images: ImageList,
         camera: Camera,
         timestamps: Option<(PathBuf, Vec<Timestamp>)>,
         ground_truth: Option<(PathBuf, Vec<WorldFromCamera>)>,
     ) -> Result<Self, IoError> {
+        let ImageList { files, warnings } = images;
         let n = files.len();
         let has_timestamps = timestamps.is_some();
         let timestamps = match timestamps {
@@ -63,6 +74,7 @@ impl ImageSequence {
             timestamps,
             has_timestamps,
             ground_truth,
+            warnings,
         })
     }
 
@@ -90,6 +102,9 @@ impl Dataset for ImageSequence {
     }
     fn ground_truth(&self) -> Option<&[WorldFromCamera]> {
         self.ground_truth.as_deref()
+    }
+    fn warnings(&self) -> Vec<String> {
+        self.warnings.clone()
     }
 
     fn frame(&self, index: usize) -> Result<Frame, IoError> {
@@ -123,33 +138,100 @@ impl Dataset for ImageSequence {
     }
 }
 
-/// The image files (png, jpg, jpeg; any case) directly in `dir` whose names pass `keep`,
-/// in natural order ([`natural_cmp`]: `2.png` before `10.png`). Hidden files (a leading dot,
-/// as macOS's `._x.png` resource forks) are not frames. Errors when there are none.
-pub(crate) fn list_images(
-    dir: &Path,
-    keep: impl Fn(&str) -> bool,
-) -> Result<Vec<PathBuf>, IoError> {
+/// The extensions of the image files read as frames (any case): every format the `image`
+/// crate is built with here.
+pub const FRAME_EXTENSIONS: [&str; 10] = [
+    "png", "jpg", "jpeg", "pgm", "ppm", "pnm", "pbm", "bmp", "tif", "tiff",
+];
+
+/// The image files ([`FRAME_EXTENSIONS`]) directly in `dir` whose names pass `keep`, in
+/// natural order ([`natural_cmp`]: `2.png` before `10.png`). Hidden files (a leading dot, as
+/// macOS's `._x.png` resource forks) are not frames. Errors when there are none. Warns when
+/// the frame numbers are written in more than one width (the order then rests on natural
+/// order: check it is the intended one), when the frames mix formats, and when files that
+/// pass `keep` are left out.
+pub(crate) fn list_images(dir: &Path, keep: impl Fn(&str) -> bool) -> Result<ImageList, IoError> {
     let entries = std::fs::read_dir(dir).map_err(|e| IoError::file(dir, e))?;
     let mut files = Vec::new();
+    let mut skipped = Vec::new();
     for entry in entries {
         let entry = entry.map_err(|e| IoError::file(dir, e))?;
         let path = entry.path();
         let name = entry.file_name().to_string_lossy().to_string();
-        let ext = path
-            .extension()
-            .map(|e| e.to_string_lossy().to_ascii_lowercase())
-            .unwrap_or_default();
-        let image = matches!(ext.as_str(), "png" | "jpg" | "jpeg");
-        if path.is_file() && image && !name.starts_with('.') && keep(&name) {
+        if !path.is_file() || name.starts_with('.') || !keep(&name) {
+            continue;
+        }
+        if FRAME_EXTENSIONS.contains(&extension(&path).as_str()) {
             files.push(path);
+        } else {
+            skipped.push(name);
         }
     }
     if files.is_empty() {
-        return Err(IoError::layout(dir, "no images (png, jpg) in this folder"));
+        return Err(IoError::layout(
+            dir,
+            format!("no images ({}) in this folder", FRAME_EXTENSIONS.join(", ")),
+        ));
     }
     files.sort_by(|a, b| natural_cmp(&a.to_string_lossy(), &b.to_string_lossy()));
-    Ok(files)
+    let mut warnings = Vec::new();
+    let name = |p: &PathBuf| {
+        p.file_name()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .to_string()
+    };
+    let widths: std::collections::BTreeSet<usize> = files
+        .iter()
+        .filter_map(|p| last_number_width(&name(p)))
+        .collect();
+    if widths.len() > 1 {
+        warnings.push(format!(
+            "{}: frame numbers are written in {} widths ({} … {}): frames are taken in numeric order; zero-pad the names if that is not the intended order",
+            dir.display(),
+            widths.len(),
+            name(&files[0]),
+            name(&files[files.len() - 1]),
+        ));
+    }
+    let formats: std::collections::BTreeSet<String> = files.iter().map(|p| extension(p)).collect();
+    if formats.len() > 1 {
+        let list: Vec<&str> = formats.iter().map(String::as_str).collect();
+        warnings.push(format!(
+            "{}: the frames mix formats ({}); all are read as frames",
+            dir.display(),
+            list.join(", ")
+        ));
+    }
+    if !skipped.is_empty() {
+        skipped.sort();
+        let shown: Vec<&str> = skipped.iter().take(3).map(String::as_str).collect();
+        warnings.push(format!(
+            "{}: {} files are not images monocle reads and are not frames ({}{})",
+            dir.display(),
+            skipped.len(),
+            shown.join(", "),
+            if skipped.len() > 3 { ", …" } else { "" }
+        ));
+    }
+    Ok(ImageList { files, warnings })
+}
+
+/// The lowercase extension of a path.
+fn extension(path: &Path) -> String {
+    path.extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default()
+}
+
+/// The number of digits of the last run of digits in a file name's stem.
+fn last_number_width(name: &str) -> Option<usize> {
+    let stem = name.rsplit_once('.').map_or(name, |(s, _)| s);
+    let end = stem.rfind(|c: char| c.is_ascii_digit())? + 1;
+    let start = stem[..end]
+        .rfind(|c: char| !c.is_ascii_digit())
+        .map_or(0, |i| i + 1);
+    Some(end - start)
 }
 
 /// Natural order of names: runs of digits compare as numbers, everything else as text, so
@@ -190,14 +272,18 @@ pub fn natural_cmp(a: &str, b: &str) -> std::cmp::Ordering {
 }
 
 /// The size of the first frame: the size of the sequence.
-pub(crate) fn first_frame_size(files: &[PathBuf]) -> Result<(u32, u32), IoError> {
-    read_dimensions(&files[0])
+pub(crate) fn first_frame_size(images: &ImageList) -> Result<(u32, u32), IoError> {
+    read_dimensions(&images.files[0])
 }
 
 /// Reads a `times.txt`: one timestamp per non-empty line, kept exactly as written, strictly
 /// increasing (compared exactly: nanosecond stamps an f64 cannot tell apart still count).
-pub(crate) fn read_times(path: &Path) -> Result<Vec<Timestamp>, IoError> {
-    let text = read_text(path)?;
+pub fn read_times(path: &Path) -> Result<Vec<Timestamp>, IoError> {
+    parse_times(path, &read_text(path)?)
+}
+
+/// Parses the text of a `times.txt` (see [`read_times`]); `path` names it in errors.
+pub fn parse_times(path: &Path, text: &str) -> Result<Vec<Timestamp>, IoError> {
     let mut out: Vec<Timestamp> = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let fields: Vec<&str> = line
