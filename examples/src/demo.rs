@@ -70,6 +70,7 @@ pub fn run(args: &DemoArgs, progress: bool) -> Result<(), Box<dyn std::error::Er
         label: &label,
         progress,
         viz: None,
+        odometry: None,
     })?;
     println!("{line}");
     if output.stopped {

@@ -3,8 +3,10 @@
 mod ba;
 mod demo;
 mod eval;
+mod fusion;
 mod info;
 mod interrupt;
+mod odometry;
 mod output;
 mod plots;
 mod render;
@@ -47,6 +49,9 @@ enum Command {
     /// Render a synthetic sequence, run the visual odometry on it and print the trajectory
     /// error against its exact ground truth.
     Demo(demo::DemoArgs),
+    /// Write wheel odometry simulated from a dataset's ground truth (labelled as simulated in
+    /// the file), to try `run --odometry` on sequences without a real one.
+    SimulateOdometry(odometry::SimulateArgs),
     /// Evaluate a trajectory against a reference: ATE after Umeyama alignment, RPE per frame
     /// and over windows, KITTI-devkit segment errors, the scale. Reads TUM, KITTI and EuRoC.
     Eval(eval::EvalArgs),
@@ -74,6 +79,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(&args, !cli.quiet),
         Command::Demo(args) => demo::run(&args, !cli.quiet),
         Command::Eval(args) => eval::run(&args),
+        Command::SimulateOdometry(args) => odometry::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

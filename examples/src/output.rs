@@ -13,8 +13,11 @@ use monocle_io::atomic::{write_atomic, TEMP_PREFIX};
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
 
 /// The files `monocle run` and `monocle demo` write into `--out`.
-pub const RUN_FILES: [&str; 10] = [
+pub const RUN_FILES: [&str; 13] = [
     "trajectory.tum",
+    "trajectory_vision.tum",
+    "trajectory_odometry.tum",
+    "scale.png",
     "trajectory.kitti",
     "map.ply",
     "frames.csv",

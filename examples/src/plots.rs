@@ -73,21 +73,43 @@ fn plane_axes(points: &[Point3<f64>]) -> (usize, usize) {
 
 /// The top-down trajectory (estimate aligned to the reference), equal axes.
 pub fn trajectory(path: &Path, estimate: &[Point3<f64>], reference: &[Point3<f64>]) -> PlotResult {
-    naming(path, draw_trajectory(path, estimate, reference))
+    trajectories(
+        path,
+        "trajectory (top-down, estimate Sim(3)-aligned)",
+        &[
+            ("ground truth", BLACK, reference),
+            ("monocle", RED, estimate),
+        ],
+    )
 }
 
-fn draw_trajectory(path: &Path, estimate: &[Point3<f64>], reference: &[Point3<f64>]) -> PlotResult {
+/// Several top-down trajectories in one plot, equal axes; the plane is chosen from the first
+/// non-empty one.
+pub fn trajectories(
+    path: &Path,
+    caption: &str,
+    lines: &[(&str, RGBColor, &[Point3<f64>])],
+) -> PlotResult {
+    naming(path, draw_trajectories(path, caption, lines))
+}
+
+fn draw_trajectories(
+    path: &Path,
+    caption: &str,
+    lines: &[(&str, RGBColor, &[Point3<f64>])],
+) -> PlotResult {
     let (w, h) = (900u32, 700u32);
     let mut canvas = vec![0u8; 3 * w as usize * h as usize];
     {
         let root = BitMapBackend::with_buffer(&mut canvas, (w, h)).into_drawing_area();
         root.fill(&WHITE)?;
-        let all: Vec<Point3<f64>> = estimate.iter().chain(reference).copied().collect();
-        let (a, b) = plane_axes(if reference.is_empty() {
-            estimate
-        } else {
-            reference
-        });
+        let all: Vec<Point3<f64>> = lines.iter().flat_map(|l| l.2.iter().copied()).collect();
+        let first = lines
+            .iter()
+            .map(|l| l.2)
+            .find(|p| !p.is_empty())
+            .unwrap_or(&[]);
+        let (a, b) = plane_axes(first);
         let range = |k: usize| {
             all.iter()
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
@@ -105,10 +127,7 @@ fn draw_trajectory(path: &Path, estimate: &[Point3<f64>], reference: &[Point3<f6
         builder.margin(15);
         if has_font() {
             builder
-                .caption(
-                    "trajectory (top-down, estimate Sim(3)-aligned)",
-                    ("sans-serif", 22),
-                )
+                .caption(caption, ("sans-serif", 22))
                 .x_label_area_size(35)
                 .y_label_area_size(50);
         }
@@ -122,10 +141,7 @@ fn draw_trajectory(path: &Path, estimate: &[Point3<f64>], reference: &[Point3<f6
                 .draw()?;
         }
         let line = |pts: &[Point3<f64>]| pts.iter().map(|p| (p[a], p[b])).collect::<Vec<_>>();
-        for (pts, color, name) in [
-            (reference, BLACK, "ground truth"),
-            (estimate, RED, "monocle"),
-        ] {
+        for &(name, color, pts) in lines {
             if pts.is_empty() {
                 continue;
             }
@@ -206,7 +222,11 @@ fn draw_series(
         }
         for (name, color, values) in lines {
             let s = chart.draw_series(LineSeries::new(
-                values.iter().enumerate().map(|(i, v)| (i as f64, *v)),
+                values
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, v)| v.is_finite())
+                    .map(|(i, v)| (i as f64, *v)),
                 color.stroke_width(2),
             ))?;
             if has_font() {

@@ -28,6 +28,12 @@ pub struct RenderArgs {
     /// Seed of the scene, the hand-held shake and the noise.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Also write `odometry.csv`: wheel odometry simulated from the ground truth (meant for
+    /// the ground motions: forward, sideways, stop-and-go).
+    #[arg(long)]
+    odometry: bool,
+    #[command(flatten)]
+    odometry_noise: crate::odometry::NoiseArgs,
     /// Output folder (created if needed).
     out_dir: PathBuf,
 }
@@ -46,6 +52,17 @@ pub fn run(args: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
     let start = Instant::now();
     let seq = SimSequence::new(&config)?;
     seq.write_dataset(&args.out_dir)?;
+    if args.odometry {
+        let times = crate::odometry::frame_times(&seq);
+        crate::odometry::write_simulated(
+            &args.out_dir.join("odometry.csv"),
+            &format!("a rendered {} sequence", config.motion),
+            seq.poses(),
+            &times,
+            &monocle_fusion::FusionConfig::default(),
+            &args.odometry_noise,
+        )?;
+    }
     println!(
         "rendered {} {} frames ({}x{}, {}) to {} in {:.2} s",
         config.frames,

@@ -11,7 +11,9 @@ use nalgebra::Point3;
 use plotters::style::RGBColor;
 
 use crate::eval::Evaluation;
+use crate::fusion::FusionRun;
 use crate::plots;
+use monocle_pipeline::WorldFromCamera;
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
 
@@ -32,6 +34,10 @@ pub struct Run<'a> {
     pub stats: &'a RunStats,
     /// The evaluation against the ground truth, if there is one.
     pub evaluation: Option<&'a Evaluation>,
+    /// The poses written to `trajectory.tum` (fused with odometry when there is some).
+    pub poses: &'a [WorldFromCamera],
+    /// The fusion with odometry, if any.
+    pub fusion: Option<&'a FusionRun>,
 }
 
 /// Writes `eval.json` (with ground truth), `trajectory.png`, `error.png` (with ground truth),
@@ -42,9 +48,10 @@ pub fn write_all(run: &Run) -> Res<()> {
         ds,
         output,
         evaluation,
+        poses,
+        fusion,
         ..
     } = *run;
-    let poses = output.poses();
     let mut images: Vec<(&str, &str)> = Vec::new();
     let estimate: Vec<Point3<f64>> = poses
         .iter()
@@ -60,7 +67,11 @@ pub fn write_all(run: &Run) -> Res<()> {
         let aligned: Vec<Point3<f64>> = estimate.iter().map(|p| ate.alignment.apply(p)).collect();
         let reference: Vec<Point3<f64>> =
             gt.iter().map(|p| Point3::from(*p.translation())).collect();
-        plots::trajectory(&out.join("trajectory.png"), &aligned, &reference)?;
+        match fusion {
+            // Metric poses: each trajectory as it is, with the VO Sim(3)-aligned.
+            Some(f) => fusion_plot(&out.join("trajectory.png"), f, output, &reference)?,
+            None => plots::trajectory(&out.join("trajectory.png"), &aligned, &reference)?,
+        }
         plots::series(
             &out.join("error.png"),
             "position error after Sim(3) alignment",
@@ -69,6 +80,9 @@ pub fn write_all(run: &Run) -> Res<()> {
         )?;
         images.push(("trajectory.png", "Top-down trajectory: estimate (red, Sim(3)-aligned) and ground truth (black), equal axes"));
         images.push(("error.png", "Position error per frame after alignment"));
+    } else if let Some(f) = fusion {
+        fusion_plot(&out.join("trajectory.png"), f, output, &[])?;
+        images.push(("trajectory.png", "Top-down trajectory: fused (red), dead reckoning (blue), VO Sim(3)-aligned to the fused (green)"));
     } else {
         plots::trajectory(&out.join("trajectory.png"), &estimate, &[])?;
         images.push(("trajectory.png", "Top-down trajectory (no ground truth)"));
@@ -88,8 +102,55 @@ pub fn write_all(run: &Run) -> Res<()> {
         "counts.png",
         "Keypoints (green) and candidates (red) per frame",
     ));
+    if fusion.is_some() {
+        images.push((
+            "scale.png",
+            "Visual scale estimated from the wheel odometry, with its one-sigma band",
+        ));
+    }
     write(&out.join("report.html"), html(run, &images)?)?;
     Ok(())
+}
+
+/// The top-down plot of a fused run: ground truth, fused, dead reckoning, and the VO
+/// Sim(3)-aligned to the ground truth (or to the fused poses without one).
+fn fusion_plot(
+    path: &Path,
+    f: &FusionRun,
+    output: &RunOutput,
+    reference: &[Point3<f64>],
+) -> Res<()> {
+    let centres = |p: &[WorldFromCamera]| -> Vec<Point3<f64>> {
+        p.iter().map(|p| Point3::from(*p.translation())).collect()
+    };
+    let fused = centres(&f.fused.poses);
+    let dead: Vec<Point3<f64>> = f
+        .dead_reckoning
+        .iter()
+        .flatten()
+        .flatten()
+        .map(|p| Point3::from(*p.translation()))
+        .collect();
+    let vision = centres(&output.poses());
+    let target = if reference.is_empty() {
+        &fused[..]
+    } else {
+        reference
+    };
+    let vision = match monocle_eval::align(&vision, target, monocle_eval::Alignment::Sim3) {
+        Ok(s) => vision.iter().map(|p| s.apply(p)).collect(),
+        Err(_) => Vec::new(),
+    };
+    plots::trajectories(
+        path,
+        "trajectory (top-down, metric: fused with odometry)",
+        &[
+            ("ground truth", RGBColor(0, 0, 0), reference),
+            ("fused", RGBColor(200, 30, 30), &fused),
+            ("dead reckoning", RGBColor(30, 60, 200), &dead),
+            ("VO, Sim(3)-aligned", RGBColor(30, 150, 40), &vision),
+        ],
+    )
 }
 
 fn escape(s: &str) -> String {
@@ -107,6 +168,7 @@ fn html(run: &Run, images: &[(&str, &str)]) -> Res<String> {
         config,
         stats,
         evaluation,
+        ..
     } = *run;
     let mut h = String::from(
         "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>monocle report</title>\n<style>body{font-family:sans-serif;max-width:960px;margin:2em auto;color:#222}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:4px 10px;text-align:right}th:first-child,td:first-child{text-align:left}pre{background:#f4f4f4;padding:1em;overflow-x:auto}img{max-width:100%;border:1px solid #ddd}</style></head><body>\n",

@@ -7,8 +7,12 @@ use clap::Args;
 use monocle_eval::Alignment;
 
 use crate::eval::evaluate;
+use monocle_fusion::FusionConfig;
 use monocle_io::dataset::{open_dataset, Dataset};
 use monocle_io::{atomic, ply, trajectory};
+use monocle_pipeline::WorldFromCamera;
+
+use crate::fusion::OdometryInput;
 use monocle_pipeline::{
     run_dataset_from, AccuracyStats, FrameSource, PipelineConfig, RunOutput, RunStats, TimeStats,
 };
@@ -39,6 +43,10 @@ pub struct RunArgs {
     /// ffmpeg is on PATH).
     #[arg(long)]
     pub viz: Option<PathBuf>,
+    /// Wheel odometry to fuse for a metric trajectory (CSV `timestamp,x,y,yaw` or
+    /// `timestamp,speed`); DATASET/odometry.csv is used when it exists.
+    #[arg(long)]
+    pub odometry: Option<PathBuf>,
     /// With --viz: draw every N-th frame (at least 1).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     pub viz_every: u64,
@@ -68,20 +76,72 @@ pub fn load_config(
     path: Option<&Path>,
     seed: Option<u64>,
 ) -> Result<PipelineConfig, Box<dyn std::error::Error>> {
-    let mut config = match path {
-        Some(p) => PipelineConfig::load(p)?,
-        None => PipelineConfig::default(),
+    Ok(load_configs(path, seed)?.0)
+}
+
+/// The pipeline's config and the `[odometry]` section of the same file (the fusion's, which
+/// the pipeline does not know). The section's lines are blanked before the pipeline parses
+/// the rest, so that its error messages keep their line numbers.
+pub fn load_configs(
+    path: Option<&Path>,
+    seed: Option<u64>,
+) -> Result<(PipelineConfig, FusionConfig), Box<dyn std::error::Error>> {
+    let (mut config, fusion) = match path {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            let (rest, section) = split_odometry_section(&text);
+            let name = p.display().to_string();
+            let fusion: FusionConfig = toml::from_str::<OdometrySection>(&section)
+                .map_err(|e| format!("{name} [odometry]: {}", e.message()))?
+                .odometry;
+            fusion.validate().map_err(|e| format!("{name}: {e}"))?;
+            (PipelineConfig::from_toml_str(&name, &rest)?, fusion)
+        }
+        None => (PipelineConfig::default(), FusionConfig::default()),
     };
     if let Some(s) = seed {
         config.seed = s;
     }
-    Ok(config)
+    Ok((config, fusion))
+}
+
+#[derive(serde::Deserialize)]
+struct OdometrySection {
+    #[serde(default)]
+    odometry: FusionConfig,
+}
+
+/// The text without the `[odometry]` table (its lines blanked), and that table's text.
+fn split_odometry_section(text: &str) -> (String, String) {
+    let (mut rest, mut section) = (String::new(), String::new());
+    let mut inside = false;
+    for line in text.lines() {
+        let header = line.trim_start();
+        if header.starts_with('[') {
+            inside = header.trim_end().trim_end_matches(|c: char| c != ']') == "[odometry]";
+        }
+        if inside {
+            section += line;
+        } else {
+            rest += line;
+        }
+        rest.push('\n');
+        section.push('\n');
+    }
+    (rest, section)
 }
 
 /// `monocle run`; `progress` shows a progress bar.
 pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Error>> {
-    let config = load_config(args.config.as_deref(), args.seed)?;
+    let (config, fusion_config) = load_configs(args.config.as_deref(), args.seed)?;
     let ds: Arc<dyn Dataset> = Arc::from(open_dataset(&args.dataset)?);
+    let odometry_path = args.odometry.clone().or_else(|| {
+        let beside = args.dataset.join("odometry.csv");
+        beside.is_file().then_some(beside)
+    });
+    let odometry = odometry_path
+        .map(|p| OdometryInput::read(&p, fusion_config))
+        .transpose()?;
     for warning in ds.warnings() {
         tracing::warn!("{warning}");
     }
@@ -106,6 +166,7 @@ pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Err
         label: &label,
         progress,
         viz: viz.as_mut(),
+        odometry,
     };
     let (summary, output) = run_and_write(job)?;
     println!("{summary}");
@@ -174,6 +235,8 @@ pub struct Job<'a> {
     /// Show a progress bar.
     pub progress: bool,
     pub viz: Option<&'a mut crate::viz::Viz>,
+    /// Wheel odometry to fuse into a metric trajectory.
+    pub odometry: Option<OdometryInput>,
 }
 
 /// Runs the pipeline, writes the output files into `job.out`; returns the summary line and
@@ -188,6 +251,7 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
         label,
         progress,
         mut viz,
+        odometry,
     } = job;
     crate::output::claim(out, "--out")?;
     let start = Instant::now();
@@ -226,8 +290,45 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
         return Err(format!("--viz: {e}").into());
     }
     let wall = start.elapsed().as_secs_f64();
-    trajectory::write_tum(&out.join("trajectory.tum"), &output.trajectory)?;
-    trajectory::write_kitti(&out.join("trajectory.kitti"), &output.poses())?;
+    let fusion = odometry
+        .as_ref()
+        .map(|o| crate::fusion::fuse_run(&*ds, &output, o))
+        .transpose()?;
+    // With odometry, the outputs are the fused metric poses; the VO's go beside them.
+    let poses = fusion
+        .as_ref()
+        .map_or_else(|| output.poses(), |f| f.fused.poses.clone());
+    let stamped = |poses: &[WorldFromCamera]| -> Vec<trajectory::StampedPose> {
+        output
+            .trajectory
+            .iter()
+            .zip(poses)
+            .map(|(s, p)| trajectory::StampedPose {
+                timestamp: s.timestamp.clone(),
+                pose: *p,
+            })
+            .collect()
+    };
+    trajectory::write_tum(&out.join("trajectory.tum"), &stamped(&poses))?;
+    trajectory::write_kitti(&out.join("trajectory.kitti"), &poses)?;
+    if let Some(f) = &fusion {
+        trajectory::write_tum(&out.join("trajectory_vision.tum"), &output.trajectory)?;
+        if let Some(dr) = &f.dead_reckoning {
+            let covered: Vec<_> = output
+                .trajectory
+                .iter()
+                .zip(dr)
+                .filter_map(|(s, p)| {
+                    p.map(|pose| trajectory::StampedPose {
+                        timestamp: s.timestamp.clone(),
+                        pose,
+                    })
+                })
+                .collect();
+            trajectory::write_tum(&out.join("trajectory_odometry.tum"), &covered)?;
+        }
+        f.plot_scale(&out.join("scale.png"))?;
+    }
     ply::write_ply(&out.join("map.ply"), &output.landmarks, None)?;
     let mut csv =
         String::from("index,status,tracked,inliers,keypoints,candidates,new_landmarks,ms\n");
@@ -263,7 +364,7 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
     // The outputs are worth keeping when the ground truth cannot be aligned to (one that
     // never moves): say why there is no error figure instead of failing the run.
     let evaluation = ds.ground_truth().filter(|_| evaluable).and_then(|gt| {
-        match evaluate(&output.poses(), &gt[output.range.clone()], Alignment::Sim3) {
+        match evaluate(&poses, &gt[output.range.clone()], Alignment::Sim3) {
             Ok(e) => Some(e),
             Err(e) => {
                 tracing::warn!("no trajectory error: {e}");
@@ -277,9 +378,14 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
         rotation_rmse_rad: a.rotation.rmse,
     });
     let stats = RunStats::of(&output, accuracy);
+    let gt = ds.ground_truth().map(|g| &g[output.range.clone()]);
+    let mut stats_json = serde_json::to_value(&stats)?;
+    if let Some(f) = &fusion {
+        stats_json["fusion"] = f.json(&output, gt);
+    }
     atomic::write_atomic(
         &out.join("stats.json"),
-        (serde_json::to_string_pretty(&stats)? + "\n").as_bytes(),
+        (serde_json::to_string_pretty(&stats_json)? + "\n").as_bytes(),
     )?;
     crate::report::write_all(&crate::report::Run {
         out,
@@ -289,6 +395,8 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
         config,
         stats: &stats,
         evaluation: evaluation.as_ref(),
+        poses: &poses,
+        fusion: fusion.as_ref(),
     })?;
     let total = output.stage(|t| t.total);
     let mut line = format!(
@@ -303,6 +411,9 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
     );
     if let Some(a) = ate {
         line += &format!(", ATE {:.4} m (Sim(3)-aligned RMSE)", a.translation.rmse);
+    }
+    if let Some(f) = &fusion {
+        line += &format!(", {}", f.summary(&output, gt));
     }
     line += &format!(" -> {}", out.display());
     Ok((line, output))
