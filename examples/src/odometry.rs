@@ -25,8 +25,8 @@ pub struct NoiseArgs {
     #[arg(long, default_value_t = 0.1)]
     pub drift_deg_per_m: f64,
     /// Seed of the noise.
-    #[arg(long = "odometry-seed", default_value_t = 0)]
-    pub seed: u64,
+    #[arg(long, default_value_t = 0)]
+    pub odometry_seed: u64,
 }
 
 impl NoiseArgs {
@@ -73,7 +73,7 @@ pub fn write_simulated(
     args: &NoiseArgs,
 ) -> Res<()> {
     let noise = args.noise()?;
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.seed);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.odometry_seed);
     // The ground truth's first pose is the world: poses relative to it.
     let first = camera.first().copied().unwrap_or_default().inverse();
     let relative: Vec<WorldFromCamera> = camera.iter().map(|p| (first * *p).cast()).collect();
@@ -83,7 +83,7 @@ pub fn write_simulated(
         noise.distance,
         noise.yaw_deg_per_step,
         noise.drift_deg_per_m,
-        args.seed,
+        args.odometry_seed,
         odometry_csv(times, &poses)
     );
     Ok(monocle_io::atomic::write_atomic(path, text.as_bytes())?)

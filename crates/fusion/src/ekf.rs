@@ -83,6 +83,24 @@ impl ScaleEkf {
             .then(|| (self.x[3].exp(), self.p[(3, 3)].max(0.0).sqrt()))
     }
 
+    /// The log-scale λ and its variance, once known.
+    pub fn log_scale(&self) -> Option<(f64, f64)> {
+        self.scale_ready
+            .then(|| (self.x[3], self.p[(3, 3)].max(0.0)))
+    }
+
+    /// Fixes the log-scale to `lambda` with variance `var`, uncorrelated with the pose (a
+    /// smoothed scale from another pass).
+    pub fn pin_log_scale(&mut self, lambda: f64, var: f64) {
+        self.x[3] = lambda;
+        for k in 0..3 {
+            self.p[(k, 3)] = 0.0;
+            self.p[(3, k)] = 0.0;
+        }
+        self.p[(3, 3)] = var;
+        self.scale_ready = true;
+    }
+
     /// Forgets the scale: the VO re-initialised with a new one. Until `init_distance` more is
     /// driven, the filter coasts on odometry.
     pub fn reset_scale(&mut self) {

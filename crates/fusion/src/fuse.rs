@@ -69,8 +69,92 @@ fn camera_in_first_camera(
     WorldFromCamera::from_parts(r, t)
 }
 
+/// One frame step's inputs to the filter.
+#[derive(Debug, Clone, Copy)]
+struct StepInput {
+    /// The visual increment, when both frames are posed in one map.
+    visual: Option<VisualStep>,
+    /// Its climb (visual units).
+    dz: f64,
+    odometry: Option<OdometryStep>,
+    /// A new map (and scale) starts across this step.
+    new_scale: bool,
+}
+
+/// One pass of the filter over the steps: per frame, the state, the height and the log-scale
+/// with its variance; per step, what drove it.
+struct Pass {
+    states: Vec<nalgebra::Vector4<f64>>,
+    heights: Vec<f64>,
+    log_scale: Vec<Option<(f64, f64)>>,
+    sources: Vec<StepSource>,
+    last: Option<(Vector4<f64>, Matrix4<f64>)>,
+}
+
+/// Runs the filter over `steps` from the origin; `pinned[i]`, when given, fixes the
+/// log-scale (and its variance) used for step `i`.
+fn run_pass(
+    steps: &[StepInput],
+    lever: Vector2<f64>,
+    z0: f64,
+    pinned: Option<&[Option<(f64, f64)>]>,
+    config: &FusionConfig,
+) -> Pass {
+    let mut ekf = ScaleEkf::new(lever);
+    let (mut z, mut pending_dz) = (z0, 0.0);
+    let mut pass = Pass {
+        states: vec![ekf.state()],
+        heights: vec![z],
+        log_scale: vec![None],
+        sources: Vec::with_capacity(steps.len()),
+        last: None,
+    };
+    for (i, step) in steps.iter().enumerate() {
+        if step.new_scale {
+            ekf.reset_scale();
+        }
+        if let Some(Some((lambda, var))) = pinned.map(|p| p[i]) {
+            ekf.pin_log_scale(lambda, var);
+        }
+        let scale_before = ekf.scale();
+        let source = ekf.step(step.visual, step.odometry, config);
+        // Height comes from vision alone (wheel odometry is planar): climbs seen before the
+        // scale is known are added once it is.
+        if step.visual.is_some() {
+            pending_dz += step.dz;
+        }
+        if let Some((s, _)) = scale_before.or(ekf.scale()) {
+            z += s * pending_dz;
+            pending_dz = 0.0;
+        }
+        pass.sources.push(source);
+        pass.states.push(ekf.state());
+        pass.heights.push(z);
+        pass.log_scale.push(ekf.log_scale());
+    }
+    pass.last = Some((ekf.state(), ekf.covariance()));
+    pass
+}
+
+/// The inverse-variance combination of two estimates of a log-scale.
+fn combine(a: Option<(f64, f64)>, b: Option<(f64, f64)>) -> Option<(f64, f64)> {
+    match (a, b) {
+        (Some((la, va)), Some((lb, vb))) => {
+            let (wa, wb) = (1.0 / va.max(1e-18), 1.0 / vb.max(1e-18));
+            Some(((la * wa + lb * wb) / (wa + wb), 1.0 / (wa + wb)))
+        }
+        (one, None) | (None, one) => one,
+    }
+}
+
 /// Fuses the VO's camera poses (world = first camera, visual units) with the odometry of each
 /// frame step (`odometry[k]` is the step `k → k+1`, `None` in a gap).
+///
+/// The trajectory is fused offline, in three passes: the filter forward, the filter backward
+/// over the reversed steps, and the filter forward again with each step's scale fixed to the
+/// inverse-variance combination of the two passes' (a two-filter smoother of the scale). A
+/// forward filter alone can only correct the scale from here on; the smoothed scale is the one
+/// every frame's data support, on both sides of it, and bridges odometry gaps by both ends.
 pub fn fuse(
     visual: &[WorldFromCamera],
     frames: &[VisualFrame],
@@ -92,59 +176,87 @@ pub fn fuse(
     {
         return Err(FusionError::Mismatch("a visual pose is not finite".into()));
     }
+    if n == 0 {
+        return Ok(Fused {
+            poses: Vec::new(),
+            scale: Vec::new(),
+            sources: Vec::new(),
+            state: None,
+        });
+    }
     let (r_vc, t_vc) = (config.vehicle_from_camera(), config.camera_in_vehicle());
     // The VO in W's axes: camera rotation, position (visual units) and vehicle heading.
     let r_wc: Vec<Rotation3<f64>> = visual.iter().map(|p| r_vc * p.rotation()).collect();
     let c_w: Vec<Vector3<f64>> = visual.iter().map(|p| r_vc * p.translation()).collect();
     let yaw_v: Vec<f64> = r_wc.iter().map(|r| yaw_of(&(r * r_vc.inverse()))).collect();
+    let lever = Vector2::new(t_vc.x, t_vc.y);
 
-    let mut ekf = ScaleEkf::new(Vector2::new(t_vc.x, t_vc.y));
-    let mut z = t_vc.z;
-    let mut pending_dz = 0.0;
-    let mut poses = Vec::with_capacity(n);
-    let mut scale = Vec::with_capacity(n);
-    let mut sources = Vec::with_capacity(n.saturating_sub(1));
-    let pose_of = |ekf: &ScaleEkf, k: usize, z: f64| {
-        let x = ekf.state();
-        let c = Vector2::new(x[0], x[1]) + rot2(x[2]) * Vector2::new(t_vc.x, t_vc.y);
-        let correction =
-            Rotation3::from_axis_angle(&Vector3::z_axis(), wrap_angle(x[2] - yaw_v[k]));
-        camera_in_first_camera(&(correction * r_wc[k]), &Vector3::new(c.x, c.y, z), config)
+    // Step k-1 → k, forward and reversed.
+    let usable =
+        |k: usize| frames[k] == VisualFrame::Posed && frames[k - 1] != VisualFrame::Placeholder;
+    let visual_step = |from: usize, to: usize| {
+        let dc = c_w[to] - c_w[from];
+        (
+            VisualStep {
+                displacement: rot2(-yaw_v[from]) * Vector2::new(dc.x, dc.y),
+                yaw: wrap_angle(yaw_v[to] - yaw_v[from]),
+            },
+            dc.z,
+        )
     };
-    if n > 0 {
-        poses.push(pose_of(&ekf, 0, z));
-        scale.push(ekf.scale());
-    }
-    for k in 1..n {
-        if frames[k] == VisualFrame::NewScale {
-            ekf.reset_scale();
-        }
-        let usable = frames[k] == VisualFrame::Posed && frames[k - 1] != VisualFrame::Placeholder;
-        let dc = c_w[k] - c_w[k - 1];
-        let step = VisualStep {
-            displacement: rot2(-yaw_v[k - 1]) * Vector2::new(dc.x, dc.y),
-            yaw: wrap_angle(yaw_v[k] - yaw_v[k - 1]),
-        };
-        let scale_before = ekf.scale();
-        let source = ekf.step(usable.then_some(step), odometry[k - 1], config);
-        // Height comes from vision alone (wheel odometry is planar): climbs seen before the
-        // scale is known are added once it is.
-        if usable {
-            pending_dz += dc.z;
-        }
-        if let Some((s, _)) = scale_before.or(ekf.scale()) {
-            z += s * pending_dz;
-            pending_dz = 0.0;
-        }
-        let _ = source;
-        sources.push(source);
-        poses.push(pose_of(&ekf, k, z));
-        scale.push(ekf.scale());
-    }
+    let forward: Vec<StepInput> = (1..n)
+        .map(|k| {
+            let (v, dz) = visual_step(k - 1, k);
+            StepInput {
+                visual: usable(k).then_some(v),
+                dz,
+                odometry: odometry[k - 1],
+                new_scale: frames[k] == VisualFrame::NewScale,
+            }
+        })
+        .collect();
+    let backward: Vec<StepInput> = (1..n)
+        .rev()
+        .map(|k| {
+            let (v, dz) = visual_step(k, k - 1);
+            StepInput {
+                visual: usable(k).then_some(v),
+                dz,
+                odometry: odometry[k - 1].map(|o| OdometryStep {
+                    distance: -o.distance,
+                    yaw: o.yaw.map(|y| -y),
+                }),
+                new_scale: frames[k] == VisualFrame::NewScale,
+            }
+        })
+        .collect();
+    let ahead = run_pass(&forward, lever, t_vc.z, None, config);
+    let behind = run_pass(&backward, lever, 0.0, None, config);
+    let smoothed: Vec<Option<(f64, f64)>> = (0..n)
+        .map(|k| combine(ahead.log_scale[k], behind.log_scale[n - 1 - k]))
+        .collect();
+    // Step k-1 → k uses the scale smoothed at frame k.
+    let pinned: Vec<Option<(f64, f64)>> = (1..n).map(|k| smoothed[k]).collect();
+    let pass = run_pass(&forward, lever, t_vc.z, Some(&pinned), config);
+
+    let poses = (0..n)
+        .map(|k| {
+            let x = pass.states[k];
+            let c = Vector2::new(x[0], x[1]) + rot2(x[2]) * lever;
+            let correction =
+                Rotation3::from_axis_angle(&Vector3::z_axis(), wrap_angle(x[2] - yaw_v[k]));
+            let centre = Vector3::new(c.x, c.y, pass.heights[k]);
+            camera_in_first_camera(&(correction * r_wc[k]), &centre, config)
+        })
+        .collect();
+    let scale = smoothed
+        .iter()
+        .map(|s| s.map(|(l, v)| (l.exp(), v.max(0.0).sqrt())))
+        .collect();
     Ok(Fused {
         poses,
         scale,
-        sources,
-        state: (n > 0).then(|| (ekf.state(), ekf.covariance())),
+        sources: pass.sources,
+        state: pass.last,
     })
 }

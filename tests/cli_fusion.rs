@@ -1,0 +1,242 @@
+//! `monocle run --odometry`: metric trajectories from wheel odometry simulated from the ground
+//! truth (2 % distance noise, 0.2° heading random walk per frame, 0.1° heading drift per
+//! metre), on a rendered drive and on the real sequences; outages, biased odometry and bad
+//! input.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::{data_dir, monocle, text};
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The `fusion.accuracy` block of a run's `stats.json`.
+fn accuracy(out: &Path) -> serde_json::Value {
+    let stats: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("stats.json")).unwrap()).unwrap();
+    stats["fusion"]["accuracy"].clone()
+}
+
+fn run(dataset: &Path, odometry: &Path, config: Option<&Path>, out: &Path) -> serde_json::Value {
+    let mut args = vec![
+        "run".to_string(),
+        dataset.display().to_string(),
+        "--quiet".into(),
+        "--odometry".into(),
+        odometry.display().to_string(),
+        "--out".into(),
+        out.display().to_string(),
+    ];
+    if let Some(c) = config {
+        args.extend(["--config".into(), c.display().to_string()]);
+    }
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = monocle(&args);
+    assert!(o.status.success(), "{}", text(&o).1);
+    accuracy(out)
+}
+
+fn f(v: &serde_json::Value, key: &str) -> f64 {
+    v[key].as_f64().unwrap_or_else(|| panic!("no {key} in {v}"))
+}
+
+/// The metric checks: the fused trajectory's SE(3) ATE at most half of dead reckoning's and
+/// 1.5× the VO's Sim(3) ATE, and its scale within 3 % of 1.
+fn assert_metric(name: &str, a: &serde_json::Value) {
+    let (fused, dead, vision, scale) = (
+        f(a, "fused_ate_se3"),
+        f(a, "dead_reckoning_ate_se3"),
+        f(a, "vision_ate_sim3"),
+        f(a, "fused_sim3_scale"),
+    );
+    eprintln!("{name}: fused SE(3) {fused:.4} m, dead reckoning SE(3) {dead:.4} m, vision Sim(3) {vision:.4} m, scale {scale:.4}");
+    assert!(fused <= 0.5 * dead, "{name}: {a}");
+    assert!(fused <= 1.5 * vision, "{name}: {a}");
+    assert!((scale - 1.0).abs() <= 0.03, "{name}: {a}");
+}
+
+/// A copy of an odometry log with the middle 30 % of its samples removed, or its positions
+/// scaled by 1.05.
+fn variant(log: &Path, out: &Path, gap: bool) {
+    let text = std::fs::read_to_string(log).unwrap();
+    let (head, rows): (Vec<&str>, Vec<&str>) = text
+        .lines()
+        .partition(|l| l.starts_with('#') || l.starts_with("timestamp"));
+    let n = rows.len();
+    let kept: Vec<String> = rows
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !gap || *i < n * 35 / 100 || *i >= n * 65 / 100)
+        .map(|(_, r)| {
+            if gap {
+                return r.to_string();
+            }
+            let v: Vec<f64> = r.split(',').map(|x| x.parse().unwrap()).collect();
+            format!("{},{},{},{}", v[0], v[1] * 1.05, v[2] * 1.05, v[3])
+        })
+        .collect();
+    std::fs::write(out, head.join("\n") + "\n" + &kept.join("\n") + "\n").unwrap();
+}
+
+#[test]
+fn a_rendered_drive_with_odometry_is_metric() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    let o = monocle(&[
+        "render",
+        "--frames",
+        "120",
+        "--odometry",
+        seq.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let csv = std::fs::read_to_string(seq.join("odometry.csv")).unwrap();
+    assert!(csv.starts_with("# SIMULATED"), "{csv}");
+    // DATASET/odometry.csv is picked up without --odometry.
+    let out = dir.path().join("out");
+    let o = monocle(&[
+        "run",
+        seq.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let (stdout, stderr) = text(&o);
+    assert!(o.status.success(), "{stderr}");
+    assert!(stdout.contains("fused with odometry"), "{stdout}");
+    assert_metric("rendered forward", &accuracy(&out));
+    for name in [
+        "trajectory_vision.tum",
+        "trajectory_odometry.tum",
+        "scale.png",
+    ] {
+        assert!(out.join(name).is_file(), "{name}");
+    }
+    let report = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(report.contains("scale.png"));
+}
+
+#[test]
+fn real_sequences_with_simulated_odometry_are_metric() {
+    let Some(data) = data_dir() else {
+        eprintln!("skipped: no MONOCLE_DATA");
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let parking_mounting = repo().join("configs/odometry/parking.toml");
+    for (name, config) in [
+        ("parking", Some(parking_mounting.as_path())),
+        ("kitti00_first200", None),
+    ] {
+        let seq = data.join(name);
+        let log = dir.path().join(format!("{name}.csv"));
+        let mut args = vec![
+            "simulate-odometry",
+            seq.to_str().unwrap(),
+            "--out",
+            log.to_str().unwrap(),
+        ];
+        if let Some(c) = config {
+            args.extend(["--config", c.to_str().unwrap()]);
+        }
+        let o = monocle(&args);
+        assert!(o.status.success(), "{}", text(&o).1);
+        let base = run(&seq, &log, config, &dir.path().join(format!("{name}_base")));
+        assert_metric(name, &base);
+        // An outage of 30 % in the middle: the run completes and stays metric, within twice the
+        // no-outage error or within the VO's own Sim(3) error.
+        let gap_log = dir.path().join(format!("{name}_gap.csv"));
+        variant(&log, &gap_log, true);
+        let gap = run(
+            &seq,
+            &gap_log,
+            config,
+            &dir.path().join(format!("{name}_gap")),
+        );
+        let (g, b, v) = (
+            f(&gap, "fused_ate_se3"),
+            f(&base, "fused_ate_se3"),
+            f(&base, "vision_ate_sim3"),
+        );
+        eprintln!("{name}: with a 30 % outage, fused SE(3) {g:.4} m (no outage {b:.4} m)");
+        assert!(g <= (2.0 * b).max(v), "{name}: {gap}");
+        assert!(
+            (f(&gap, "fused_sim3_scale") - 1.0).abs() <= 0.03,
+            "{name}: {gap}"
+        );
+        // Odometry 5 % long: the output is 5 % long, and no worse in shape.
+        let bias_log = dir.path().join(format!("{name}_bias.csv"));
+        variant(&log, &bias_log, false);
+        let bias = run(
+            &seq,
+            &bias_log,
+            config,
+            &dir.path().join(format!("{name}_bias")),
+        );
+        let s = f(&bias, "fused_sim3_scale");
+        eprintln!("{name}: with odometry 5 % long, Sim(3) scale {s:.4}");
+        assert!((s * 1.05 - 1.0).abs() <= 0.01, "{name}: {bias}");
+        assert!(f(&bias, "fused_ate_sim3") <= 1.5 * v, "{name}: {bias}");
+    }
+}
+
+#[test]
+fn bad_odometry_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    assert!(monocle(&["render", "--frames", "5", seq.to_str().unwrap()])
+        .status
+        .success());
+    let fails = |odometry: &str, config: Option<&str>, needle: &str| {
+        let log = dir.path().join("odo.csv");
+        std::fs::write(&log, odometry).unwrap();
+        let cfg = dir.path().join("c.toml");
+        let mut args = vec![
+            "run",
+            seq.to_str().unwrap(),
+            "--odometry",
+            log.to_str().unwrap(),
+        ];
+        if let Some(c) = config {
+            std::fs::write(&cfg, c).unwrap();
+            args.extend(["--config", cfg.to_str().unwrap()]);
+        }
+        let out = dir.path().join("out");
+        args.extend(["--out", out.to_str().unwrap()]);
+        let o = monocle(&args);
+        let (_, stderr) = text(&o);
+        assert!(!o.status.success(), "{odometry:?} {config:?}");
+        assert!(stderr.contains(needle), "{needle}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    };
+    fails("t,x\n0,1\n", None, "odo.csv:1");
+    fails("timestamp,speed\n0,1\n0,2\n", None, "must increase");
+    fails("timestamp,speed\n100,1\n101,1\n", None, "does not overlap");
+    fails(
+        "timestamp,speed\n0,1\n1,1\n",
+        Some("[odometry]\nwheelbase = 2\n"),
+        "wheelbase",
+    );
+    fails(
+        "timestamp,speed\n0,1\n1,1\n",
+        Some("[odometry]\ndistance_noise = -1\n"),
+        "distance_noise",
+    );
+    // A pipeline error below an [odometry] section keeps its line number.
+    fails(
+        "timestamp,speed\n0,1\n1,1\n",
+        Some("[odometry]\nscale_walk = 0.02\n\n[mapping]\nmax_reprojection = -1.0\n"),
+        "mapping.max_reprojection",
+    );
+    let missing = dir.path().join("none.csv");
+    let o = monocle(&[
+        "run",
+        seq.to_str().unwrap(),
+        "--odometry",
+        missing.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success() && text(&o).1.contains("none.csv"));
+}
