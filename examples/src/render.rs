@@ -28,6 +28,11 @@ pub struct RenderArgs {
     /// Seed of the scene, the hand-held shake and the noise.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// The layout written: `folder` (images/ + K.txt), `euroc` (mav0/cam0/…, with a
+    /// EuRoC-like, non-identity T_BS and the body's ground truth) or `tum-rgbd` (rgb.txt,
+    /// rgb/, groundtruth.txt, and a K.txt beside them).
+    #[arg(long, value_enum, default_value = "folder")]
+    layout: RenderLayout,
     /// Also write `odometry.csv`: wheel odometry simulated from the ground truth (meant for
     /// the ground motions: forward, sideways, stop-and-go).
     #[arg(long)]
@@ -36,6 +41,26 @@ pub struct RenderArgs {
     odometry_noise: crate::odometry::NoiseArgs,
     /// Output folder (created if needed).
     out_dir: PathBuf,
+}
+
+/// The layouts `render` writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RenderLayout {
+    /// images/ + K.txt (+ poses.txt, times.txt, camera.toml).
+    Folder,
+    /// EuRoC / ASL.
+    Euroc,
+    /// TUM RGB-D, with a K.txt beside rgb.txt.
+    TumRgbd,
+}
+
+/// The `T_BS` of rendered EuRoC layouts: close to EuRoC cam0's (the camera about 90° about the
+/// body's z, a few centimetres off its centre), exact as a rotation.
+pub fn euroc_body_from_camera() -> monocle_pipeline::WorldFromCamera {
+    monocle_pipeline::WorldFromCamera::from_parts(
+        nalgebra::Rotation3::from_euler_angles(0.0038, -0.0258, 1.5559),
+        nalgebra::Vector3::new(-0.0216, -0.0647, 0.0098),
+    )
 }
 
 pub fn run(args: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
@@ -51,7 +76,27 @@ pub fn run(args: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
     };
     let start = Instant::now();
     let seq = SimSequence::new(&config)?;
-    seq.write_dataset(&args.out_dir)?;
+    match args.layout {
+        RenderLayout::Folder => seq.write_dataset(&args.out_dir)?,
+        RenderLayout::Euroc => {
+            if args.odometry {
+                return Err(
+                    "--odometry writes the folder layout's odometry.csv: use --layout folder"
+                        .into(),
+                );
+            }
+            seq.write_euroc(&args.out_dir, &euroc_body_from_camera())?
+        }
+        RenderLayout::TumRgbd => {
+            if args.odometry {
+                return Err(
+                    "--odometry writes the folder layout's odometry.csv: use --layout folder"
+                        .into(),
+                );
+            }
+            seq.write_tum_rgbd(&args.out_dir)?
+        }
+    }
     if args.odometry {
         let times = crate::odometry::frame_times(&seq);
         crate::odometry::write_simulated(

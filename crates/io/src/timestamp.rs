@@ -116,6 +116,32 @@ impl Timestamp {
         self.value
     }
 
+    /// `self − origin` as an f64, computed exactly before the one rounding: two nanosecond
+    /// stamps of 2014 differ by their exact nanoseconds, where the difference of their f64
+    /// values is off by up to 256 ns. Falls back to the f64 difference when the digits do not
+    /// fit 38 decimal places.
+    pub fn since(&self, origin: &Timestamp) -> f64 {
+        // |v| = D · 10^(e − n) with D the digits as an integer and n their count.
+        let last = |t: &Timestamp| i64::from(t.exponent) - t.digits.len() as i64;
+        let q = last(self).min(last(origin));
+        let integer = |t: &Timestamp| -> Option<i128> {
+            if t.digits.is_empty() {
+                return Some(0);
+            }
+            let shift = u32::try_from(last(t) - q).ok()?;
+            let d: i128 = t.digits.parse().ok()?;
+            let v = d.checked_mul(10i128.checked_pow(shift)?)?;
+            Some(if t.negative { -v } else { v })
+        };
+        match (integer(self), integer(origin)) {
+            (Some(a), Some(b)) => match a.checked_sub(b) {
+                Some(d) => d as f64 * 10f64.powi(q as i32),
+                None => self.value - origin.value,
+            },
+            _ => self.value - origin.value,
+        }
+    }
+
     /// Compares magnitudes, `|self|` against `|other|`.
     fn cmp_magnitude(&self, other: &Timestamp) -> Ordering {
         match (self.digits.is_empty(), other.digits.is_empty()) {
@@ -198,6 +224,17 @@ mod tests {
         let s = a.scaled(-9, a.value() * 1e-9).unwrap();
         assert_eq!(s.as_str(), "1403636579.763555584");
         assert_eq!(s, t("1403636579.763555584"));
+    }
+
+    #[test]
+    fn differences_are_exact_before_rounding() {
+        let (a, b) = (t("1403636579763555584"), t("1403636579763555585"));
+        assert_eq!(b.since(&a), 1.0);
+        assert_eq!(a.since(&b), -1.0);
+        let s = t("1305031102.175304").since(&t("1305031102.17"));
+        assert!((s - 0.005304).abs() < 1e-15, "{s}");
+        assert_eq!(t("1.5e3").since(&t("-0.5")), 1500.5);
+        assert_eq!(t("0").since(&t("0.000")), 0.0);
     }
 
     #[test]

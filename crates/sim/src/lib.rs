@@ -13,12 +13,15 @@
 
 mod bal;
 pub mod data;
+mod euroc;
 mod motion;
 mod render;
 mod scene;
 mod sequence;
 mod texture;
+mod tum_rgbd;
 
+pub use euroc::EUROC_FIRST_STAMP_NS;
 pub use motion::{trajectory, Motion};
 pub use render::Renderer;
 pub use scene::{Scene, SceneBox};

@@ -10,11 +10,14 @@
 //! - **Malaga extract**: `malaga-urban-dataset-extract-NN_rectified_800x600_Images/*_left.jpg`
 //!   (the folder itself or its parent), with the published rectified intrinsics.
 
+mod euroc;
 mod folder;
+mod ground_truth;
 mod kitti;
 mod malaga;
 mod prefetch;
 mod sequence;
+mod tum_rgbd;
 
 use std::fmt;
 use std::path::Path;
@@ -22,11 +25,13 @@ use std::path::Path;
 use image::GrayImage;
 use monocle_geometry::WorldFromCamera;
 
+pub use euroc::open_euroc;
 pub use folder::open_image_folder;
 pub use kitti::open_kitti;
 pub use malaga::{open_malaga, MALAGA_INTRINSICS};
 pub use prefetch::{frames, prefetch, Frames, Prefetch};
 pub use sequence::{natural_cmp, parse_times, read_times, ImageSequence, FRAME_EXTENSIONS};
+pub use tum_rgbd::{freiburg_calibration, open_tum_rgbd};
 
 use monocle_camera::Camera;
 
@@ -54,6 +59,10 @@ pub enum Layout {
     Kitti,
     /// The Malaga urban dataset extract.
     Malaga,
+    /// EuRoC / ASL: `mav0/cam0/{data/, data.csv, sensor.yaml}`.
+    Euroc,
+    /// TUM RGB-D: `rgb.txt`, `rgb/`, `groundtruth.txt`.
+    TumRgbd,
     /// Rendered in memory by the sim crate.
     Synthetic,
 }
@@ -65,6 +74,8 @@ impl fmt::Display for Layout {
             Layout::VamrParking => "VAMR parking (images/ + comma-separated K.txt)",
             Layout::Kitti => "KITTI odometry (image_0/ + calib.txt)",
             Layout::Malaga => "Malaga extract (*_left.jpg, rectified)",
+            Layout::Euroc => "EuRoC / ASL (mav0/cam0/data.csv + sensor.yaml)",
+            Layout::TumRgbd => "TUM RGB-D (rgb.txt + rgb/, colour camera as gray)",
             Layout::Synthetic => "synthetic (rendered in memory)",
         })
     }
@@ -108,6 +119,12 @@ pub fn open_dataset(path: &Path) -> Result<Box<dyn Dataset>, IoError> {
     if !path.is_dir() {
         return Err(IoError::layout(path, "not a folder"));
     }
+    if let Some(cam) = euroc::camera_folder(path) {
+        return Ok(Box::new(euroc::open_euroc(&cam)?));
+    }
+    if tum_rgbd::looks_like_tum_rgbd(path) {
+        return Ok(Box::new(tum_rgbd::open_tum_rgbd(path)?));
+    }
     if path.join("image_0").is_dir() && path.join("calib.txt").is_file() {
         return Ok(Box::new(open_kitti(path)?));
     }
@@ -125,7 +142,7 @@ pub fn open_dataset(path: &Path) -> Result<Box<dyn Dataset>, IoError> {
     }
     Err(IoError::layout(
         path,
-        "not a dataset: expected images/ + K.txt, a KITTI sequence (image_0/ + calib.txt) or a Malaga extract (*_left.jpg)",
+        "not a dataset: expected images/ + K.txt, a KITTI sequence (image_0/ + calib.txt), a EuRoC folder (mav0/cam0/data.csv + sensor.yaml), a TUM RGB-D folder (rgb.txt + rgb/) or a Malaga extract (*_left.jpg)",
     ))
 }
 

@@ -1,0 +1,239 @@
+//! The EuRoC / ASL layout: `mav0/cam0/{data/<ns>.png, data.csv, sensor.yaml}`, with the ground
+//! truth in `mav0/state_groundtruth_estimate0/data.csv` (the body's pose at 200 Hz, in ns).
+//!
+//! `sensor.yaml` gives `resolution`, `intrinsics` (fu, fv, cu, cv), `camera_model: pinhole`, a
+//! `distortion_model` (`radial-tangential` or `equidistant`) with its
+//! `distortion_coefficients`, and `T_BS`, the camera (sensor) in the body frame. The ground
+//! truth's body poses become camera poses through it: `T_W_C = T_W_B · T_BS`.
+
+use std::path::{Path, PathBuf};
+
+use monocle_camera::{Camera, Distortion, Intrinsics};
+use monocle_geometry::pose::rotation_from_matrix;
+use monocle_geometry::{Camera as CameraFrame, WorldFromCamera};
+use nalgebra::{Matrix4, Vector3};
+use yaml_rust2::{Yaml, YamlLoader};
+
+use super::ground_truth::{attach, interpolate};
+use super::sequence::ImageList;
+use super::{ImageSequence, Layout};
+use crate::calib::read_text;
+use crate::image_io::read_dimensions;
+use crate::trajectory::{parse_euroc, ROTATION_TOLERANCE};
+use crate::{IoError, Timestamp};
+
+/// Largest distance in time (seconds) from a frame to a ground-truth sample for the two to be
+/// interpolated between (EuRoC's ground truth is at 200 Hz: 5 ms apart).
+const MAX_GROUND_TRUTH_GAP: f64 = 0.02;
+
+/// The camera folder (`cam0/`) of a EuRoC layout given as its root, `mav0/` or `cam0/`.
+pub(super) fn camera_folder(path: &Path) -> Option<PathBuf> {
+    [
+        path.join("mav0/cam0"),
+        path.join("cam0"),
+        path.to_path_buf(),
+    ]
+    .into_iter()
+    .find(|c| c.join("data.csv").is_file() && c.join("sensor.yaml").is_file())
+}
+
+/// A number of a YAML value (integers included).
+fn number(y: &Yaml) -> Option<f64> {
+    match y {
+        Yaml::Real(s) => s.parse().ok(),
+        Yaml::Integer(i) => Some(*i as f64),
+        _ => None,
+    }
+}
+
+/// The numbers of a YAML list.
+fn numbers(y: &Yaml) -> Option<Vec<f64>> {
+    y.as_vec()?.iter().map(number).collect()
+}
+
+/// The camera and `T_BS` of a `sensor.yaml`.
+fn read_sensor_yaml(path: &Path) -> Result<(Camera, WorldFromCamera), IoError> {
+    // EuRoC's files start with OpenCV's `%YAML:1.0`, which is not a YAML directive: blank it
+    // (keeping the line numbers).
+    let text: String = read_text(path)?
+        .lines()
+        .map(|l| if l.starts_with("%YAML") { "" } else { l })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let bad = |m: String| IoError::layout(path, m);
+    let docs = YamlLoader::load_from_str(&text)
+        .map_err(|e| IoError::parse(path, e.marker().line().max(1), format!("not YAML: {e}")))?;
+    let doc = docs.first().ok_or_else(|| bad("empty file".into()))?;
+    let list = |key: &str, len: usize| -> Result<Vec<f64>, IoError> {
+        let v = numbers(&doc[key])
+            .ok_or_else(|| bad(format!("`{key}` is missing or not a list of numbers")))?;
+        if v.len() != len {
+            return Err(bad(format!(
+                "`{key}` has {} numbers, expected {len}",
+                v.len()
+            )));
+        }
+        Ok(v)
+    };
+    let model = doc["camera_model"].as_str().unwrap_or("pinhole");
+    if model != "pinhole" {
+        return Err(bad(format!(
+            "camera_model `{model}` is not supported (only pinhole, with radial-tangential or equidistant distortion)"
+        )));
+    }
+    let resolution = list("resolution", 2)?;
+    let k = list("intrinsics", 4)?;
+    let intrinsics = Intrinsics::new(k[0], k[1], k[2], k[3]).map_err(|e| bad(e.to_string()))?;
+    let coefficients = numbers(&doc["distortion_coefficients"]).unwrap_or_default();
+    let distortion_model = doc["distortion_model"].as_str().unwrap_or("none");
+    let distortion = match (distortion_model, coefficients.as_slice()) {
+        (_, c) if c.iter().all(|v| *v == 0.0) => Distortion::None,
+        ("radial-tangential" | "radtan" | "plumb_bob", [k1, k2, p1, p2]) => {
+            Distortion::RadialTangential { k1: *k1, k2: *k2, p1: *p1, p2: *p2, k3: 0.0 }
+        }
+        ("radial-tangential" | "radtan" | "plumb_bob", [k1, k2, p1, p2, k3]) => {
+            Distortion::RadialTangential { k1: *k1, k2: *k2, p1: *p1, p2: *p2, k3: *k3 }
+        }
+        ("equidistant" | "equi" | "fisheye", [k1, k2, k3, k4]) => Distortion::KannalaBrandt {
+            k1: *k1,
+            k2: *k2,
+            k3: *k3,
+            k4: *k4,
+        },
+        (m, c) => {
+            return Err(bad(format!(
+                "distortion_model `{m}` with {} coefficients is not supported (radial-tangential: 4 or 5, equidistant: 4)",
+                c.len()
+            )))
+        }
+    };
+    let (w, h) = (resolution[0], resolution[1]);
+    if !(w >= 1.0
+        && h >= 1.0
+        && w <= 65535.0
+        && h <= 65535.0
+        && w.fract() == 0.0
+        && h.fract() == 0.0)
+    {
+        return Err(bad(format!("resolution {w}x{h} is not an image size")));
+    }
+    let camera = Camera::new(w as u32, h as u32, intrinsics, distortion)?;
+    let t = list_in(&doc["T_BS"]["data"])
+        .ok_or_else(|| bad("`T_BS.data` is missing or not 16 numbers".into()))?;
+    let m = Matrix4::from_row_slice(&t);
+    let r = rotation_from_matrix(&m.fixed_view::<3, 3>(0, 0).into_owned(), ROTATION_TOLERANCE)
+        .map_err(|e| bad(format!("T_BS: {e}")))?;
+    let body_from_camera =
+        WorldFromCamera::from_parts(r, Vector3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]));
+    Ok((camera, body_from_camera))
+}
+
+/// Sixteen numbers.
+fn list_in(y: &Yaml) -> Option<Vec<f64>> {
+    numbers(y).filter(|v| v.len() == 16)
+}
+
+/// The frames of `data.csv` (`#timestamp [ns],filename`): their files and exact stamps.
+fn read_data_csv(cam: &Path) -> Result<(Vec<PathBuf>, Vec<Timestamp>), IoError> {
+    let path = cam.join("data.csv");
+    let text = read_text(&path)?;
+    let (mut files, mut stamps) = (Vec::new(), Vec::<Timestamp>::new());
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let bad = |m: String| IoError::parse(&path, i + 1, m);
+        let (stamp, name) = line
+            .split_once(',')
+            .ok_or_else(|| bad("expected `timestamp,filename`".into()))?;
+        let t = Timestamp::parse(stamp.trim())
+            .ok_or_else(|| bad(format!("'{}' is not a timestamp", stamp.trim())))?;
+        if let Some(last) = stamps.last() {
+            if t <= *last {
+                return Err(bad(format!("timestamps must increase: {t} follows {last}")));
+            }
+        }
+        let file = cam.join("data").join(name.trim());
+        if !file.is_file() {
+            return Err(bad(format!(
+                "names {}, which does not exist",
+                file.display()
+            )));
+        }
+        files.push(file);
+        stamps.push(t);
+    }
+    if files.is_empty() {
+        return Err(IoError::layout(&path, "lists no frames"));
+    }
+    Ok((files, stamps))
+}
+
+/// Opens a EuRoC camera folder (see [`camera_folder`]). Timestamps are kept exactly, in ns.
+///
+/// EuRoC's cameras run before and after its ground truth (on MH_01 the first second of frames
+/// has none): the frames outside the ground truth's span are left out, with a warning, so that
+/// every frame monocle poses is evaluated. A gap inside the span leaves the sequence without
+/// ground truth (with a warning) rather than without frames.
+pub fn open_euroc(cam: &Path) -> Result<ImageSequence, IoError> {
+    let (camera, body_from_camera) = read_sensor_yaml(&cam.join("sensor.yaml"))?;
+    let (mut files, mut stamps) = read_data_csv(cam)?;
+    let (w, h) = read_dimensions(&files[0])?;
+    if (w, h) != (camera.width(), camera.height()) {
+        return Err(IoError::FrameSize {
+            path: files[0].clone(),
+            width: camera.width(),
+            height: camera.height(),
+            found_width: w,
+            found_height: h,
+        });
+    }
+    let mut warnings = Vec::new();
+    // `mav0/` holds the ground truth beside `cam0/`.
+    let mav0 = cam
+        .canonicalize()
+        .ok()
+        .and_then(|c| c.parent().map(Path::to_path_buf))
+        .unwrap_or_else(|| cam.join(".."));
+    let gt_path = mav0.join("state_groundtruth_estimate0/data.csv");
+    let ground_truth = if gt_path.is_file() {
+        let mut samples = parse_euroc(&gt_path, &read_text(&gt_path)?)?;
+        samples.sort_by(|a, b| a.timestamp.cmp(&b.timestamp));
+        // Seconds since the first frame, exactly; the ground truth's stamps are seconds.
+        let origin = stamps[0]
+            .scaled(-9, stamps[0].value() * 1e-9)
+            .ok_or_else(|| {
+                IoError::layout(
+                    cam.join("data.csv"),
+                    format!("timestamp {} is out of range", stamps[0]),
+                )
+            })?;
+        let seconds: Vec<f64> = stamps.iter().map(|t| t.since(&stamps[0]) * 1e-9).collect();
+        let at = interpolate(&samples, &origin, &seconds, MAX_GROUND_TRUTH_GAP)
+            .into_iter()
+            .map(|p| {
+                p.map(|world_from_body| {
+                    world_from_body * body_from_camera.cast::<CameraFrame, CameraFrame>()
+                })
+            })
+            .collect();
+        attach(
+            &gt_path,
+            at,
+            &mut files,
+            &mut stamps,
+            MAX_GROUND_TRUTH_GAP,
+            &mut warnings,
+        )
+    } else {
+        None
+    };
+    ImageSequence::new(
+        Layout::Euroc,
+        ImageList { files, warnings },
+        camera,
+        Some((cam.join("data.csv"), stamps)),
+        ground_truth,
+    )
+}

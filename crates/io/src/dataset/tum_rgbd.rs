@@ -1,0 +1,149 @@
+//! The TUM RGB-D layout: `rgb.txt` (`timestamp filename` per frame), `rgb/<t>.png` and
+//! `groundtruth.txt` (TUM trajectory of the camera, at its own rate). Only the colour camera is
+//! read (as gray).
+//!
+//! The folder holds no intrinsics: a `K.txt` (and `camera.toml`) beside `rgb.txt` gives them;
+//! otherwise the folder's name says which Kinect it was (`…freiburg1…`, `freiburg2`,
+//! `freiburg3`), and the benchmark's published colour-camera calibrations are used.
+
+use std::path::{Path, PathBuf};
+
+use monocle_camera::{Camera, Distortion, Intrinsics};
+
+use super::ground_truth::{attach, interpolate};
+use super::sequence::{optional, ImageList};
+use super::{ImageSequence, Layout};
+use crate::calib::{read_camera_toml, read_k_txt, read_text};
+use crate::image_io::read_dimensions;
+use crate::trajectory::parse_tum;
+use crate::{IoError, Timestamp};
+
+/// Largest spacing (seconds) of ground-truth samples to interpolate between (it is ~100 Hz).
+const MAX_GROUND_TRUTH_GAP: f64 = 0.05;
+
+/// Whether `root` looks like a TUM RGB-D sequence.
+pub(super) fn looks_like_tum_rgbd(root: &Path) -> bool {
+    root.join("rgb.txt").is_file() && root.join("rgb").is_dir()
+}
+
+/// The benchmark's published calibration of the Freiburg 1, 2 and 3 colour cameras
+/// (fx, fy, cx, cy and the plumb-bob k1, k2, p1, p2, k3), for a folder named after one.
+pub fn freiburg_calibration(folder_name: &str) -> Option<(Intrinsics, Distortion)> {
+    let (k, d): ([f64; 4], [f64; 5]) = if folder_name.contains("freiburg1") {
+        (
+            [517.3, 516.5, 318.6, 255.3],
+            [0.2624, -0.9531, -0.0054, 0.0026, 1.1633],
+        )
+    } else if folder_name.contains("freiburg2") {
+        (
+            [520.9, 521.0, 325.1, 249.7],
+            [0.2312, -0.7849, -0.0033, -0.0001, 0.9172],
+        )
+    } else if folder_name.contains("freiburg3") {
+        ([535.4, 539.2, 320.1, 247.6], [0.0; 5])
+    } else {
+        return None;
+    };
+    let intrinsics = Intrinsics::new(k[0], k[1], k[2], k[3]).ok()?;
+    let distortion = if d.iter().all(|v| *v == 0.0) {
+        Distortion::None
+    } else {
+        Distortion::RadialTangential {
+            k1: d[0],
+            k2: d[1],
+            p1: d[2],
+            p2: d[3],
+            k3: d[4],
+        }
+    };
+    Some((intrinsics, distortion))
+}
+
+/// The frames listed in `rgb.txt`.
+fn read_rgb_txt(root: &Path) -> Result<(Vec<PathBuf>, Vec<Timestamp>), IoError> {
+    let path = root.join("rgb.txt");
+    let text = read_text(&path)?;
+    let (mut files, mut stamps) = (Vec::new(), Vec::<Timestamp>::new());
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let bad = |m: String| IoError::parse(&path, i + 1, m);
+        let mut fields = line.split_whitespace();
+        let (Some(stamp), Some(name), None) = (fields.next(), fields.next(), fields.next()) else {
+            return Err(bad("expected `timestamp filename`".into()));
+        };
+        let t =
+            Timestamp::parse(stamp).ok_or_else(|| bad(format!("'{stamp}' is not a timestamp")))?;
+        if let Some(last) = stamps.last() {
+            if t <= *last {
+                return Err(bad(format!("timestamps must increase: {t} follows {last}")));
+            }
+        }
+        let file = root.join(name);
+        if !file.is_file() {
+            return Err(bad(format!(
+                "names {}, which does not exist",
+                file.display()
+            )));
+        }
+        files.push(file);
+        stamps.push(t);
+    }
+    if files.is_empty() {
+        return Err(IoError::layout(&path, "lists no frames"));
+    }
+    Ok((files, stamps))
+}
+
+/// Opens a TUM RGB-D sequence folder.
+pub fn open_tum_rgbd(root: &Path) -> Result<ImageSequence, IoError> {
+    let (mut files, mut stamps) = read_rgb_txt(root)?;
+    let k_path = root.join("K.txt");
+    let (intrinsics, distortion) = if k_path.is_file() {
+        let d = optional(root.join("camera.toml"), read_camera_toml)?
+            .map(|(_, d)| d)
+            .unwrap_or(Distortion::None);
+        (read_k_txt(&k_path)?, d)
+    } else {
+        let name = root
+            .canonicalize()
+            .ok()
+            .and_then(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+            .unwrap_or_default();
+        freiburg_calibration(&name).ok_or_else(|| {
+            IoError::layout(
+                root,
+                "no intrinsics: put a K.txt (and camera.toml) beside rgb.txt, or keep the sequence's folder name (…freiburg1/2/3…)",
+            )
+        })?
+    };
+    let (w, h) = read_dimensions(&files[0])?;
+    let camera = Camera::new(w, h, intrinsics, distortion)?;
+    let mut warnings = Vec::new();
+    let gt_path = root.join("groundtruth.txt");
+    let ground_truth = if gt_path.is_file() {
+        let mut samples = parse_tum(&gt_path, &read_text(&gt_path)?)?;
+        samples.sort_by(|a, b| a.timestamp.cmp(&b.timestamp));
+        let seconds: Vec<f64> = stamps.iter().map(|t| t.since(&stamps[0])).collect();
+        let at = interpolate(&samples, &stamps[0], &seconds, MAX_GROUND_TRUTH_GAP);
+        attach(
+            &gt_path,
+            at,
+            &mut files,
+            &mut stamps,
+            MAX_GROUND_TRUTH_GAP,
+            &mut warnings,
+        )
+    } else {
+        None
+    };
+    ImageSequence::new(
+        Layout::TumRgbd,
+        ImageList { files, warnings },
+        camera,
+        Some((root.join("rgb.txt"), stamps)),
+        ground_truth,
+    )
+}
