@@ -4,7 +4,7 @@ use nalgebra::{Matrix2x3, Point2, Point3, UnitVector3};
 use serde::{Deserialize, Serialize};
 
 use crate::{
-    CameraError, CameraModel, Intrinsics, KannalaBrandt, Pinhole, RadialTangential, VamrRadial,
+    CameraError, CameraModel, Fov, Intrinsics, KannalaBrandt, Pinhole, RadialTangential, VamrRadial,
 };
 
 /// The distortion part of a camera, as written in `camera.toml`.
@@ -46,6 +46,11 @@ pub enum Distortion {
         /// r⁴ coefficient (r in pixels).
         k2: f64,
     },
+    /// The FOV (arctan) model of DSO and the TUM mono VO dataset.
+    Fov {
+        /// The field-of-view parameter ω (radians).
+        omega: f64,
+    },
 }
 
 /// The models a [`Camera`] can hold.
@@ -55,6 +60,7 @@ enum Model {
     RadialTangential(RadialTangential),
     KannalaBrandt(KannalaBrandt),
     VamrRadial(VamrRadial),
+    Fov(Fov),
 }
 
 /// A calibrated camera: an image size and one of the models.
@@ -91,6 +97,7 @@ impl Camera {
                 Model::KannalaBrandt(KannalaBrandt::new(k, [k1, k2, k3, k4])?)
             }
             Distortion::VamrRadial { k1, k2 } => Model::VamrRadial(VamrRadial::new(k, [k1, k2])?),
+            Distortion::Fov { omega } => Model::Fov(Fov::new(k, omega)?),
         };
         let camera = Self {
             width,
@@ -167,6 +174,7 @@ impl Camera {
                 let [k1, k2] = m.coefficients();
                 Distortion::VamrRadial { k1, k2 }
             }
+            Model::Fov(m) => Distortion::Fov { omega: m.omega() },
         }
     }
 
@@ -191,6 +199,7 @@ impl Camera {
             Model::RadialTangential(_) => "radial-tangential",
             Model::KannalaBrandt(_) => "kannala-brandt",
             Model::VamrRadial(_) => "vamr-radial",
+            Model::Fov(_) => "fov",
         };
         let mut s = format!("{name} fx {} fy {} cx {} cy {}", k.fx, k.fy, k.cx, k.cy);
         match self.distortion() {
@@ -202,6 +211,7 @@ impl Camera {
                 s += &format!(" k1 {k1} k2 {k2} k3 {k3} k4 {k4}")
             }
             Distortion::VamrRadial { k1, k2 } => s += &format!(" k1 {k1} k2 {k2}"),
+            Distortion::Fov { omega } => s += &format!(" omega {omega}"),
         }
         s
     }
@@ -212,6 +222,7 @@ impl Camera {
             Model::RadialTangential(m) => m,
             Model::KannalaBrandt(m) => m,
             Model::VamrRadial(m) => m,
+            Model::Fov(m) => m,
         }
     }
 }

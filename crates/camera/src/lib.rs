@@ -2,8 +2,8 @@
 //! with the 2x3 Jacobian, and back to unit bearings.
 //!
 //! - [`Pinhole`], [`RadialTangential`] (Brown–Conrady / OpenCV plumb bob),
-//!   [`KannalaBrandt`] (OpenCV fisheye, equidistant) and [`VamrRadial`] (the VAMR course's
-//!   radial model on pixel offsets);
+//!   [`KannalaBrandt`] (OpenCV fisheye, equidistant), [`VamrRadial`] (the VAMR course's
+//!   radial model on pixel offsets) and [`Fov`] (the arctan model of DSO and TUM mono VO);
 //! - [`Camera`]: an image size and one of them, chosen at run time from a [`Distortion`] (as
 //!   `camera.toml` writes it);
 //! - [`undistort_point`]: a distorted pixel as its ideal pinhole counterpart sees it.
@@ -16,6 +16,7 @@
 
 mod camera;
 mod error;
+mod fov;
 mod intrinsics;
 mod kannala_brandt;
 mod model;
@@ -27,6 +28,7 @@ mod vamr_radial;
 
 pub use camera::{Camera, Distortion};
 pub use error::CameraError;
+pub use fov::Fov;
 pub use intrinsics::Intrinsics;
 pub use kannala_brandt::KannalaBrandt;
 pub use model::CameraModel;

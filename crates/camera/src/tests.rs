@@ -17,6 +17,17 @@ fn cameras() -> Vec<(Camera, f64)> {
         (presets::euroc_cam0(), 1.0),
         (presets::realsense_t265_fisheye(), 1.5),
         (presets::vamr_exercise1(), 0.9),
+        (
+            // A TUM mono VO camera (ω ≈ 0.9, wide angle).
+            Camera::new(
+                640,
+                480,
+                k(277.0, 291.0, 312.0, 239.0),
+                Distortion::Fov { omega: 0.897 },
+            )
+            .unwrap(),
+            1.0,
+        ),
     ]
 }
 

@@ -258,6 +258,6 @@ mod shipped_examples {
             read_camera_toml(&path).unwrap_or_else(|e| panic!("{e}"));
             n += 1;
         }
-        assert_eq!(n, 4);
+        assert_eq!(n, 5);
     }
 }

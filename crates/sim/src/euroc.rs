@@ -33,9 +33,9 @@ impl SimSequence {
                 ("radial-tangential", vec![k1, k2, p1, p2, k3])
             }
             Distortion::KannalaBrandt { k1, k2, k3, k4 } => ("equidistant", vec![k1, k2, k3, k4]),
-            Distortion::VamrRadial { .. } => {
+            Distortion::VamrRadial { .. } | Distortion::Fov { .. } => {
                 return Err(SimError::InvalidConfig(
-                    "the VAMR radial model has no EuRoC form".into(),
+                    "the VAMR radial and FOV models have no EuRoC form".into(),
                 ))
             }
         };
