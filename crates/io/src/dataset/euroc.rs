@@ -15,7 +15,7 @@ use nalgebra::{Matrix4, Vector3};
 use yaml_rust2::{Yaml, YamlLoader};
 
 use super::ground_truth::{attach, interpolate};
-use super::sequence::ImageList;
+use super::sequence::{read_frame_list, ImageList};
 use super::{ImageSequence, Layout};
 use crate::calib::read_text;
 use crate::image_io::read_dimensions;
@@ -135,39 +135,12 @@ fn list_in(y: &Yaml) -> Option<Vec<f64>> {
 
 /// The frames of `data.csv` (`#timestamp [ns],filename`): their files and exact stamps.
 fn read_data_csv(cam: &Path) -> Result<(Vec<PathBuf>, Vec<Timestamp>), IoError> {
-    let path = cam.join("data.csv");
-    let text = read_text(&path)?;
-    let (mut files, mut stamps) = (Vec::new(), Vec::<Timestamp>::new());
-    for (i, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
-        let bad = |m: String| IoError::parse(&path, i + 1, m);
-        let (stamp, name) = line
-            .split_once(',')
-            .ok_or_else(|| bad("expected `timestamp,filename`".into()))?;
-        let t = Timestamp::parse(stamp.trim())
-            .ok_or_else(|| bad(format!("'{}' is not a timestamp", stamp.trim())))?;
-        if let Some(last) = stamps.last() {
-            if t <= *last {
-                return Err(bad(format!("timestamps must increase: {t} follows {last}")));
-            }
-        }
-        let file = cam.join("data").join(name.trim());
-        if !file.is_file() {
-            return Err(bad(format!(
-                "names {}, which does not exist",
-                file.display()
-            )));
-        }
-        files.push(file);
-        stamps.push(t);
-    }
-    if files.is_empty() {
-        return Err(IoError::layout(&path, "lists no frames"));
-    }
-    Ok((files, stamps))
+    read_frame_list(
+        &cam.join("data.csv"),
+        &cam.join("data"),
+        |line| line.split_once(',').map(|(t, f)| (t.trim(), f.trim())),
+        "timestamp,filename",
+    )
 }
 
 /// Opens a EuRoC camera folder (see [`camera_folder`]). Timestamps are kept exactly, in ns.

@@ -308,18 +308,66 @@ pub fn parse_times(path: &Path, text: &str) -> Result<Vec<Timestamp>, IoError> {
                 format!("'{field}' is not a finite decimal number"),
             )
         })?;
-        if let Some(last) = out.last() {
-            if t <= *last {
-                return Err(IoError::parse(
-                    path,
-                    i + 1,
-                    format!("timestamps must increase: {t} follows {last}"),
-                ));
-            }
-        }
+        check_increasing(&out, &t, path, i + 1)?;
         out.push(t);
     }
     Ok(out)
+}
+
+/// Checks that `t` comes strictly after the last of `stamps` (exactly: see [`Timestamp`]);
+/// `path` and `line` name it in the error.
+pub(crate) fn check_increasing(
+    stamps: &[Timestamp],
+    t: &Timestamp,
+    path: &Path,
+    line: usize,
+) -> Result<(), IoError> {
+    match stamps.last() {
+        Some(last) if t <= last => Err(IoError::parse(
+            path,
+            line,
+            format!("timestamps must increase: {t} follows {last}"),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// A frame list with one `timestamp filename` per line and `#` comments (EuRoC's `data.csv`,
+/// TUM's `rgb.txt`): `split` cuts a line into its two fields (`expected` describes the line in
+/// errors), and the files are relative to `base`. Timestamps must increase and every file must
+/// exist; errors name the line.
+pub(crate) fn read_frame_list(
+    path: &Path,
+    base: &Path,
+    split: fn(&str) -> Option<(&str, &str)>,
+    expected: &str,
+) -> Result<(Vec<PathBuf>, Vec<Timestamp>), IoError> {
+    let text = read_text(path)?;
+    let (mut files, mut stamps) = (Vec::new(), Vec::<Timestamp>::new());
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let bad = |m: String| IoError::parse(path, i + 1, m);
+        let (stamp, name) = split(line).ok_or_else(|| bad(format!("expected `{expected}`")))?;
+        let t =
+            Timestamp::parse(stamp).ok_or_else(|| bad(format!("'{stamp}' is not a timestamp")))?;
+        check_increasing(&stamps, &t, path, i + 1)?;
+        let file = base.join(name);
+        if !file.is_file() {
+            return Err(bad(format!(
+                "names {}, which does not exist",
+                file.display()
+            )));
+        }
+        files.push(file);
+        stamps.push(t);
+    }
+    if files.is_empty() {
+        return Err(IoError::layout(path, "lists no frames"));
+    }
+    Ok((files, stamps))
 }
 
 /// Reads an optional file with `read`, keeping its path for later messages.

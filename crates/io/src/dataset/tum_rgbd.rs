@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use monocle_camera::{Camera, Distortion, Intrinsics};
 
 use super::ground_truth::{attach, interpolate};
-use super::sequence::{optional, ImageList};
+use super::sequence::{optional, read_frame_list, ImageList};
 use super::{ImageSequence, Layout};
 use crate::calib::{read_camera_toml, read_k_txt, read_text};
 use crate::image_io::read_dimensions;
@@ -59,42 +59,20 @@ pub fn freiburg_calibration(folder_name: &str) -> Option<(Intrinsics, Distortion
     Some((intrinsics, distortion))
 }
 
-/// The frames listed in `rgb.txt`.
+/// The frames listed in `rgb.txt` (`timestamp filename`, relative to the sequence folder).
 fn read_rgb_txt(root: &Path) -> Result<(Vec<PathBuf>, Vec<Timestamp>), IoError> {
-    let path = root.join("rgb.txt");
-    let text = read_text(&path)?;
-    let (mut files, mut stamps) = (Vec::new(), Vec::<Timestamp>::new());
-    for (i, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
-        let bad = |m: String| IoError::parse(&path, i + 1, m);
-        let mut fields = line.split_whitespace();
-        let (Some(stamp), Some(name), None) = (fields.next(), fields.next(), fields.next()) else {
-            return Err(bad("expected `timestamp filename`".into()));
-        };
-        let t =
-            Timestamp::parse(stamp).ok_or_else(|| bad(format!("'{stamp}' is not a timestamp")))?;
-        if let Some(last) = stamps.last() {
-            if t <= *last {
-                return Err(bad(format!("timestamps must increase: {t} follows {last}")));
+    read_frame_list(
+        &root.join("rgb.txt"),
+        root,
+        |line| {
+            let mut fields = line.split_whitespace();
+            match (fields.next(), fields.next(), fields.next()) {
+                (Some(t), Some(f), None) => Some((t, f)),
+                _ => None,
             }
-        }
-        let file = root.join(name);
-        if !file.is_file() {
-            return Err(bad(format!(
-                "names {}, which does not exist",
-                file.display()
-            )));
-        }
-        files.push(file);
-        stamps.push(t);
-    }
-    if files.is_empty() {
-        return Err(IoError::layout(&path, "lists no frames"));
-    }
-    Ok((files, stamps))
+        },
+        "timestamp filename",
+    )
 }
 
 /// Opens a TUM RGB-D sequence folder.
