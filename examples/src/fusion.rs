@@ -49,21 +49,6 @@ pub struct FusionRun {
     pub input: OdometryInput,
 }
 
-/// The frames' times in the odometry's clock: the dataset's timestamps, or frame indices.
-fn frame_times(ds: &dyn Dataset, output: &RunOutput) -> Vec<f64> {
-    output
-        .range
-        .clone()
-        .map(|i| {
-            if ds.has_timestamps() {
-                ds.timestamps()[i].value()
-            } else {
-                i as f64
-            }
-        })
-        .collect()
-}
-
 /// What each frame's VO pose is worth to the filter. Bootstrap frames before the first map
 /// are real poses when the backfill posed them (their positions differ), placeholders
 /// otherwise; frames after a loss are placeholders until the map is re-initialised, which
@@ -100,7 +85,7 @@ fn visual_frames(output: &RunOutput, poses: &[WorldFromCamera]) -> Vec<VisualFra
 /// Fuses a finished run with the odometry.
 pub fn fuse_run(ds: &dyn Dataset, output: &RunOutput, input: &OdometryInput) -> Res<FusionRun> {
     let poses = output.poses();
-    let times = frame_times(ds, output);
+    let times = crate::odometry::frame_times(ds)[output.range.clone()].to_vec();
     let steps = input.log.steps(&times, input.config.max_gap)?;
     let frames = visual_frames(output, &poses);
     let fused = fuse(&poses, &frames, &steps, &input.config)?;
@@ -170,9 +155,9 @@ impl FusionRun {
         json
     }
 
-    /// The summary line's addition: the SE(3) errors when there is ground truth.
-    pub fn summary(&self, output: &RunOutput, gt: Option<&[WorldFromCamera]>) -> String {
-        let j = self.json(output, gt);
+    /// The summary line's addition, from the run's `fusion` block ([`Self::json`]): the scale,
+    /// and the SE(3) errors when there is ground truth.
+    pub fn summary(j: &serde_json::Value) -> String {
         let mut s = match j["final_scale"].as_f64() {
             Some(v) => format!("fused with odometry (scale {v:.4} m per unit)"),
             None => "fused with odometry (scale never estimated)".to_string(),

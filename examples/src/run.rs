@@ -380,8 +380,9 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
     let stats = RunStats::of(&output, accuracy);
     let gt = ds.ground_truth().map(|g| &g[output.range.clone()]);
     let mut stats_json = serde_json::to_value(&stats)?;
-    if let Some(f) = &fusion {
-        stats_json["fusion"] = f.json(&output, gt);
+    let fusion_json = fusion.as_ref().map(|f| f.json(&output, gt));
+    if let Some(j) = &fusion_json {
+        stats_json["fusion"] = j.clone();
     }
     atomic::write_atomic(
         &out.join("stats.json"),
@@ -412,8 +413,8 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
     if let Some(a) = ate {
         line += &format!(", ATE {:.4} m (Sim(3)-aligned RMSE)", a.translation.rmse);
     }
-    if let Some(f) = &fusion {
-        line += &format!(", {}", f.summary(&output, gt));
+    if let Some(j) = &fusion_json {
+        line += &format!(", {}", crate::fusion::FusionRun::summary(j));
     }
     line += &format!(" -> {}", out.display());
     Ok((line, output))
