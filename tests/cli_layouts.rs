@@ -3,11 +3,12 @@
 
 mod common;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use common::{monocle, text};
 
-fn run(dataset: &Path, out: &Path) -> (String, String) {
+/// Runs on `dataset` into `out`; the trajectory in KITTI form.
+fn run(dataset: &Path, out: &Path) -> String {
     let o = monocle(&[
         "run",
         dataset.to_str().unwrap(),
@@ -15,12 +16,8 @@ fn run(dataset: &Path, out: &Path) -> (String, String) {
         "--out",
         out.to_str().unwrap(),
     ]);
-    let (stdout, stderr) = text(&o);
-    assert!(o.status.success(), "{stderr}");
-    (
-        stdout,
-        std::fs::read_to_string(out.join("trajectory.kitti")).unwrap(),
-    )
+    assert!(o.status.success(), "{}", text(&o).1);
+    std::fs::read_to_string(out.join("trajectory.kitti")).unwrap()
 }
 
 fn ate(out: &Path) -> f64 {
@@ -29,41 +26,48 @@ fn ate(out: &Path) -> f64 {
     e["ate"]["rmse"].as_f64().unwrap()
 }
 
-/// A rendered sequence as an image folder and as EuRoC (with a non-identity T_BS): the same
-/// poses byte for byte, nanosecond timestamps kept, and the same ATE through T_BS.
-#[test]
-fn euroc_gives_the_image_folder_poses() {
-    let dir = tempfile::tempdir().unwrap();
-    let (folder, euroc) = (dir.path().join("folder"), dir.path().join("euroc"));
-    for (layout, path) in [("folder", &folder), ("euroc", &euroc)] {
+/// Renders the same 40 frames as an image folder and as `layout` into `dir`, runs both, and
+/// checks: the same poses byte for byte, `trajectory.tum` starting with `first_stamp` (the
+/// layout's timestamps kept as written), and the same ATE through the layout's ground truth.
+/// Returns the folder of the layout.
+fn assert_same_poses_as_an_image_folder(dir: &Path, layout: &str, first_stamp: &str) -> PathBuf {
+    let (folder, other) = (dir.join("folder"), dir.join(layout));
+    for (name, path) in [("folder", &folder), (layout, &other)] {
         let o = monocle(&[
             "render",
             "--frames",
             "40",
             "--layout",
-            layout,
+            name,
             path.to_str().unwrap(),
         ]);
         assert!(o.status.success(), "{}", text(&o).1);
     }
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    assert_eq!(run(&folder, &a), run(&other, &b));
+    let first = std::fs::read_to_string(b.join("trajectory.tum")).unwrap();
+    assert!(
+        first.starts_with(&format!("{first_stamp} ")),
+        "{}",
+        &first[..40]
+    );
+    let (ea, eb) = (ate(&a), ate(&b));
+    assert!((ea - eb).abs() < 1e-9, "folder {ea}, {layout} {eb}");
+    other
+}
+
+/// A rendered sequence as an image folder and as EuRoC (with a non-identity T_BS): the same
+/// poses byte for byte, nanosecond timestamps kept, and the same ATE through T_BS.
+#[test]
+fn euroc_gives_the_image_folder_poses() {
+    let dir = tempfile::tempdir().unwrap();
+    let euroc = assert_same_poses_as_an_image_folder(dir.path(), "euroc", "1403636579763555584");
     let info = monocle(&["info", euroc.to_str().unwrap(), "--quick"]);
     let (stdout, _) = text(&info);
     assert!(
         stdout.contains("EuRoC") && stdout.contains("ground truth"),
         "{stdout}"
     );
-    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
-    let (_, poses_folder) = run(&folder, &a);
-    let (_, poses_euroc) = run(&euroc, &b);
-    assert_eq!(poses_folder, poses_euroc);
-    let first = std::fs::read_to_string(b.join("trajectory.tum")).unwrap();
-    assert!(
-        first.starts_with("1403636579763555584 "),
-        "{}",
-        &first[..40]
-    );
-    let (ea, eb) = (ate(&a), ate(&b));
-    assert!((ea - eb).abs() < 1e-9, "folder {ea}, EuRoC {eb}");
 }
 
 /// The same frames as TUM RGB-D (K.txt beside rgb.txt): the same poses, byte for byte, the
@@ -71,26 +75,7 @@ fn euroc_gives_the_image_folder_poses() {
 #[test]
 fn tum_rgbd_gives_the_image_folder_poses() {
     let dir = tempfile::tempdir().unwrap();
-    let (folder, tum) = (dir.path().join("folder"), dir.path().join("tum"));
-    for (layout, path) in [("folder", &folder), ("tum-rgbd", &tum)] {
-        let o = monocle(&[
-            "render",
-            "--frames",
-            "40",
-            "--layout",
-            layout,
-            path.to_str().unwrap(),
-        ]);
-        assert!(o.status.success(), "{}", text(&o).1);
-    }
-    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
-    let (_, poses_folder) = run(&folder, &a);
-    let (_, poses_tum) = run(&tum, &b);
-    assert_eq!(poses_folder, poses_tum);
-    let first = std::fs::read_to_string(b.join("trajectory.tum")).unwrap();
-    assert!(first.starts_with("1305031102.000000 "), "{}", &first[..40]);
-    let (ea, eb) = (ate(&a), ate(&b));
-    assert!((ea - eb).abs() < 1e-9, "folder {ea}, TUM {eb}");
+    let tum = assert_same_poses_as_an_image_folder(dir.path(), "tum-rgbd", "1305031102.000000");
     // Without K.txt and without a freiburg name: a clear error.
     std::fs::remove_file(tum.join("K.txt")).unwrap();
     let o = monocle(&[
