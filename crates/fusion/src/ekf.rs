@@ -10,7 +10,7 @@
 //! what observes λ; through the covariance built by the prediction it corrects the step's
 //! position too.
 
-use nalgebra::{SMatrix, SVector, Vector2};
+use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector2};
 
 use crate::planar::{rot2, rot2_derivative, wrap_angle};
 use crate::{FusionConfig, OdometryStep};
@@ -183,14 +183,11 @@ impl ScaleEkf {
         let sigma_r = config.vision_rotation_noise_deg.to_radians();
         let lever_turn = -rot2_derivative(new_theta) * t;
         let mut q = Matrix7::zeros();
-        let qpp = nalgebra::Matrix2::identity() * sigma_t * sigma_t
-            + lever_turn * lever_turn.transpose() * sigma_r * sigma_r;
-        q.fixed_view_mut::<2, 2>(0, 0).copy_from(&qpp);
-        q.fixed_view_mut::<2, 1>(0, 2)
-            .copy_from(&(lever_turn * sigma_r * sigma_r));
-        q.fixed_view_mut::<1, 2>(2, 0)
-            .copy_from(&(lever_turn.transpose() * sigma_r * sigma_r));
-        q[(2, 2)] = sigma_r * sigma_r;
+        q.fixed_view_mut::<3, 3>(0, 0).copy_from(&pose_noise(
+            &(Matrix2::identity() * sigma_t * sigma_t),
+            &lever_turn,
+            sigma_r,
+        ));
         q[(3, 3)] = config.scale_walk * config.scale_walk * moved;
         xa[0] = p_new.x;
         xa[1] = p_new.y;
@@ -228,20 +225,32 @@ impl ScaleEkf {
         let g_d = along;
         let g_y = 0.5 * o.distance * across;
         let mut q = Matrix4::zeros();
-        let qpp = g_d * g_d.transpose() * sigma_d * sigma_d
-            + g_y * g_y.transpose() * sigma_yaw * sigma_yaw;
-        q.fixed_view_mut::<2, 2>(0, 0).copy_from(&qpp);
-        q.fixed_view_mut::<2, 1>(0, 2)
-            .copy_from(&(g_y * sigma_yaw * sigma_yaw));
-        q.fixed_view_mut::<1, 2>(2, 0)
-            .copy_from(&(g_y.transpose() * sigma_yaw * sigma_yaw));
-        q[(2, 2)] = sigma_yaw * sigma_yaw;
+        q.fixed_view_mut::<3, 3>(0, 0).copy_from(&pose_noise(
+            &(g_d * g_d.transpose() * sigma_d * sigma_d),
+            &g_y,
+            sigma_yaw,
+        ));
         if self.scale_ready {
             q[(3, 3)] = config.scale_walk * config.scale_walk * o.distance.abs();
         }
         let p = f * self.p * f.transpose() + q;
         self.p = (p + p.transpose()) * 0.5;
     }
+}
+
+/// The process noise of the pose `[px, py, θ]` for a step whose position noise is `position`
+/// and whose heading noise `σ` also moves the position along `turn` (`∂p'/∂Δθ`): `G Σ Gᵀ`
+/// with `G = [[I, turn], [0, 1]]` and `Σ = diag(position, σ²)`.
+fn pose_noise(position: &Matrix2<f64>, turn: &Vector2<f64>, sigma: f64) -> Matrix3<f64> {
+    let s2 = sigma * sigma;
+    let mut q = Matrix3::zeros();
+    q.fixed_view_mut::<2, 2>(0, 0)
+        .copy_from(&(position + turn * turn.transpose() * s2));
+    q.fixed_view_mut::<2, 1>(0, 2).copy_from(&(turn * s2));
+    q.fixed_view_mut::<1, 2>(2, 0)
+        .copy_from(&(turn.transpose() * s2));
+    q[(2, 2)] = s2;
+    q
 }
 
 /// The standard deviations of an odometry step's distance and heading change.
