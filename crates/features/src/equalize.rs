@@ -34,13 +34,17 @@ fn lut_from_histogram(hist: &[u32; 256]) -> [u8; 256] {
 
 /// CLAHE: per tile of a `tiles_x` x `tiles_y` grid, a histogram clipped at `clip_limit` times
 /// its mean bin count (the excess spread over all bins) gives a mapping; each pixel blends
-/// the mappings of its four nearest tiles bilinearly.
+/// the mappings of its four nearest tiles bilinearly. A grid finer than the image is
+/// clamped to one pixel per tile.
 pub fn clahe(img: &GrayImage, tiles_x: u32, tiles_y: u32, clip_limit: f32) -> GrayImage {
     let (w, h) = (img.width() as usize, img.height() as usize);
-    let (tx, ty) = (tiles_x.max(1) as usize, tiles_y.max(1) as usize);
     if w == 0 || h == 0 {
         return img.clone();
     }
+    let (tx, ty) = (
+        (tiles_x as usize).clamp(1, w),
+        (tiles_y as usize).clamp(1, h),
+    );
     let src = img.as_raw();
     let mut luts = vec![[0u8; 256]; tx * ty];
     for j in 0..ty {

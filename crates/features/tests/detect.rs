@@ -217,3 +217,11 @@ fn equalisation_spreads_a_narrow_histogram() {
             || img.get_pixel(10, 10)[0] > img.get_pixel(11, 10)[0]
     );
 }
+
+/// A CLAHE grid finer than the image is clamped to one pixel per tile: no table per
+/// requested tile (10⁵ × 10⁵ of them would be 2.5 TB), and the same result as that grid.
+#[test]
+fn clahe_clamps_a_grid_finer_than_the_image() {
+    let img = GrayImage::from_fn(40, 30, |x, y| image::Luma([(x * 5 + y * 3) as u8]));
+    assert_eq!(clahe(&img, 100_000, 100_000, 2.0), clahe(&img, 40, 30, 2.0));
+}

@@ -144,6 +144,13 @@ mod tests {
         );
         c.features.cols = 106;
         c.validate_for_image(640, 480).unwrap();
+        // CLAHE's grid too: a huge one once asked for 2.5 TB of tile tables.
+        c.features.clahe_tiles = 100_000;
+        let e = c.validate_for_image(640, 480).unwrap_err().to_string();
+        assert!(
+            e.contains("features.clahe_tiles") && e.contains("at most 80"),
+            "{e}"
+        );
     }
 
     #[test]

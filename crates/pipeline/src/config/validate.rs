@@ -161,6 +161,12 @@ pub(super) fn validate_for_image(
     let sides = [
         ("features.rows", f.rows, height / MIN_CELL_SIDE),
         ("features.cols", f.cols, width / MIN_CELL_SIDE),
+        // CLAHE's grid is clahe_tiles on both sides: tiles of at least a cell's side too.
+        (
+            "features.clahe_tiles",
+            f.clahe_tiles,
+            width.min(height) / MIN_CELL_SIDE,
+        ),
     ];
     for (key, cells, max) in sides {
         if cells > max {
