@@ -73,18 +73,7 @@ pub fn parse_k_txt(path: &Path, text: &str) -> Result<Intrinsics, IoError> {
             format!("K needs 3 rows, found {rows}"),
         ));
     }
-    intrinsics_from_k(path, &values)
-}
-
-fn intrinsics_from_k(path: &Path, k: &[f64]) -> Result<Intrinsics, IoError> {
-    let expect_zero = [k[1], k[3], k[6], k[7]];
-    if expect_zero.iter().any(|v| *v != 0.0) || k[8] != 1.0 {
-        return Err(IoError::layout(
-            path,
-            format!("K must have the form [fx 0 cx; 0 fy cy; 0 0 1] (no skew), got {k:?}"),
-        ));
-    }
-    Intrinsics::new(k[0], k[4], k[2], k[5]).map_err(|e| IoError::layout(path, e.to_string()))
+    crate::calibration::intrinsics_from_matrix(path, &values)
 }
 
 /// Reads the intrinsics of the left camera from a KITTI `calib.txt` (its `P0:` line).
@@ -122,12 +111,46 @@ pub fn parse_kitti_calib(path: &Path, text: &str) -> Result<Intrinsics, IoError>
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct CameraToml {
+    intrinsics: Option<IntrinsicsToml>,
+    #[serde(default)]
     distortion: Distortion,
 }
 
-/// Reads a `camera.toml`, which names the distortion model of an image folder, e.g.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct IntrinsicsToml {
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    width: Option<u32>,
+    height: Option<u32>,
+}
+
+/// A whole `camera.toml`: the distortion and, when it has an `[intrinsics]` table, the
+/// intrinsics and the image size.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraTomlFile {
+    /// From `[intrinsics]` (fx, fy, cx, cy).
+    pub intrinsics: Option<Intrinsics>,
+    /// From `[intrinsics]` (width, height), when both are given.
+    pub resolution: Option<(u32, u32)>,
+    /// From `[distortion]`; no distortion when the table is absent.
+    pub distortion: Distortion,
+}
+
+/// Reads a `camera.toml`, which names the distortion model of an image folder and may hold
+/// the intrinsics too (then it is a whole calibration, usable without a `K.txt`), e.g.
 ///
 /// ```toml
+/// [intrinsics]                  # optional beside a K.txt
+/// fx = 458.654
+/// fy = 457.296
+/// cx = 367.215
+/// cy = 248.375
+/// width = 752                   # optional, checked against the frames
+/// height = 480
+///
 /// [distortion]
 /// model = "radial-tangential"   # none | radial-tangential | kannala-brandt | vamr-radial
 /// k1 = -0.28
@@ -141,6 +164,12 @@ pub fn read_camera_toml(path: &Path) -> Result<Distortion, IoError> {
 
 /// Parses the text of a `camera.toml` (see [`read_camera_toml`]).
 pub fn parse_camera_toml(path: &Path, text: &str) -> Result<Distortion, IoError> {
+    Ok(parse_camera_toml_file(path, text)?.distortion)
+}
+
+/// Parses the text of a `camera.toml` with its optional `[intrinsics]` (see
+/// [`read_camera_toml`]).
+pub fn parse_camera_toml_file(path: &Path, text: &str) -> Result<CameraTomlFile, IoError> {
     let parsed: CameraToml = toml::from_str(text).map_err(|e| {
         let line = e
             .span()
@@ -174,7 +203,34 @@ pub fn parse_camera_toml(path: &Path, text: &str) -> Result<Distortion, IoError>
             ));
         }
     }
-    Ok(parsed.distortion)
+    let (intrinsics, resolution) = match parsed.intrinsics {
+        Some(k) => {
+            let line = text
+                .lines()
+                .position(|l| l.trim_start().starts_with("[intrinsics]"))
+                .map_or(1, |i| i + 1);
+            let intrinsics = Intrinsics::new(k.fx, k.fy, k.cx, k.cy)
+                .map_err(|e| IoError::parse(path, line, e.to_string()))?;
+            let resolution = match (k.width, k.height) {
+                (Some(w), Some(h)) if w > 0 && h > 0 => Some((w, h)),
+                (None, None) => None,
+                _ => {
+                    return Err(IoError::parse(
+                        path,
+                        line,
+                        "[intrinsics] needs both width and height (positive), or neither",
+                    ))
+                }
+            };
+            (Some(intrinsics), resolution)
+        }
+        None => (None, None),
+    };
+    Ok(CameraTomlFile {
+        intrinsics,
+        resolution,
+        distortion: parsed.distortion,
+    })
 }
 
 /// The text of a `camera.toml` for a distortion model (the inverse of [`parse_camera_toml`]).

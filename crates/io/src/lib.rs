@@ -2,6 +2,8 @@
 //!
 //! - [`calib`]: calibration files (`K.txt`, `camera.toml`, KITTI `calib.txt`) read into
 //!   `monocle_camera::Camera`s (the models live in `monocle-camera`);
+//! - [`calibration`]: the calibration files of other tools (OpenCV YAML / XML, Kalibr, ROS
+//!   `camera_info`) and monocle's own, read into one [`calibration::Calibration`];
 //! - [`undistort`]: an image undistortion remap with its valid-region mask.
 //! - [`dataset`]: the [`dataset::Dataset`] trait and loaders for image folders, the official
 //!   KITTI odometry layout, the Malaga extract and the VAMR parking layout, auto-detected.
@@ -12,6 +14,7 @@
 
 pub mod atomic;
 pub mod calib;
+pub mod calibration;
 pub mod dataset;
 mod error;
 pub mod image_io;
@@ -20,6 +23,6 @@ pub mod timestamp;
 pub mod trajectory;
 pub mod undistort;
 
-pub use dataset::{open_dataset, Dataset, Frame, Layout};
+pub use dataset::{open_dataset, open_dataset_with, Dataset, Frame, Layout, OpenOptions};
 pub use error::IoError;
 pub use timestamp::Timestamp;

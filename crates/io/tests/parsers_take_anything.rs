@@ -6,7 +6,8 @@ use std::path::Path;
 
 use monocle_camera::{Camera, Intrinsics};
 use monocle_io::calib::{parse_camera_toml, parse_k_txt, parse_kitti_calib};
-use monocle_io::dataset::parse_times;
+use monocle_io::calibration::parse_calibration;
+use monocle_io::dataset::{parse_camera_txt, parse_times};
 use monocle_io::ply::parse_ply;
 use monocle_io::trajectory::{parse_euroc, parse_kitti, parse_tum};
 use monocle_io::Timestamp;
@@ -97,6 +98,15 @@ fn every_text_parser(text: &str) {
     let _ = parse_times(p, text);
     let _ = parse_ply(p, text.as_bytes());
     let _ = Timestamp::parse(text);
+    for name in ["a.yaml", "a.xml", "camera.toml", "K.txt"] {
+        if let Ok(c) = parse_calibration(Path::new(name), text) {
+            let (w, h) = c.resolution.unwrap_or((320, 240));
+            let _ = c.camera(w, h, None);
+        }
+    }
+    if let Ok(c) = parse_camera_txt(p, text) {
+        let _ = Camera::new(c.size.0, c.size.1, c.intrinsics, c.distortion);
+    }
     // A camera.toml that parses must still give a camera or an error, never a panic.
     if let Ok(d) = parse_camera_toml(p, text) {
         let k = Intrinsics::new(300.0, 300.0, 160.0, 120.0).unwrap();
@@ -136,6 +146,38 @@ proptest! {
         bytes.extend_from_slice(b"end_header\n");
         bytes.extend_from_slice(&body);
         let _ = parse_ply(Path::new("x.ply"), &bytes);
+    }
+
+    /// The calibration formats' own structure with arbitrary numbers and model names.
+    #[test]
+    fn arbitrary_calibrations(
+        t in prop::collection::vec(token(), 0..24),
+        model in prop::sample::select(vec!["plumb_bob", "radtan", "equidistant", "fisheye", "fov", "rational_polynomial", "omni", "none", "FOV", "RadTan", "EquiDistant", "Pinhole"]),
+        rows in 0usize..6, cols in 0usize..6,
+    ) {
+        let list = |a: usize, b: usize| t.get(a.min(t.len())..b.min(t.len())).unwrap_or_default().join(", ");
+        let opencv = format!(
+            "%YAML:1.0\n---\nimage_width: {}\nimage_height: {}\ndistortion_model: {model}\ncamera_matrix: !!opencv-matrix\n   rows: {rows}\n   cols: {cols}\n   dt: d\n   data: [ {} ]\ndistortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: {cols}\n   dt: d\n   data: [ {} ]\n",
+            list(0, 1), list(1, 2), list(2, 11), list(11, 24));
+        let kalibr = format!(
+            "cam0:\n  camera_model: pinhole\n  distortion_model: {model}\n  distortion_coeffs: [{}]\n  intrinsics: [{}]\n  resolution: [{}]\n",
+            list(0, 5), list(5, 9), list(9, 11));
+        let xml = format!(
+            "<?xml version=\"1.0\"?>\n<opencv_storage>\n<image_width>{}</image_width><image_height>{}</image_height>\n<distortion_model>{model}</distortion_model>\n<camera_matrix type_id=\"opencv-matrix\"><rows>{rows}</rows><cols>{cols}</cols><dt>d</dt><data>{}</data></camera_matrix>\n<distortion_coefficients type_id=\"opencv-matrix\"><rows>1</rows><cols>{cols}</cols><dt>d</dt><data>{}</data></distortion_coefficients>\n</opencv_storage>\n",
+            list(0, 1), list(1, 2), list(2, 11).replace(',', " "), list(11, 24).replace(',', " "));
+        let camera_txt = format!("{model} {}\n{}\n{}\n{}\n", list(0, 8).replace(',', " "), list(8, 10).replace(',', " "), list(10, 15).replace(',', " "), list(15, 17).replace(',', " "));
+        for (name, text) in [("a.yaml", &opencv), ("camchain.yaml", &kalibr), ("a.xml", &xml)] {
+            match parse_calibration(Path::new(name), text) {
+                Ok(c) => {
+                    let (w, h) = c.resolution.unwrap_or((320, 240));
+                    let _ = c.camera(w, h, None);
+                }
+                Err(e) => prop_assert!(e.to_string().contains(name), "{}", e),
+            }
+        }
+        if let Ok(c) = parse_camera_txt(Path::new("camera.txt"), &camera_txt) {
+            let _ = Camera::new(c.size.0, c.size.1, c.intrinsics, c.distortion);
+        }
     }
 
     #[test]

@@ -8,16 +8,17 @@
 
 use std::path::{Path, PathBuf};
 
-use monocle_camera::{Camera, Distortion, Intrinsics};
+use monocle_camera::Camera;
 use monocle_geometry::pose::rotation_from_matrix;
 use monocle_geometry::{Camera as CameraFrame, WorldFromCamera};
 use nalgebra::{Matrix4, Vector3};
-use yaml_rust2::{Yaml, YamlLoader};
+use yaml_rust2::Yaml;
 
 use super::ground_truth::{attach, interpolate};
 use super::sequence::{read_frame_list, ImageList};
 use super::{ImageSequence, Layout};
 use crate::calib::read_text;
+use crate::calibration::{euroc_sensor, load_yaml, numbers};
 use crate::image_io::read_dimensions;
 use crate::trajectory::{parse_euroc, ROTATION_TOLERANCE};
 use crate::{IoError, Timestamp};
@@ -37,87 +38,13 @@ pub(super) fn camera_folder(path: &Path) -> Option<PathBuf> {
     .find(|c| c.join("data.csv").is_file() && c.join("sensor.yaml").is_file())
 }
 
-/// A number of a YAML value (integers included).
-fn number(y: &Yaml) -> Option<f64> {
-    match y {
-        Yaml::Real(s) => s.parse().ok(),
-        Yaml::Integer(i) => Some(*i as f64),
-        _ => None,
-    }
-}
-
-/// The numbers of a YAML list.
-fn numbers(y: &Yaml) -> Option<Vec<f64>> {
-    y.as_vec()?.iter().map(number).collect()
-}
-
 /// The camera and `T_BS` of a `sensor.yaml`.
 fn read_sensor_yaml(path: &Path) -> Result<(Camera, WorldFromCamera), IoError> {
-    // EuRoC's files start with OpenCV's `%YAML:1.0`, which is not a YAML directive: blank it
-    // (keeping the line numbers).
-    let text: String = read_text(path)?
-        .lines()
-        .map(|l| if l.starts_with("%YAML") { "" } else { l })
-        .collect::<Vec<_>>()
-        .join("\n");
+    let doc = load_yaml(path, &read_text(path)?)?;
     let bad = |m: String| IoError::layout(path, m);
-    let docs = YamlLoader::load_from_str(&text)
-        .map_err(|e| IoError::parse(path, e.marker().line().max(1), format!("not YAML: {e}")))?;
-    let doc = docs.first().ok_or_else(|| bad("empty file".into()))?;
-    let list = |key: &str, len: usize| -> Result<Vec<f64>, IoError> {
-        let v = numbers(&doc[key])
-            .ok_or_else(|| bad(format!("`{key}` is missing or not a list of numbers")))?;
-        if v.len() != len {
-            return Err(bad(format!(
-                "`{key}` has {} numbers, expected {len}",
-                v.len()
-            )));
-        }
-        Ok(v)
-    };
-    let model = doc["camera_model"].as_str().unwrap_or("pinhole");
-    if model != "pinhole" {
-        return Err(bad(format!(
-            "camera_model `{model}` is not supported (only pinhole, with radial-tangential or equidistant distortion)"
-        )));
-    }
-    let resolution = list("resolution", 2)?;
-    let k = list("intrinsics", 4)?;
-    let intrinsics = Intrinsics::new(k[0], k[1], k[2], k[3]).map_err(|e| bad(e.to_string()))?;
-    let coefficients = numbers(&doc["distortion_coefficients"]).unwrap_or_default();
-    let distortion_model = doc["distortion_model"].as_str().unwrap_or("none");
-    let distortion = match (distortion_model, coefficients.as_slice()) {
-        (_, c) if c.iter().all(|v| *v == 0.0) => Distortion::None,
-        ("radial-tangential" | "radtan" | "plumb_bob", [k1, k2, p1, p2]) => {
-            Distortion::RadialTangential { k1: *k1, k2: *k2, p1: *p1, p2: *p2, k3: 0.0 }
-        }
-        ("radial-tangential" | "radtan" | "plumb_bob", [k1, k2, p1, p2, k3]) => {
-            Distortion::RadialTangential { k1: *k1, k2: *k2, p1: *p1, p2: *p2, k3: *k3 }
-        }
-        ("equidistant" | "equi" | "fisheye", [k1, k2, k3, k4]) => Distortion::KannalaBrandt {
-            k1: *k1,
-            k2: *k2,
-            k3: *k3,
-            k4: *k4,
-        },
-        (m, c) => {
-            return Err(bad(format!(
-                "distortion_model `{m}` with {} coefficients is not supported (radial-tangential: 4 or 5, equidistant: 4)",
-                c.len()
-            )))
-        }
-    };
-    let (w, h) = (resolution[0], resolution[1]);
-    if !(w >= 1.0
-        && h >= 1.0
-        && w <= 65535.0
-        && h <= 65535.0
-        && w.fract() == 0.0
-        && h.fract() == 0.0)
-    {
-        return Err(bad(format!("resolution {w}x{h} is not an image size")));
-    }
-    let camera = Camera::new(w as u32, h as u32, intrinsics, distortion)?;
+    let calibration = euroc_sensor(path, &doc)?;
+    let (w, h) = calibration.resolution.unwrap_or((0, 0));
+    let camera = calibration.camera(w, h, None)?;
     let t = list_in(&doc["T_BS"]["data"])
         .ok_or_else(|| bad("`T_BS.data` is missing or not 16 numbers".into()))?;
     let m = Matrix4::from_row_slice(&t);
@@ -202,11 +129,12 @@ pub fn open_euroc(cam: &Path) -> Result<ImageSequence, IoError> {
     } else {
         None
     };
-    ImageSequence::new(
+    Ok(ImageSequence::new(
         Layout::Euroc,
         ImageList { files, warnings },
         camera,
         Some((cam.join("data.csv"), stamps)),
         ground_truth,
-    )
+    )?
+    .with_camera_source("sensor.yaml"))
 }
