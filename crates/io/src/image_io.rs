@@ -61,8 +61,14 @@ fn scale16(v: u16) -> u8 {
 /// Decodes a PNG or JPEG (by content, not by extension) into 8-bit grayscale.
 pub fn read_gray(path: &Path) -> Result<GrayImage, IoError> {
     let bytes = std::fs::read(path).map_err(|e| IoError::file(path, e))?;
-    let img = image::load_from_memory(&bytes).map_err(|e| IoError::Image {
-        path: path.to_path_buf(),
+    decode_gray(path, &bytes)
+}
+
+/// Decodes the bytes of an image file (any format the crate reads, by content) into 8-bit
+/// grayscale; `name` names it in errors.
+pub fn decode_gray(name: &Path, bytes: &[u8]) -> Result<GrayImage, IoError> {
+    let img = image::load_from_memory(bytes).map_err(|e| IoError::Image {
+        path: name.to_path_buf(),
         message: e.to_string(),
     })?;
     Ok(to_gray8(img))

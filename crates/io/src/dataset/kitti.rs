@@ -28,11 +28,12 @@ pub fn open_kitti(seq: &Path) -> Result<ImageSequence, IoError> {
         p.is_file().then_some(p)
     });
     let poses = official.unwrap_or_else(|| seq.join("poses.txt"));
-    ImageSequence::new(
+    Ok(ImageSequence::new(
         Layout::Kitti,
         files,
         camera,
         optional(seq.join("times.txt"), read_times)?,
         optional_poses(poses)?,
-    )
+    )?
+    .with_camera_source("calib.txt (P0)"))
 }

@@ -62,13 +62,14 @@ pub fn open_malaga(root: &Path) -> Result<ImageSequence, IoError> {
     let (w, h) = first_frame_size(&files)?;
     let camera = Camera::pinhole(w, h, MALAGA_INTRINSICS)?;
     let stamps: Option<Vec<Timestamp>> = files.files.iter().map(|f| timestamp_of(f)).collect();
-    ImageSequence::new(
+    Ok(ImageSequence::new(
         Layout::Malaga,
         files,
         camera,
         stamps.map(|t| (dir.clone(), t)),
         None,
-    )
+    )?
+    .with_camera_source("the published rectified intrinsics of the extract"))
 }
 
 #[cfg(test)]

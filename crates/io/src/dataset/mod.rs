@@ -10,6 +10,7 @@
 //! - **Malaga extract**: `malaga-urban-dataset-extract-NN_rectified_800x600_Images/*_left.jpg`
 //!   (the folder itself or its parent), with the published rectified intrinsics.
 
+mod camera_source;
 mod euroc;
 mod folder;
 mod ground_truth;
@@ -17,10 +18,13 @@ mod kitti;
 mod malaga;
 mod prefetch;
 mod sequence;
+mod tum_mono;
 mod tum_rgbd;
+mod video;
+mod zip_frames;
 
 use std::fmt;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use image::GrayImage;
 use monocle_geometry::WorldFromCamera;
@@ -31,10 +35,13 @@ pub use kitti::open_kitti;
 pub use malaga::{open_malaga, MALAGA_INTRINSICS};
 pub use prefetch::{frames, prefetch, Frames, Prefetch};
 pub use sequence::{natural_cmp, parse_times, read_times, ImageSequence, FRAME_EXTENSIONS};
+pub use tum_mono::{open_tum_mono, parse_camera_txt, TumMonoCamera};
 pub use tum_rgbd::{freiburg_calibration, open_tum_rgbd};
+pub use video::{open_video, write_ffv1_video, VideoSequence, VIDEO_EXTENSIONS};
 
 use monocle_camera::Camera;
 
+use crate::calibration::{read_calibration, Calibration};
 use crate::{IoError, Timestamp};
 
 /// One frame of a sequence.
@@ -63,6 +70,10 @@ pub enum Layout {
     Euroc,
     /// TUM RGB-D: `rgb.txt`, `rgb/`, `groundtruth.txt`.
     TumRgbd,
+    /// TUM mono VO (DSO's format): `images/` or `images.zip`, `times.txt`, `camera.txt`.
+    TumMono,
+    /// A video file decoded by ffmpeg (given directly, or a folder holding one).
+    Video,
     /// Rendered in memory by the sim crate.
     Synthetic,
 }
@@ -76,6 +87,8 @@ impl fmt::Display for Layout {
             Layout::Malaga => "Malaga extract (*_left.jpg, rectified)",
             Layout::Euroc => "EuRoC / ASL (mav0/cam0/data.csv + sensor.yaml)",
             Layout::TumRgbd => "TUM RGB-D (rgb.txt + rgb/, colour camera as gray)",
+            Layout::TumMono => "TUM mono VO (images/ or images.zip + times.txt + camera.txt)",
+            Layout::Video => "video file (decoded by ffmpeg)",
             Layout::Synthetic => "synthetic (rendered in memory)",
         })
     }
@@ -103,6 +116,11 @@ pub trait Dataset: Send + Sync {
     fn warnings(&self) -> Vec<String> {
         Vec::new()
     }
+    /// Where the camera came from: a file and its format (`K.txt + camera.toml`, `calib.txt`,
+    /// `camchain.yaml (Kalibr camchain (cam0))`, …), for `monocle info`.
+    fn camera_source(&self) -> String {
+        String::new()
+    }
     /// Ground truth, one camera-to-world pose per frame, if the dataset has it.
     fn ground_truth(&self) -> Option<&[WorldFromCamera]>;
     /// Decodes frame `index`.
@@ -111,28 +129,64 @@ pub trait Dataset: Send + Sync {
     fn frame_name(&self, index: usize) -> String;
 }
 
+/// How to open a dataset beyond its own files.
+#[derive(Debug, Clone, Default)]
+pub struct OpenOptions {
+    /// A calibration file (any format of [`crate::calibration`]) that replaces the dataset's
+    /// own camera: `monocle run --camera FILE`. It must fit the frames' size.
+    pub camera: Option<PathBuf>,
+}
+
 /// Opens the dataset in `path`, detecting its layout.
 pub fn open_dataset(path: &Path) -> Result<Box<dyn Dataset>, IoError> {
+    open_dataset_with(path, &OpenOptions::default())
+}
+
+/// [`open_dataset`] with [`OpenOptions`].
+pub fn open_dataset_with(path: &Path, options: &OpenOptions) -> Result<Box<dyn Dataset>, IoError> {
+    let given = match &options.camera {
+        Some(p) => Some(read_calibration(p)?),
+        None => None,
+    };
+    if path.is_file() {
+        return Ok(Box::new(open_video(path, None, given.as_ref())?));
+    }
+    if path.is_dir() && !path.join("images").is_dir() {
+        if let Some(video) = video::video_in(path) {
+            return Ok(Box::new(open_video(&video, Some(path), given.as_ref())?));
+        }
+    }
+    let seq = open_sequence(path, given.as_ref())?;
+    let seq = match (&given, seq.layout()) {
+        // These layouts took the given calibration in place of their own already.
+        (Some(_), Layout::ImageFolder | Layout::TumRgbd) | (None, _) => seq,
+        (Some(c), _) => seq.with_calibration(c)?,
+    };
+    Ok(Box::new(seq))
+}
+
+/// The image sequence in `path`, detecting its layout.
+fn open_sequence(path: &Path, given: Option<&Calibration>) -> Result<ImageSequence, IoError> {
     if !path.exists() {
         return Err(IoError::layout(path, "no such file or folder"));
     }
-    if !path.is_dir() {
-        return Err(IoError::layout(path, "not a folder"));
-    }
     if let Some(cam) = euroc::camera_folder(path) {
-        return Ok(Box::new(euroc::open_euroc(&cam)?));
+        return euroc::open_euroc(&cam);
     }
     if tum_rgbd::looks_like_tum_rgbd(path) {
-        return Ok(Box::new(tum_rgbd::open_tum_rgbd(path)?));
+        return tum_rgbd::open_tum_rgbd(path, given);
+    }
+    if tum_mono::looks_like_tum_mono(path) {
+        return open_tum_mono(path);
     }
     if path.join("image_0").is_dir() && path.join("calib.txt").is_file() {
-        return Ok(Box::new(open_kitti(path)?));
+        return open_kitti(path);
     }
     if malaga::looks_like_malaga(path) {
-        return Ok(Box::new(open_malaga(path)?));
+        return open_malaga(path);
     }
     if path.join("images").is_dir() {
-        return Ok(Box::new(open_image_folder(path)?));
+        return open_image_folder(path, given);
     }
     if path.join("sequences").is_dir() {
         return Err(IoError::layout(
@@ -142,7 +196,7 @@ pub fn open_dataset(path: &Path) -> Result<Box<dyn Dataset>, IoError> {
     }
     Err(IoError::layout(
         path,
-        "not a dataset: expected images/ + K.txt, a KITTI sequence (image_0/ + calib.txt), a EuRoC folder (mav0/cam0/data.csv + sensor.yaml), a TUM RGB-D folder (rgb.txt + rgb/) or a Malaga extract (*_left.jpg)",
+        "not a dataset: expected images/ + K.txt, a KITTI sequence (image_0/ + calib.txt), a EuRoC folder (mav0/cam0/data.csv + sensor.yaml), a TUM RGB-D folder (rgb.txt + rgb/), a TUM mono VO folder (images/ + times.txt + camera.txt), a Malaga extract (*_left.jpg), a video file or a folder holding one video",
     ))
 }
 

@@ -1,7 +1,9 @@
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use monocle_geometry::WorldFromCamera;
 
+use super::zip_frames::ZipFrames;
 use super::{Dataset, Frame, Layout};
 use crate::calib::read_text;
 use crate::image_io::{read_dimensions, read_gray};
@@ -20,6 +22,10 @@ pub struct ImageSequence {
     has_timestamps: bool,
     ground_truth: Option<Vec<WorldFromCamera>>,
     warnings: Vec<String>,
+    camera_source: String,
+    /// When the frames are entries of an archive: it, and the entry of each frame (`files`
+    /// then only name them).
+    archive: Option<(Arc<ZipFrames>, Vec<String>)>,
 }
 
 /// The frames found in a folder, and what a user should hear about them.
@@ -75,7 +81,45 @@ impl ImageSequence {
             has_timestamps,
             ground_truth,
             warnings,
+            camera_source: String::new(),
+            archive: None,
         })
+    }
+
+    /// A sequence whose frames are the `entries` of `archive` (one per file of `images`).
+    pub(crate) fn from_archive(
+        layout: Layout,
+        archive: Arc<ZipFrames>,
+        entries: Vec<String>,
+        camera: Camera,
+        timestamps: Option<(PathBuf, Vec<Timestamp>)>,
+        warnings: Vec<String>,
+    ) -> Result<Self, IoError> {
+        let files = entries.iter().map(|e| archive.name(e)).collect();
+        let images = ImageList { files, warnings };
+        let mut seq = Self::new(layout, images, camera, timestamps, None)?;
+        seq.archive = Some((archive, entries));
+        Ok(seq)
+    }
+
+    /// Says where the camera came from (see [`Dataset::camera_source`]).
+    pub(crate) fn with_camera_source(mut self, source: impl Into<String>) -> Self {
+        self.camera_source = source.into();
+        self
+    }
+
+    /// Replaces the camera by the user's calibration (`--camera`), which must fit the frames.
+    pub(crate) fn with_calibration(
+        self,
+        calibration: &crate::calibration::Calibration,
+    ) -> Result<Self, IoError> {
+        let (w, h) = (self.camera.width(), self.camera.height());
+        let sourced = super::camera_source::from_calibration(calibration, w, h)?;
+        Ok(Self {
+            camera: sourced.camera,
+            ..self
+        }
+        .with_camera_source(sourced.source))
     }
 
     /// The image files, in frame order.
@@ -106,13 +150,19 @@ impl Dataset for ImageSequence {
     fn warnings(&self) -> Vec<String> {
         self.warnings.clone()
     }
+    fn camera_source(&self) -> String {
+        self.camera_source.clone()
+    }
 
     fn frame(&self, index: usize) -> Result<Frame, IoError> {
         let path = self.files.get(index).ok_or(IoError::FrameIndex {
             index,
             len: self.files.len(),
         })?;
-        let image = read_gray(path)?;
+        let image = match &self.archive {
+            Some((archive, entries)) => archive.decode(&entries[index])?,
+            None => read_gray(path)?,
+        };
         let (w, h) = (self.camera.width(), self.camera.height());
         if image.dimensions() != (w, h) {
             return Err(IoError::FrameSize {

@@ -398,8 +398,8 @@ fn broken_euroc_folders_are_named_errors() {
     let cases = [
         ("camera_model: omni\n", "camera_model `omni`"),
         (
-            "distortion_model: fov\ndistortion_coefficients: [0.1]\n",
-            "distortion_model `fov`",
+            "distortion_model: fov\ndistortion_coefficients: [0.1, 0.2]\n",
+            "`fov` with 2 coefficients",
         ),
         (
             "distortion_model: equidistant\ndistortion_coefficients: [-1.0, 0, 0, 0]\n",

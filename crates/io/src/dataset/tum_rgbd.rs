@@ -10,10 +10,12 @@ use std::path::{Path, PathBuf};
 
 use monocle_camera::{Camera, Distortion, Intrinsics};
 
+use super::camera_source::{camera_in, SourcedCamera};
 use super::ground_truth::{attach, interpolate};
-use super::sequence::{optional, read_frame_list, ImageList};
+use super::sequence::{read_frame_list, ImageList};
 use super::{ImageSequence, Layout};
-use crate::calib::{read_camera_toml, read_k_txt, read_text};
+use crate::calib::read_text;
+use crate::calibration::Calibration;
 use crate::image_io::read_dimensions;
 use crate::trajectory::parse_tum;
 use crate::{IoError, Timestamp};
@@ -75,30 +77,30 @@ fn read_rgb_txt(root: &Path) -> Result<(Vec<PathBuf>, Vec<Timestamp>), IoError> 
     )
 }
 
-/// Opens a TUM RGB-D sequence folder.
-pub fn open_tum_rgbd(root: &Path) -> Result<ImageSequence, IoError> {
+/// Opens a TUM RGB-D sequence folder; `given` (the user's `--camera`) overrides the camera.
+pub fn open_tum_rgbd(root: &Path, given: Option<&Calibration>) -> Result<ImageSequence, IoError> {
     let (mut files, mut stamps) = read_rgb_txt(root)?;
-    let k_path = root.join("K.txt");
-    let (intrinsics, distortion) = if k_path.is_file() {
-        let d = optional(root.join("camera.toml"), read_camera_toml)?
-            .map(|(_, d)| d)
-            .unwrap_or(Distortion::None);
-        (read_k_txt(&k_path)?, d)
-    } else {
-        let name = root
-            .canonicalize()
-            .ok()
-            .and_then(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
-            .unwrap_or_default();
-        freiburg_calibration(&name).ok_or_else(|| {
-            IoError::layout(
-                root,
-                "no intrinsics: put a K.txt (and camera.toml) beside rgb.txt, or keep the sequence's folder name (…freiburg1/2/3…)",
-            )
-        })?
-    };
     let (w, h) = read_dimensions(&files[0])?;
-    let camera = Camera::new(w, h, intrinsics, distortion)?;
+    let sourced = match camera_in(root, w, h, given)? {
+        Some(s) => s,
+        None => {
+            let name = root
+                .canonicalize()
+                .ok()
+                .and_then(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+                .unwrap_or_default();
+            let (intrinsics, distortion) = freiburg_calibration(&name).ok_or_else(|| {
+                IoError::layout(
+                    root,
+                    "no intrinsics: put a K.txt (and camera.toml) or another calibration file beside rgb.txt, pass --camera FILE, or keep the sequence's folder name (…freiburg1/2/3…)",
+                )
+            })?;
+            SourcedCamera {
+                camera: Camera::new(w, h, intrinsics, distortion)?,
+                source: format!("the published calibration of {name}"),
+            }
+        }
+    };
     let mut warnings = Vec::new();
     let gt_path = root.join("groundtruth.txt");
     let ground_truth = if gt_path.is_file() {
@@ -117,11 +119,12 @@ pub fn open_tum_rgbd(root: &Path) -> Result<ImageSequence, IoError> {
     } else {
         None
     };
-    ImageSequence::new(
+    Ok(ImageSequence::new(
         Layout::TumRgbd,
         ImageList { files, warnings },
-        camera,
+        sourced.camera,
         Some((root.join("rgb.txt"), stamps)),
         ground_truth,
-    )
+    )?
+    .with_camera_source(sourced.source))
 }
