@@ -28,8 +28,8 @@ fn ate(out: &Path) -> f64 {
 
 /// Renders the same 40 frames as an image folder and as `layout` into `dir`, runs both, and
 /// checks: the same poses byte for byte, `trajectory.tum` starting with `first_stamp` (the
-/// layout's timestamps kept as written), and the same ATE through the layout's ground truth.
-/// Returns the folder of the layout.
+/// layout's timestamps kept as written), and the same ATE through the layout's ground truth
+/// (when the layout has one). Returns the folder of the layout.
 fn assert_same_poses_as_an_image_folder(dir: &Path, layout: &str, first_stamp: &str) -> PathBuf {
     let (folder, other) = (dir.join("folder"), dir.join(layout));
     for (name, path) in [("folder", &folder), (layout, &other)] {
@@ -51,9 +51,190 @@ fn assert_same_poses_as_an_image_folder(dir: &Path, layout: &str, first_stamp: &
         "{}",
         &first[..40]
     );
-    let (ea, eb) = (ate(&a), ate(&b));
-    assert!((ea - eb).abs() < 1e-9, "folder {ea}, {layout} {eb}");
+    if layout == "tum-mono" {
+        // The layout has no per-frame ground truth.
+        assert!(!b.join("eval.json").exists());
+    } else {
+        let (ea, eb) = (ate(&a), ate(&b));
+        assert!((ea - eb).abs() < 1e-9, "folder {ea}, {layout} {eb}");
+    }
     other
+}
+
+/// Whether ffmpeg is here; without it the video tests are skipped, except under CI (which
+/// installs it), where they must run.
+fn have_ffmpeg() -> bool {
+    let found = std::process::Command::new("ffmpeg")
+        .arg("-version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !found {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must have ffmpeg (.ci/run installs it)"
+        );
+        eprintln!("ffmpeg is not installed: video tests skipped");
+    }
+    found
+}
+
+/// The same frames as TUM mono VO (camera.txt, times.txt with ids and exposures): the same
+/// poses, byte for byte, and the stamps of times.txt.
+#[test]
+fn tum_mono_gives_the_image_folder_poses() {
+    let dir = tempfile::tempdir().unwrap();
+    let mono = assert_same_poses_as_an_image_folder(dir.path(), "tum-mono", "0");
+    let info = monocle(&["info", mono.to_str().unwrap(), "--quick"]);
+    let (stdout, _) = text(&info);
+    for needle in ["TUM mono", "camera.txt (Pinhole", "ground truth: no"] {
+        assert!(stdout.contains(needle), "{needle}: {stdout}");
+    }
+    // A camera.txt for other frames is refused, naming both sizes.
+    let camera = std::fs::read_to_string(mono.join("camera.txt")).unwrap();
+    std::fs::write(
+        mono.join("camera.txt"),
+        camera.replacen("640 480", "1280 1024", 1),
+    )
+    .unwrap();
+    let (_, stderr) = text(&monocle(&["info", mono.to_str().unwrap(), "--quick"]));
+    assert!(
+        stderr.contains("1280x1024") && stderr.contains("640x480"),
+        "{stderr}"
+    );
+}
+
+/// The same frames as a lossless video (FFV1, gray) with K.txt and poses.txt: the same poses
+/// byte for byte and the same ATE; the clip given directly with `--camera` gives them too. A
+/// file ffmpeg cannot read, and a missing ffmpeg, are clear errors.
+#[test]
+fn video_gives_the_image_folder_poses() {
+    if !have_ffmpeg() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let video = assert_same_poses_as_an_image_folder(dir.path(), "video", "0.000000");
+    let clip = video.join("clip.mkv");
+    let k = video.join("K.txt");
+    let direct = dir.path().join("direct");
+    let o = monocle(&[
+        "run",
+        clip.to_str().unwrap(),
+        "--camera",
+        k.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        direct.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    assert_eq!(
+        std::fs::read_to_string(direct.join("trajectory.kitti")).unwrap(),
+        std::fs::read_to_string(dir.path().join("b/trajectory.kitti")).unwrap()
+    );
+    let (stdout, _) = text(&monocle(&["info", video.to_str().unwrap(), "--quick"]));
+    for needle in [
+        "video file",
+        "frames:       40",
+        "calibration:  K.txt",
+        "ground truth: yes",
+    ] {
+        assert!(stdout.contains(needle), "{needle}: {stdout}");
+    }
+    let bad = dir.path().join("bad.mp4");
+    std::fs::write(&bad, b"not a video").unwrap();
+    let o = monocle(&[
+        "info",
+        bad.to_str().unwrap(),
+        "--camera",
+        k.to_str().unwrap(),
+    ]);
+    let (_, stderr) = text(&o);
+    assert!(!o.status.success());
+    assert!(
+        stderr.contains("bad.mp4") && stderr.contains("cannot read"),
+        "{stderr}"
+    );
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_monocle"))
+        .args([
+            "info",
+            clip.to_str().unwrap(),
+            "--camera",
+            k.to_str().unwrap(),
+        ])
+        .env("PATH", dir.path())
+        .output()
+        .unwrap();
+    let (_, stderr) = text(&o);
+    assert!(stderr.contains("apt-get install ffmpeg"), "{stderr}");
+    // Without a calibration, the error says how to give one.
+    let lonely = dir.path().join("lonely/clip.mkv");
+    std::fs::create_dir_all(lonely.parent().unwrap()).unwrap();
+    std::fs::copy(&clip, &lonely).unwrap();
+    let (_, stderr) = text(&monocle(&["info", lonely.to_str().unwrap()]));
+    assert!(stderr.contains("--camera"), "{stderr}");
+}
+
+/// Another tool's calibration replaces the dataset's camera (`--camera`), and is read in
+/// place of K.txt beside images/; one for other frames is refused.
+#[test]
+fn calibration_files_of_other_tools_give_the_camera() {
+    let dir = tempfile::tempdir().unwrap();
+    let folder = dir.path().join("folder");
+    let o = monocle(&[
+        "render",
+        "--frames",
+        "3",
+        "--width",
+        "752",
+        "--height",
+        "480",
+        folder.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let fixtures =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../crates/io/tests/fixtures/calibration");
+    for (file, format) in [
+        ("kalibr_camchain.yaml", "Kalibr camchain (cam0)"),
+        ("opencv_calibrate_camera.xml", "OpenCV XML"),
+        ("ros_camera_info.yaml", "ROS camera_info YAML"),
+    ] {
+        let path = fixtures.join(file);
+        let (stdout, stderr) = text(&monocle(&[
+            "info",
+            folder.to_str().unwrap(),
+            "--quick",
+            "--camera",
+            path.to_str().unwrap(),
+        ]));
+        assert!(stdout.contains(format), "{file}: {stdout}{stderr}");
+        assert!(
+            stdout.contains("radial-tangential") && stdout.contains("fx 458.654"),
+            "{stdout}"
+        );
+    }
+    // Beside images/, in place of K.txt.
+    std::fs::remove_file(folder.join("K.txt")).unwrap();
+    std::fs::copy(
+        fixtures.join("opencv_calibrate_camera.yaml"),
+        folder.join("calibration.yaml"),
+    )
+    .unwrap();
+    let (stdout, stderr) = text(&monocle(&["info", folder.to_str().unwrap(), "--quick"]));
+    assert!(
+        stdout.contains("calibration.yaml (OpenCV YAML)"),
+        "{stdout}{stderr}"
+    );
+    // For another size: refused, naming both.
+    let fisheye = fixtures.join("opencv_fisheye.yaml");
+    let (_, stderr) = text(&monocle(&[
+        "info",
+        folder.to_str().unwrap(),
+        "--camera",
+        fisheye.to_str().unwrap(),
+    ]));
+    assert!(
+        stderr.contains("848x800") && stderr.contains("752x480"),
+        "{stderr}"
+    );
 }
 
 /// A rendered sequence as an image folder and as EuRoC (with a non-identity T_BS): the same

@@ -3,20 +3,26 @@ use std::sync::Arc;
 
 use clap::Args;
 use monocle_camera::CameraModel;
-use monocle_io::dataset::{open_dataset, prefetch, Dataset};
+use monocle_io::dataset::{open_dataset_with, prefetch, Dataset, OpenOptions};
 
 /// Arguments of `monocle info`.
 #[derive(Debug, Args)]
 pub struct InfoArgs {
-    /// Dataset folder (images/ + K.txt, a KITTI sequence, or a Malaga extract).
+    /// The dataset: a folder in any layout `monocle run` reads, or a video file.
     dataset: PathBuf,
+    /// A calibration file that replaces the dataset's camera (as `monocle run --camera`).
+    #[arg(long)]
+    camera: Option<PathBuf>,
     /// Read only the metadata and the first frame's header; do not decode every frame.
     #[arg(long)]
     quick: bool,
 }
 
 pub fn run(args: &InfoArgs) -> Result<(), Box<dyn std::error::Error>> {
-    let ds: Arc<dyn Dataset> = Arc::from(open_dataset(&args.dataset)?);
+    let options = OpenOptions {
+        camera: args.camera.clone(),
+    };
+    let ds: Arc<dyn Dataset> = Arc::from(open_dataset_with(&args.dataset, &options)?);
     for warning in ds.warnings() {
         tracing::warn!("{warning}");
     }
@@ -26,6 +32,10 @@ pub fn run(args: &InfoArgs) -> Result<(), Box<dyn std::error::Error>> {
     println!("frames:       {}", ds.len());
     println!("resolution:   {}x{}", cam.width(), cam.height());
     println!("camera:       {}", cam.describe());
+    let source = ds.camera_source();
+    if !source.is_empty() {
+        println!("calibration:  {source}");
+    }
     let k = cam.intrinsics();
     println!(
         "intrinsics:   fx {} fy {} cx {} cy {}",

@@ -29,8 +29,9 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// The layout written: `folder` (images/ + K.txt), `euroc` (mav0/cam0/…, with a
-    /// EuRoC-like, non-identity T_BS and the body's ground truth) or `tum-rgbd` (rgb.txt,
-    /// rgb/, groundtruth.txt, and a K.txt beside them).
+    /// EuRoC-like, non-identity T_BS and the body's ground truth), `tum-rgbd` (rgb.txt,
+    /// rgb/, groundtruth.txt, and a K.txt beside them), `tum-mono` (images/, times.txt,
+    /// camera.txt) or `video` (clip.mkv, lossless FFV1, + K.txt and poses.txt; needs ffmpeg).
     #[arg(long, value_enum, default_value = "folder")]
     layout: RenderLayout,
     /// Also write `odometry.csv`: wheel odometry simulated from the ground truth (meant for
@@ -52,6 +53,11 @@ pub enum RenderLayout {
     Euroc,
     /// TUM RGB-D, with a K.txt beside rgb.txt.
     TumRgbd,
+    /// TUM mono VO (DSO's format): images/, times.txt, camera.txt (no ground truth, as the
+    /// dataset has none per frame).
+    TumMono,
+    /// A lossless video (FFV1 in clip.mkv, gray) with K.txt and poses.txt: needs ffmpeg.
+    Video,
 }
 
 /// The `T_BS` of rendered EuRoC layouts: close to EuRoC cam0's (the camera about 90° about the
@@ -76,26 +82,17 @@ pub fn run(args: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
     };
     let start = Instant::now();
     let seq = SimSequence::new(&config)?;
+    if args.odometry && args.layout != RenderLayout::Folder {
+        return Err(
+            "--odometry writes the folder layout's odometry.csv: use --layout folder".into(),
+        );
+    }
     match args.layout {
         RenderLayout::Folder => seq.write_dataset(&args.out_dir)?,
-        RenderLayout::Euroc => {
-            if args.odometry {
-                return Err(
-                    "--odometry writes the folder layout's odometry.csv: use --layout folder"
-                        .into(),
-                );
-            }
-            seq.write_euroc(&args.out_dir, &euroc_body_from_camera())?
-        }
-        RenderLayout::TumRgbd => {
-            if args.odometry {
-                return Err(
-                    "--odometry writes the folder layout's odometry.csv: use --layout folder"
-                        .into(),
-                );
-            }
-            seq.write_tum_rgbd(&args.out_dir)?
-        }
+        RenderLayout::Euroc => seq.write_euroc(&args.out_dir, &euroc_body_from_camera())?,
+        RenderLayout::TumRgbd => seq.write_tum_rgbd(&args.out_dir)?,
+        RenderLayout::TumMono => seq.write_tum_mono(&args.out_dir)?,
+        RenderLayout::Video => seq.write_video(&args.out_dir)?,
     }
     if args.odometry {
         let times = crate::odometry::frame_times(&seq);

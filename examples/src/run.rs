@@ -8,7 +8,7 @@ use monocle_eval::Alignment;
 
 use crate::eval::evaluate;
 use monocle_fusion::FusionConfig;
-use monocle_io::dataset::{open_dataset, Dataset};
+use monocle_io::dataset::{open_dataset_with, Dataset, OpenOptions};
 use monocle_io::{atomic, ply, trajectory};
 use monocle_pipeline::WorldFromCamera;
 
@@ -20,8 +20,14 @@ use monocle_pipeline::{
 /// Arguments of `monocle run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// Dataset folder (images/ + K.txt, a KITTI sequence, or a Malaga extract).
+    /// The dataset: a folder in any layout monocle reads (images/ + K.txt, KITTI, Malaga,
+    /// EuRoC, TUM RGB-D, TUM mono VO, a folder holding one video) or a video file.
     pub dataset: PathBuf,
+    /// A calibration file that replaces the dataset's camera: K.txt, camera.toml, OpenCV
+    /// YAML / XML, a Kalibr camchain.yaml or a ROS camera_info YAML. A video file needs one
+    /// (or a calibration beside it).
+    #[arg(long)]
+    pub camera: Option<PathBuf>,
     /// Pipeline configuration (TOML; every key optional, see configs/default.toml).
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -134,7 +140,10 @@ fn split_odometry_section(text: &str) -> (String, String) {
 /// `monocle run`; `progress` shows a progress bar.
 pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Error>> {
     let (config, fusion_config) = load_configs(args.config.as_deref(), args.seed)?;
-    let ds: Arc<dyn Dataset> = Arc::from(open_dataset(&args.dataset)?);
+    let options = OpenOptions {
+        camera: args.camera.clone(),
+    };
+    let ds: Arc<dyn Dataset> = Arc::from(open_dataset_with(&args.dataset, &options)?);
     let odometry_path = args.odometry.clone().or_else(|| {
         let beside = args.dataset.join("odometry.csv");
         beside.is_file().then_some(beside)

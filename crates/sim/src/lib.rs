@@ -19,7 +19,9 @@ mod render;
 mod scene;
 mod sequence;
 mod texture;
+mod tum_mono;
 mod tum_rgbd;
+mod video;
 
 pub use euroc::EUROC_FIRST_STAMP_NS;
 pub use motion::{trajectory, Motion};
