@@ -1,9 +1,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
-use monocle_eval::{
-    absolute_trajectory_error, associate, relative_pose_error, segment_errors, Alignment,
-};
+use monocle_eval::{associate, Alignment};
 use monocle_io::trajectory::read_trajectory;
 use monocle_pipeline::WorldFromCamera;
 
@@ -44,82 +42,19 @@ pub struct Evaluation {
     pub ate: monocle_eval::TrajectoryError,
 }
 
-/// Evaluates matched pose lists (same length, pose i ↔ pose i).
+/// Evaluates matched pose lists (same length, pose i ↔ pose i): the figures of
+/// [`monocle_eval::evaluate`], as text and JSON.
 pub fn evaluate(
     est: &[WorldFromCamera],
     gt: &[WorldFromCamera],
     align: Alignment,
 ) -> Result<Evaluation, Box<dyn std::error::Error>> {
-    let ate = absolute_trajectory_error(est, gt, align)?;
-    let scale = ate.alignment.scale;
-    let length = monocle_eval::path_length(gt);
-    let rpe1 = relative_pose_error(est, gt, 1, scale)?;
-    // KITTI devkit segments (100..800 m) when the path is long enough; otherwise tenths of it.
-    let lengths: Vec<f64> = if length >= 200.0 {
-        (1..=8).map(|k| 100.0 * k as f64).collect()
-    } else {
-        (1..=5)
-            .map(|k| length * k as f64 / 10.0)
-            .filter(|l| *l > 0.0)
-            .collect()
-    };
-    let segments = segment_errors(est, gt, &lengths, 10.min(gt.len().max(1)), scale)?;
-    let window = (gt.len() / 10).max(1);
-    let rpe_w = relative_pose_error(est, gt, window, scale)?;
-    let mean = |f: fn(&monocle_eval::SegmentError) -> f64| {
-        if segments.is_empty() {
-            0.0
-        } else {
-            segments.iter().map(f).sum::<f64>() / segments.len() as f64
-        }
-    };
-    let (t_rel, r_rel) = (
-        mean(|s| s.translation_percent),
-        mean(|s| s.rotation_deg_per_100),
-    );
-    let t = &ate.translation;
-    let mut text = format!(
-        "poses {}   path length {length:.3}   alignment scale {scale:.6}\n\
-         ATE   rmse {:.6}  mean {:.6}  median {:.6}  max {:.6}\n\
-         ATE rotation (relative to the first pose) rmse {:.4} deg\n\
-         RPE 1 frame        translation rmse {:.6}  rotation rmse {:.4} deg\n\
-         RPE {window} frames   translation rmse {:.6}  rotation rmse {:.4} deg\n",
-        gt.len(),
-        t.rmse,
-        t.mean,
-        t.median,
-        t.max,
-        ate.rotation.rmse.to_degrees(),
-        rpe1.translation.rmse,
-        rpe1.rotation.rmse.to_degrees(),
-        rpe_w.translation.rmse,
-        rpe_w.rotation.rmse.to_degrees(),
-    );
-    for s in &segments {
-        text += &format!(
-            "segment {:8.2}: t_rel {:7.3} %   r_rel {:8.4} deg/100   ({} segments)\n",
-            s.length, s.translation_percent, s.rotation_deg_per_100, s.count
-        );
-    }
-    if !segments.is_empty() {
-        text += &format!("segments mean: t_rel {t_rel:.3} %   r_rel {r_rel:.4} deg/100\n");
-    }
-    let json = serde_json::json!({
-        "poses": gt.len(),
-        "path_length": length,
-        "scale": scale,
-        "ate": { "rmse": t.rmse, "mean": t.mean, "median": t.median, "max": t.max,
-                 "rotation_rmse_deg": ate.rotation.rmse.to_degrees() },
-        "rpe_1_frame": { "translation_rmse": rpe1.translation.rmse, "rotation_rmse_deg": rpe1.rotation.rmse.to_degrees() },
-        "rpe_window": { "frames": window, "translation_rmse": rpe_w.translation.rmse, "rotation_rmse_deg": rpe_w.rotation.rmse.to_degrees() },
-        "segments": segments.iter().map(|s| serde_json::json!({
-            "length": s.length, "count": s.count, "t_rel_percent": s.translation_percent, "r_rel_deg_per_100": s.rotation_deg_per_100,
-        })).collect::<Vec<_>>(),
-        "t_rel_percent": t_rel,
-        "r_rel_deg_per_100": r_rel,
-        "per_pose_error": ate.per_pose,
-    });
-    Ok(Evaluation { text, json, ate })
+    let (report, ate) = monocle_eval::evaluate(est, gt, align)?;
+    Ok(Evaluation {
+        text: report.text(),
+        json: serde_json::to_value(&report)?,
+        ate,
+    })
 }
 
 /// Orders stamped poses by time, stably: a file with swapped lines matches as its sorted

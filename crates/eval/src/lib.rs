@@ -4,12 +4,14 @@
 mod align;
 mod associate;
 mod ate;
+pub mod report;
 mod rpe;
 mod stats;
 
 pub use align::{align, Alignment, Similarity};
 pub use associate::associate;
 pub use ate::{absolute_trajectory_error, TrajectoryError};
+pub use report::{evaluate, Report};
 pub use rpe::{relative_pose_error, segment_errors, RelativeError, SegmentError};
 pub use stats::{path_length, ErrorStats};
 
