@@ -119,68 +119,77 @@ fn a_rendered_drive_with_odometry_is_metric() {
     assert!(report.contains("scale.png"));
 }
 
+/// Parking (its camera looks sideways: configs/odometry/parking.toml) with simulated wheel
+/// odometry; one test per sequence, so that the two run side by side.
 #[test]
-fn real_sequences_with_simulated_odometry_are_metric() {
+fn parking_with_simulated_odometry_is_metric() {
+    let mounting = repo().join("configs/odometry/parking.toml");
+    real_sequence_with_simulated_odometry_is_metric("parking", Some(&mounting));
+}
+
+/// The first 200 frames of KITTI 00 with simulated wheel odometry.
+#[test]
+fn kitti00_with_simulated_odometry_is_metric() {
+    real_sequence_with_simulated_odometry_is_metric("kitti00_first200", None);
+}
+
+/// The fused trajectory of `name` is metric, and stays so through a 30 % outage and with
+/// odometry 5 % long.
+fn real_sequence_with_simulated_odometry_is_metric(name: &str, config: Option<&Path>) {
     let Some(data) = data_dir() else {
         eprintln!("skipped: no MONOCLE_DATA");
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    let parking_mounting = repo().join("configs/odometry/parking.toml");
-    for (name, config) in [
-        ("parking", Some(parking_mounting.as_path())),
-        ("kitti00_first200", None),
-    ] {
-        let seq = data.join(name);
-        let log = dir.path().join(format!("{name}.csv"));
-        let mut args = vec![
-            "simulate-odometry",
-            seq.to_str().unwrap(),
-            "--out",
-            log.to_str().unwrap(),
-        ];
-        if let Some(c) = config {
-            args.extend(["--config", c.to_str().unwrap()]);
-        }
-        let o = monocle(&args);
-        assert!(o.status.success(), "{}", text(&o).1);
-        let base = run(&seq, &log, config, &dir.path().join(format!("{name}_base")));
-        assert_metric(name, &base);
-        // An outage of 30 % in the middle: the run completes and stays metric, within twice the
-        // no-outage error or within the VO's own Sim(3) error.
-        let gap_log = dir.path().join(format!("{name}_gap.csv"));
-        variant(&log, &gap_log, true);
-        let gap = run(
-            &seq,
-            &gap_log,
-            config,
-            &dir.path().join(format!("{name}_gap")),
-        );
-        let (g, b, v) = (
-            f(&gap, "fused_ate_se3"),
-            f(&base, "fused_ate_se3"),
-            f(&base, "vision_ate_sim3"),
-        );
-        eprintln!("{name}: with a 30 % outage, fused SE(3) {g:.4} m (no outage {b:.4} m)");
-        assert!(g <= (2.0 * b).max(v), "{name}: {gap}");
-        assert!(
-            (f(&gap, "fused_sim3_scale") - 1.0).abs() <= 0.03,
-            "{name}: {gap}"
-        );
-        // Odometry 5 % long: the output is 5 % long, and no worse in shape.
-        let bias_log = dir.path().join(format!("{name}_bias.csv"));
-        variant(&log, &bias_log, false);
-        let bias = run(
-            &seq,
-            &bias_log,
-            config,
-            &dir.path().join(format!("{name}_bias")),
-        );
-        let s = f(&bias, "fused_sim3_scale");
-        eprintln!("{name}: with odometry 5 % long, Sim(3) scale {s:.4}");
-        assert!((s * 1.05 - 1.0).abs() <= 0.01, "{name}: {bias}");
-        assert!(f(&bias, "fused_ate_sim3") <= 1.5 * v, "{name}: {bias}");
+    let seq = data.join(name);
+    let log = dir.path().join(format!("{name}.csv"));
+    let mut args = vec![
+        "simulate-odometry",
+        seq.to_str().unwrap(),
+        "--out",
+        log.to_str().unwrap(),
+    ];
+    if let Some(c) = config {
+        args.extend(["--config", c.to_str().unwrap()]);
     }
+    let o = monocle(&args);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let base = run(&seq, &log, config, &dir.path().join(format!("{name}_base")));
+    assert_metric(name, &base);
+    // An outage of 30 % in the middle: the run completes and stays metric, within twice the
+    // no-outage error or within the VO's own Sim(3) error.
+    let gap_log = dir.path().join(format!("{name}_gap.csv"));
+    variant(&log, &gap_log, true);
+    let gap = run(
+        &seq,
+        &gap_log,
+        config,
+        &dir.path().join(format!("{name}_gap")),
+    );
+    let (g, b, v) = (
+        f(&gap, "fused_ate_se3"),
+        f(&base, "fused_ate_se3"),
+        f(&base, "vision_ate_sim3"),
+    );
+    eprintln!("{name}: with a 30 % outage, fused SE(3) {g:.4} m (no outage {b:.4} m)");
+    assert!(g <= (2.0 * b).max(v), "{name}: {gap}");
+    assert!(
+        (f(&gap, "fused_sim3_scale") - 1.0).abs() <= 0.03,
+        "{name}: {gap}"
+    );
+    // Odometry 5 % long: the output is 5 % long, and no worse in shape.
+    let bias_log = dir.path().join(format!("{name}_bias.csv"));
+    variant(&log, &bias_log, false);
+    let bias = run(
+        &seq,
+        &bias_log,
+        config,
+        &dir.path().join(format!("{name}_bias")),
+    );
+    let s = f(&bias, "fused_sim3_scale");
+    eprintln!("{name}: with odometry 5 % long, Sim(3) scale {s:.4}");
+    assert!((s * 1.05 - 1.0).abs() <= 0.01, "{name}: {bias}");
+    assert!(f(&bias, "fused_ate_sim3") <= 1.5 * v, "{name}: {bias}");
 }
 
 #[test]
