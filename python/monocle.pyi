@@ -1,0 +1,154 @@
+"""monocle: monocular visual odometry, driven frame by frame from numpy.
+
+Poses are 4x4 camera-to-world matrices (world = the first camera, in the scale of the first
+initialisation); images are uint8 arrays of shape (H, W), or (H, W, 3) RGB.
+"""
+
+from os import PathLike
+from typing import Iterator, Optional, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+_Path = Union[str, PathLike]
+
+class Camera:
+    """An image size, intrinsics and a lens model."""
+
+    @staticmethod
+    def pinhole(width: int, height: int, fx: float, fy: float, cx: float, cy: float) -> Camera: ...
+    @staticmethod
+    def radial_tangential(
+        width: int, height: int, fx: float, fy: float, cx: float, cy: float,
+        k1: float, k2: float, p1: float, p2: float, k3: float = 0.0,
+    ) -> Camera: ...
+    @staticmethod
+    def kannala_brandt(
+        width: int, height: int, fx: float, fy: float, cx: float, cy: float,
+        k1: float, k2: float, k3: float, k4: float,
+    ) -> Camera: ...
+    @staticmethod
+    def vamr_radial(
+        width: int, height: int, fx: float, fy: float, cx: float, cy: float, k1: float, k2: float,
+    ) -> Camera: ...
+    @staticmethod
+    def fov(width: int, height: int, fx: float, fy: float, cx: float, cy: float, omega: float) -> Camera: ...
+    @staticmethod
+    def from_file(path: _Path, width: Optional[int] = None, height: Optional[int] = None) -> Camera:
+        """K.txt, camera.toml, OpenCV YAML / XML, Kalibr camchain.yaml, ROS camera_info YAML or
+        EuRoC sensor.yaml; width and height when the file does not state the size."""
+    @property
+    def width(self) -> int: ...
+    @property
+    def height(self) -> int: ...
+    @property
+    def fx(self) -> float: ...
+    @property
+    def fy(self) -> float: ...
+    @property
+    def cx(self) -> float: ...
+    @property
+    def cy(self) -> float: ...
+    @property
+    def model(self) -> str:
+        """pinhole, radial-tangential, kannala-brandt, vamr-radial or fov."""
+    @property
+    def distortion(self) -> dict[str, Union[str, float]]: ...
+    def project(self, points: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """(N, 3) camera-frame points to (N, 2) pixels; NaN where not visible."""
+    def unproject(self, pixels: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """(N, 2) pixels to (N, 3) unit bearings; NaN where the model has no inverse."""
+
+class ConfigSection:
+    """One section of a Config; its keys are attributes (setting one validates the config)."""
+
+    def __getattr__(self, name: str) -> Union[bool, int, float, str, list]: ...
+    def __setattr__(self, name: str, value: Union[bool, int, float, str, list]) -> None: ...
+
+class Config:
+    """Every tunable of the pipeline, validated on every change as `monocle run --config`
+    validates a file (ValueError with the same message)."""
+
+    seed: int
+    features: ConfigSection
+    tracking: ConfigSection
+    bootstrap: ConfigSection
+    localisation: ConfigSection
+    mapping: ConfigSection
+    keyframes: ConfigSection
+    ba: ConfigSection
+    def __init__(self) -> None: ...
+    @staticmethod
+    def from_toml(path: _Path) -> Config: ...
+    @staticmethod
+    def from_toml_str(text: str) -> Config: ...
+    def to_toml(self) -> str: ...
+
+class Frame:
+    index: int
+    timestamp: str
+    """As the dataset wrote it."""
+    time: float
+    image: npt.NDArray[np.uint8]
+    """(H, W) gray."""
+
+class DatasetIter(Iterator[Frame]):
+    def __next__(self) -> Frame: ...
+
+class Dataset:
+    """A sequence of frames decoded lazily, with its camera and ground truth."""
+
+    camera: Camera
+    layout: str
+    timestamps: list[str]
+    has_timestamps: bool
+    warnings: list[str]
+    def __len__(self) -> int: ...
+    def __getitem__(self, index: int) -> Frame: ...
+    def __iter__(self) -> DatasetIter: ...
+    def ground_truth(self) -> Optional[npt.NDArray[np.float64]]:
+        """(N, 4, 4) camera-to-world poses, or None."""
+
+def open_dataset(path: _Path, camera: Optional[_Path] = None) -> Dataset:
+    """Every layout `monocle run` reads (image folder, KITTI, Malaga, EuRoC, TUM RGB-D, TUM
+    mono, a video); `camera` is a calibration file replacing the dataset's own camera."""
+
+class FrameResult:
+    index: int
+    pose: npt.NDArray[np.float64]
+    """4x4 camera-to-world, as estimated at this frame."""
+    status: str
+    """bootstrapping, initialised, tracked or lost."""
+    tracked: int
+    inliers: int
+    keypoints: npt.NDArray[np.float64]
+    """(N, 2) pixels of the keypoints with a landmark."""
+    landmarks: npt.NDArray[np.float64]
+    """(N, 3) their landmarks, row for row."""
+    candidates: npt.NDArray[np.float64]
+    """(M, 2) pixels of the candidate tracks."""
+    new_landmarks: int
+    failures: list[str]
+    times: dict[str, float]
+    """Seconds per stage: pyramid, tracking, localisation, mapping, ba, total."""
+
+class VisualOdometry:
+    def __init__(self, camera: Camera, config: Optional[Config] = None) -> None: ...
+    def process(self, image: npt.NDArray[np.uint8]) -> FrameResult:
+        """The next frame; releases the GIL while it is processed."""
+    def trajectory(self) -> npt.NDArray[np.float64]:
+        """(N, 4, 4) every pose so far, with the bundle-adjustment refinements."""
+    def map_points(self) -> npt.NDArray[np.float64]:
+        """(M, 3) landmarks."""
+    reinitialisations: int
+    config: Config
+
+def evaluate(
+    estimate: npt.NDArray[np.float64],
+    ground_truth: npt.NDArray[np.float64],
+    align: str = "sim3",
+) -> dict:
+    """The figures of `monocle eval` (keys of eval.json) for matched (N, 4, 4) pose arrays;
+    align is "sim3", "se3" or "none"."""

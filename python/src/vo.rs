@@ -1,0 +1,166 @@
+//! `monocle.VisualOdometry`: the pipeline fed one numpy frame at a time.
+
+use monocle_pipeline::PipelineConfig;
+use numpy::{PyArray2, PyArray3};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::camera::Camera;
+use crate::config::Config;
+use crate::convert::{gray_from_array, pose_array, poses_array, rows_array, value_error};
+
+/// Monocular visual odometry over a stream of frames from one camera. `process` each frame in
+/// order; `trajectory()` holds every pose with the later bundle-adjustment refinements.
+/// Poses are camera-to-world, world = the first camera, in the scale of the first
+/// initialisation.
+#[pyclass(module = "monocle")]
+pub struct VisualOdometry {
+    inner: monocle_pipeline::VisualOdometry,
+}
+
+/// What the pipeline reports for one frame.
+#[pyclass(module = "monocle", frozen)]
+pub struct FrameResult {
+    /// Index of the frame in the stream.
+    #[pyo3(get)]
+    index: usize,
+    /// 4x4 camera-to-world pose as estimated now (bundle adjustment may refine it later).
+    #[pyo3(get)]
+    pose: Py<PyArray2<f64>>,
+    /// "bootstrapping", "initialised", "tracked" or "lost".
+    #[pyo3(get)]
+    status: String,
+    /// Points tracked into this frame by KLT (keypoints and candidates).
+    #[pyo3(get)]
+    tracked: usize,
+    /// Localisation inliers (0 unless tracked).
+    #[pyo3(get)]
+    inliers: usize,
+    /// (N, 2) pixels of the keypoints that have a landmark after this frame.
+    #[pyo3(get)]
+    keypoints: Py<PyArray2<f64>>,
+    /// (N, 3) world positions of those keypoints' landmarks, row for row.
+    #[pyo3(get)]
+    landmarks: Py<PyArray2<f64>>,
+    /// (M, 2) pixels of the candidates (tracks without a landmark yet).
+    #[pyo3(get)]
+    candidates: Py<PyArray2<f64>>,
+    /// Landmarks triangulated on this frame.
+    #[pyo3(get)]
+    new_landmarks: usize,
+    /// Stages that failed on this frame, as messages (empty on a normal frame).
+    #[pyo3(get)]
+    failures: Vec<String>,
+    /// Seconds per stage: pyramid, tracking, localisation, mapping, ba, total.
+    #[pyo3(get)]
+    times: Py<PyDict>,
+}
+
+#[pymethods]
+impl FrameResult {
+    fn __repr__(&self) -> String {
+        format!(
+            "FrameResult(index={}, status={}, tracked={}, inliers={})",
+            self.index, self.status, self.tracked, self.inliers
+        )
+    }
+}
+
+#[pymethods]
+impl VisualOdometry {
+    /// A pipeline for frames of `camera`, with `config` (the defaults when None).
+    #[new]
+    #[pyo3(signature = (camera, config = None))]
+    fn new(camera: &Camera, config: Option<&Config>) -> PyResult<Self> {
+        let config: PipelineConfig = config.map(|c| c.inner.clone()).unwrap_or_default();
+        let inner = monocle_pipeline::VisualOdometry::new(camera.inner.clone(), config)
+            .map_err(value_error)?;
+        Ok(Self { inner })
+    }
+
+    /// Processes the next frame: a C-contiguous uint8 array of shape (H, W), or (H, W, 3)
+    /// RGB (converted to gray by BT.601 luma, as the CLI converts colour files). The GIL is
+    /// released while the frame is processed. A wrong shape, dtype or size raises ValueError.
+    fn process(&mut self, py: Python<'_>, image: &Bound<'_, PyAny>) -> PyResult<FrameResult> {
+        let gray = gray_from_array(image)?;
+        let inner = &mut self.inner;
+        let r = py.detach(|| inner.process(&gray)).map_err(value_error)?;
+        let (mut keypoints, mut landmarks, mut candidates) = (Vec::new(), Vec::new(), Vec::new());
+        for t in self.inner.tracks() {
+            match t.landmark {
+                Some(l) => {
+                    keypoints.push([t.pixel.x, t.pixel.y]);
+                    landmarks.push([l.x, l.y, l.z]);
+                }
+                None => candidates.push([t.pixel.x, t.pixel.y]),
+            }
+        }
+        let times = PyDict::new(py);
+        let s = &r.times;
+        for (name, d) in [
+            ("pyramid", s.pyramid),
+            ("tracking", s.tracking),
+            ("localisation", s.localisation),
+            ("mapping", s.mapping),
+            ("ba", s.ba),
+            ("total", s.total),
+        ] {
+            times.set_item(name, d.as_secs_f64())?;
+        }
+        Ok(FrameResult {
+            index: r.index,
+            pose: pose_array(py, &r.pose)?.unbind(),
+            status: r.status.name().to_string(),
+            tracked: r.tracked,
+            inliers: r.inliers,
+            keypoints: rows_array(py, keypoints.into_iter())?.unbind(),
+            landmarks: rows_array(py, landmarks.into_iter())?.unbind(),
+            candidates: rows_array(py, candidates.into_iter())?.unbind(),
+            new_landmarks: r.new_landmarks,
+            failures: r
+                .failures
+                .iter()
+                .map(|f| format!("{:?}: {}", f.stage, f.message))
+                .collect(),
+            times: times.unbind(),
+        })
+    }
+
+    /// Every frame's pose so far, (N, 4, 4) camera-to-world, with the refinements of bundle
+    /// adjustment after each frame was reported.
+    fn trajectory<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        poses_array(py, self.inner.trajectory())
+    }
+
+    /// The map: (M, 3) world positions of every landmark that bundle adjustment kept.
+    fn map_points<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        rows_array(
+            py,
+            self.inner
+                .landmarks()
+                .map(|p| [p.position.x, p.position.y, p.position.z]),
+        )
+    }
+
+    /// How many times tracking was lost and the map re-initialised.
+    #[getter]
+    fn reinitialisations(&self) -> usize {
+        self.inner.reinitialisations()
+    }
+
+    /// The configuration in use (a copy).
+    #[getter]
+    fn config(&self) -> Config {
+        Config {
+            inner: self.inner.config().clone(),
+        }
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "VisualOdometry({} frames, {} landmarks)",
+            self.inner.trajectory().len(),
+            self.inner.landmarks().count()
+        )
+    }
+}
