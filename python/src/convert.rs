@@ -3,6 +3,7 @@
 use image::GrayImage;
 use monocle_geometry::pose::rotation_from_matrix;
 use monocle_geometry::WorldFromCamera;
+use monocle_io::trajectory::ROTATION_TOLERANCE;
 use nalgebra::{Matrix3, Vector3};
 use numpy::{
     PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3,
@@ -78,7 +79,9 @@ pub fn poses_from_array(name: &str, a: &Bound<'_, PyAny>) -> PyResult<Vec<WorldF
                 return Err(value_error(format!("{name}[{i}]: not finite")));
             }
             let r = Matrix3::from_fn(m);
-            let rotation = rotation_from_matrix(&r, 1e-6)
+            // The tolerance of the trajectory files' readers: poses written with 6 decimals,
+            // or composed over many frames, are rotations only to about 1e-6.
+            let rotation = rotation_from_matrix(&r, ROTATION_TOLERANCE)
                 .map_err(|e| value_error(format!("{name}[{i}]: {e}")))?;
             Ok(WorldFromCamera::from_parts(
                 rotation,
