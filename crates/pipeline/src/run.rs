@@ -126,7 +126,8 @@ pub fn run_dataset_from(
         });
     }
     let range = range.start..end;
-    let mut vo = VisualOdometry::new(dataset.camera().clone(), config.clone())?;
+    let mut vo =
+        VisualOdometry::with_mask(dataset.camera().clone(), config.clone(), dataset.mask())?;
     let mut frames = Vec::with_capacity(range.len());
     let mut step = |image: &image::GrayImage| -> Result<ControlFlow<()>, RunError> {
         let result = vo.process(image)?;

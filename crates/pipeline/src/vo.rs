@@ -22,6 +22,53 @@ use crate::WorldFromCamera;
 /// Images smaller than this on either side leave no room for the tracker's pyramid and window.
 const MIN_IMAGE_SIDE: u32 = 64;
 
+/// Pixels kept clear of a mask's black region: a corner's response window (and KLT's) reaches
+/// this far, and the edge of a masked-out object seen by the camera is itself a strong,
+/// static corner that no track should hold.
+const MASK_MARGIN: u32 = 4;
+
+/// `mask` eroded by a square of radius `r`: a pixel stays white only if every pixel within
+/// `r` of it (in x and y) is white. Two passes of a running minimum.
+fn erode(mask: &GrayImage, r: u32) -> GrayImage {
+    let (w, h) = mask.dimensions();
+    let pass = |src: &GrayImage, horizontal: bool| {
+        GrayImage::from_fn(w, h, |x, y| {
+            let (c, n) = if horizontal { (x, w) } else { (y, h) };
+            let (lo, hi) = (c.saturating_sub(r), (c + r).min(n - 1));
+            let white = (lo..=hi).all(|k| {
+                let (px, py) = if horizontal { (k, y) } else { (x, k) };
+                src.get_pixel(px, py)[0] != 0
+            });
+            image::Luma([if white { 255 } else { 0 }])
+        })
+    };
+    pass(&pass(mask, true), false)
+}
+
+/// `mask` as 0 (never used) and 255 (used), eroded by [`MASK_MARGIN`], checked against the
+/// camera.
+fn binary_mask(camera: &Camera, mask: &GrayImage) -> Result<GrayImage, PipelineError> {
+    if mask.dimensions() != (camera.width(), camera.height()) {
+        return Err(PipelineError::MaskSize {
+            got_w: mask.width(),
+            got_h: mask.height(),
+            want_w: camera.width(),
+            want_h: camera.height(),
+        });
+    }
+    let mut binary = mask.clone();
+    for p in binary.iter_mut() {
+        *p = if *p >= 128 { 255 } else { 0 };
+    }
+    let binary = erode(&binary, MASK_MARGIN);
+    let used = binary.iter().filter(|p| **p == 255).count();
+    let total = binary.len();
+    if used * 100 < total {
+        return Err(PipelineError::MaskEmpty { used, total });
+    }
+    Ok(binary)
+}
+
 /// One current track, for display.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackView {
@@ -61,6 +108,19 @@ pub struct VisualOdometry {
 impl VisualOdometry {
     /// A pipeline for `camera` with `config` (validated here).
     pub fn new(camera: Camera, config: PipelineConfig) -> Result<Self, PipelineError> {
+        Self::with_mask(camera, config, None)
+    }
+
+    /// A pipeline whose corners and tracks stay on the white pixels of `mask` (what the camera
+    /// sees of the robot carrying it, a watermark, a windscreen's edge are black): black
+    /// pixels (below 128) never yield a corner, and a track that moves onto one is dropped.
+    /// The mask is the camera's size; one that keeps less than a hundredth of the image is an
+    /// error. The camera model's own valid region applies on top of it, as without a mask.
+    pub fn with_mask(
+        camera: Camera,
+        config: PipelineConfig,
+        mask: Option<&GrayImage>,
+    ) -> Result<Self, PipelineError> {
         config.validate()?;
         if camera.width() < MIN_IMAGE_SIDE || camera.height() < MIN_IMAGE_SIDE {
             return Err(PipelineError::ImageTooSmall(
@@ -69,9 +129,10 @@ impl VisualOdometry {
             ));
         }
         config.validate_for_image(camera.width(), camera.height())?;
+        let mask = mask.map(|m| binary_mask(&camera, m)).transpose()?;
         Ok(Self {
             rng: ChaCha8Rng::seed_from_u64(config.seed),
-            frontend: Frontend::new(&camera, &config),
+            frontend: Frontend::new(&camera, &config, mask),
             backend: Backend::new(&camera, &config),
             state: State::start(),
             reinitialisations: 0,

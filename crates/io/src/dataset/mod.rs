@@ -16,6 +16,7 @@ mod folder;
 mod ground_truth;
 mod kitti;
 mod malaga;
+mod masked;
 mod prefetch;
 mod sequence;
 mod tum_mono;
@@ -123,6 +124,11 @@ pub trait Dataset: Send + Sync {
     }
     /// Ground truth, one camera-to-world pose per frame, if the dataset has it.
     fn ground_truth(&self) -> Option<&[WorldFromCamera]>;
+    /// Where the camera sees the scene: white pixels are used, black ones never yield corners
+    /// or tracks (`mask.png` beside the frames, or [`OpenOptions::mask`]). `None`: everywhere.
+    fn mask(&self) -> Option<&GrayImage> {
+        None
+    }
     /// Decodes frame `index`.
     fn frame(&self, index: usize) -> Result<Frame, IoError>;
     /// A human-readable name of frame `index` (its file), for messages.
@@ -135,6 +141,8 @@ pub struct OpenOptions {
     /// A calibration file (any format of [`crate::calibration`]) that replaces the dataset's
     /// own camera: `monocle run --camera FILE`. It must fit the frames' size.
     pub camera: Option<PathBuf>,
+    /// A mask image replacing the dataset's `mask.png`: `monocle run --mask FILE`.
+    pub mask: Option<PathBuf>,
 }
 
 /// Opens the dataset in `path`, detecting its layout.
@@ -148,21 +156,31 @@ pub fn open_dataset_with(path: &Path, options: &OpenOptions) -> Result<Box<dyn D
         Some(p) => Some(read_calibration(p)?),
         None => None,
     };
-    if path.is_file() {
-        return Ok(Box::new(open_video(path, None, given.as_ref())?));
-    }
-    if path.is_dir() && !path.join("images").is_dir() {
-        if let Some(video) = video::video_in(path) {
-            return Ok(Box::new(open_video(&video, Some(path), given.as_ref())?));
-        }
-    }
-    let seq = open_sequence(path, given.as_ref())?;
-    let seq = match (&given, seq.layout()) {
-        // These layouts took the given calibration in place of their own already.
-        (Some(_), Layout::ImageFolder | Layout::TumRgbd) | (None, _) => seq,
-        (Some(c), _) => seq.with_calibration(c)?,
+    let dataset: Box<dyn Dataset> = if path.is_file() {
+        Box::new(open_video(path, None, given.as_ref())?)
+    } else if let Some(video) = video::video_in(path).filter(|_| !path.join("images").is_dir()) {
+        Box::new(open_video(&video, Some(path), given.as_ref())?)
+    } else {
+        let seq = open_sequence(path, given.as_ref())?;
+        Box::new(match (&given, seq.layout()) {
+            // These layouts took the given calibration in place of their own already.
+            (Some(_), Layout::ImageFolder | Layout::TumRgbd) | (None, _) => seq,
+            (Some(c), _) => seq.with_calibration(c)?,
+        })
     };
-    Ok(Box::new(seq))
+    let beside = if path.is_dir() {
+        Some(path.join("mask.png"))
+    } else {
+        path.parent().map(|p| p.join("mask.png"))
+    };
+    let mask_path = options
+        .mask
+        .clone()
+        .or_else(|| beside.filter(|p| p.is_file()));
+    match mask_path {
+        Some(p) => Ok(Box::new(masked::Masked::new(dataset, &p)?)),
+        None => Ok(dataset),
+    }
 }
 
 /// The image sequence in `path`, detecting its layout.

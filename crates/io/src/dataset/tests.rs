@@ -550,3 +550,37 @@ fn tum_rgbd_layout_uses_the_freiburg_calibration_or_a_k_txt() {
     let e = open_dataset(&other).err().unwrap().to_string();
     assert!(e.contains("no intrinsics") && e.contains("K.txt"), "{e}");
 }
+
+#[test]
+fn a_mask_beside_the_frames_is_read_and_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    image_folder(dir.path(), "20 0 16\n0 21 12\n0 0 1\n");
+    assert!(open_dataset(dir.path()).unwrap().mask().is_none());
+    let half = GrayImage::from_fn(32, 24, |x, _| image::Luma([if x < 16 { 0 } else { 255 }]));
+    write_png(&dir.path().join("mask.png"), &half).unwrap();
+    let ds = open_dataset(dir.path()).unwrap();
+    assert_eq!(ds.mask(), Some(&half));
+    assert_eq!(ds.frame(1).unwrap().image, gradient(32, 24, 1));
+    // --mask replaces it.
+    let other = dir.path().join("other.png");
+    write_png(&other, &GrayImage::from_pixel(32, 24, image::Luma([255]))).unwrap();
+    let options = OpenOptions {
+        mask: Some(other),
+        ..OpenOptions::default()
+    };
+    let ds = open_dataset_with(dir.path(), &options).unwrap();
+    assert!(ds.mask().unwrap().iter().all(|p| *p == 255));
+    // Of another size, or black everywhere: errors naming the file.
+    write_png(&dir.path().join("mask.png"), &GrayImage::new(10, 10)).unwrap();
+    let e = open_dataset(dir.path()).err().unwrap().to_string();
+    assert!(
+        e.contains("mask.png") && e.contains("10x10") && e.contains("32x24"),
+        "{e}"
+    );
+    write_png(&dir.path().join("mask.png"), &GrayImage::new(32, 24)).unwrap();
+    let e = open_dataset(dir.path()).err().unwrap().to_string();
+    assert!(
+        e.contains("mask.png") && e.contains("black everywhere"),
+        "{e}"
+    );
+}

@@ -28,10 +28,25 @@ pub(crate) enum Prediction<'a> {
     Keypoints(&'a dyn Fn(u32) -> Option<[f32; 2]>),
 }
 
+/// Whether `mask` lets a track be at `px` (its nearest pixel is white; no mask: anywhere).
+fn usable(mask: Option<&GrayImage>, px: [f32; 2]) -> bool {
+    let Some(m) = mask else {
+        return true;
+    };
+    let (x, y) = (px[0].round(), px[1].round());
+    x >= 0.0
+        && y >= 0.0
+        && (x as u32) < m.width()
+        && (y as u32) < m.height()
+        && m.get_pixel(x as u32, y as u32)[0] != 0
+}
+
 /// Image preparation, tracking and detection, with the track store.
 #[derive(Debug)]
 pub(crate) struct Frontend {
     camera: Camera,
+    /// Where corners and tracks may be: 255 used, 0 never (`None`: everywhere).
+    mask: Option<GrayImage>,
     features: FeatureConfig,
     klt: KltParams,
     grid: GridParams,
@@ -49,7 +64,7 @@ pub(crate) struct Frontend {
 }
 
 impl Frontend {
-    pub fn new(camera: &Camera, config: &PipelineConfig) -> Self {
+    pub fn new(camera: &Camera, config: &PipelineConfig, mask: Option<GrayImage>) -> Self {
         let f = &config.features;
         let grid = GridParams {
             rows: f.rows,
@@ -66,6 +81,7 @@ impl Frontend {
         };
         Self {
             camera: camera.clone(),
+            mask,
             features: f.clone(),
             klt: config.tracking.klt(),
             grid,
@@ -154,7 +170,7 @@ impl Frontend {
         }
         let t = &mut self.tracks;
         for (i, out) in self.klt_out.iter().enumerate() {
-            if out.status != TrackStatus::Tracked {
+            if out.status != TrackStatus::Tracked || !usable(self.mask.as_ref(), out.position) {
                 continue;
             }
             if let Some(b) = bearing(&self.camera, &pixel(out.position)) {
@@ -190,7 +206,7 @@ impl Frontend {
         self.corners.clear();
         monocle_features::detect::detect_grid_into(
             image,
-            None,
+            self.mask.as_ref(),
             &self.tracks.px,
             &self.grid,
             &mut self.detect_ws,

@@ -1,0 +1,79 @@
+//! A mask keeps corners and tracks off its black pixels; a mask that does not fit, or leaves
+//! nothing, is an error.
+
+use image::GrayImage;
+use monocle_io::Dataset;
+use monocle_pipeline::{FrameStatus, PipelineConfig, PipelineError, VisualOdometry};
+use monocle_sim::{Motion, SimConfig, SimSequence};
+
+fn sequence() -> SimSequence {
+    SimSequence::new(&SimConfig {
+        motion: Motion::Forward,
+        frames: 40,
+        ..SimConfig::default()
+    })
+    .unwrap()
+}
+
+#[test]
+fn no_track_lives_on_the_black_part_of_the_mask() {
+    let seq = sequence();
+    let (w, h) = (seq.camera().width(), seq.camera().height());
+    // The left third black, as a robot's wheel in view would be.
+    let mask = GrayImage::from_fn(w, h, |x, _| image::Luma([if x < w / 3 { 0 } else { 255 }]));
+    let mut vo =
+        VisualOdometry::with_mask(seq.camera().clone(), PipelineConfig::default(), Some(&mask))
+            .unwrap();
+    let mut tracked = 0;
+    for i in 0..seq.len() {
+        let r = vo.process(&seq.frame(i).unwrap().image).unwrap();
+        tracked += usize::from(r.status == FrameStatus::Tracked);
+        for t in vo.tracks() {
+            // Off the black part, by the mask's margin.
+            assert!(
+                t.pixel.x >= (w / 3) as f64 + 3.5,
+                "frame {i}: a track at {:?}",
+                t.pixel
+            );
+        }
+    }
+    assert!(tracked > 20, "only {tracked} frames tracked with the mask");
+    // Without the mask the same frames have tracks on the left third: the mask is what
+    // keeps them off.
+    let mut free = VisualOdometry::new(seq.camera().clone(), PipelineConfig::default()).unwrap();
+    free.process(&seq.frame(0).unwrap().image).unwrap();
+    assert!(free.tracks().any(|t| t.pixel.x < (w / 3) as f64));
+}
+
+#[test]
+fn a_mask_that_does_not_fit_or_leaves_nothing_is_an_error() {
+    let seq = sequence();
+    let (w, h) = (seq.camera().width(), seq.camera().height());
+    let new = |mask: &GrayImage| {
+        VisualOdometry::with_mask(seq.camera().clone(), PipelineConfig::default(), Some(mask))
+            .err()
+            .map(|e| e.to_string())
+    };
+    let small = GrayImage::from_pixel(w / 2, h, image::Luma([255]));
+    let e = new(&small).unwrap();
+    assert!(
+        e.contains(&format!("{}x{h}", w / 2)) && e.contains(&format!("{w}x{h}")),
+        "{e}"
+    );
+    let black = GrayImage::new(w, h);
+    assert!(new(&black).unwrap().contains("nothing to track"));
+    // A white speck smaller than the margin leaves nothing once eroded.
+    let mut speck = GrayImage::new(w, h);
+    speck.put_pixel(w / 2, h / 2, image::Luma([255]));
+    assert!(matches!(
+        VisualOdometry::with_mask(
+            seq.camera().clone(),
+            PipelineConfig::default(),
+            Some(&speck)
+        ),
+        Err(PipelineError::MaskEmpty { .. })
+    ));
+    // Grey levels: 128 and above are white.
+    let grey = GrayImage::from_pixel(w, h, image::Luma([128]));
+    assert!(new(&grey).is_none());
+}
