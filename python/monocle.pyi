@@ -105,15 +105,18 @@ class Dataset:
     timestamps: list[str]
     has_timestamps: bool
     warnings: list[str]
+    mask: Optional[npt.NDArray[np.uint8]]
+    """(H, W): white pixels used, black never; None without a mask."""
     def __len__(self) -> int: ...
     def __getitem__(self, index: int) -> Frame: ...
     def __iter__(self) -> DatasetIter: ...
     def ground_truth(self) -> Optional[npt.NDArray[np.float64]]:
         """(N, 4, 4) camera-to-world poses, or None."""
 
-def open_dataset(path: _Path, camera: Optional[_Path] = None) -> Dataset:
+def open_dataset(path: _Path, camera: Optional[_Path] = None, mask: Optional[_Path] = None) -> Dataset:
     """Every layout `monocle run` reads (image folder, KITTI, Malaga, EuRoC, TUM RGB-D, TUM
-    mono, a video); `camera` is a calibration file replacing the dataset's own camera."""
+    mono, a video); `camera` is a calibration file replacing the dataset's own camera, `mask`
+    an image replacing its mask.png."""
 
 class FrameResult:
     index: int
@@ -135,7 +138,13 @@ class FrameResult:
     """Seconds per stage: pyramid, tracking, localisation, mapping, ba, total."""
 
 class VisualOdometry:
-    def __init__(self, camera: Camera, config: Optional[Config] = None) -> None: ...
+    def __init__(
+        self,
+        camera: Camera,
+        config: Optional[Config] = None,
+        mask: Optional[npt.NDArray[np.uint8]] = None,
+    ) -> None:
+        """`mask`: uint8 (H, W), white pixels used, black ones never yield corners or tracks."""
     def process(self, image: npt.NDArray[np.uint8]) -> FrameResult:
         """The next frame; releases the GIL while it is processed."""
     def trajectory(self) -> npt.NDArray[np.float64]:

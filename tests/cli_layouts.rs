@@ -268,3 +268,42 @@ fn tum_rgbd_gives_the_image_folder_poses() {
     assert!(!o.status.success());
     assert!(text(&o).1.contains("no intrinsics"), "{}", text(&o).1);
 }
+
+/// A mask beside the frames is read (info says so) and used; `--mask` replaces it; one of
+/// another size is refused before the first frame.
+#[test]
+fn a_mask_is_read_beside_the_frames_or_given() {
+    let dir = tempfile::tempdir().unwrap();
+    let folder = dir.path().join("folder");
+    let o = monocle(&["render", "--frames", "20", folder.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let mask = image::GrayImage::from_fn(640, 480, |x, _| {
+        image::Luma([if x < 160 { 0 } else { 255 }])
+    });
+    monocle_io::image_io::write_png(&folder.join("mask.png"), &mask).unwrap();
+    let (stdout, stderr) = text(&monocle(&["info", folder.to_str().unwrap(), "--quick"]));
+    assert!(
+        stdout.contains("mask:         yes (75.0 % of the image used)"),
+        "{stdout}{stderr}"
+    );
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let masked = run(&folder, &a);
+    std::fs::remove_file(folder.join("mask.png")).unwrap();
+    assert_ne!(masked, run(&folder, &b), "the mask changes what is tracked");
+    let small = dir.path().join("small.png");
+    monocle_io::image_io::write_png(&small, &image::GrayImage::new(64, 64)).unwrap();
+    let o = monocle(&[
+        "run",
+        folder.to_str().unwrap(),
+        "--mask",
+        small.to_str().unwrap(),
+        "--out",
+        dir.path().join("c").to_str().unwrap(),
+    ]);
+    let (_, stderr) = text(&o);
+    assert!(!o.status.success());
+    assert!(
+        stderr.contains("small.png") && stderr.contains("64x64") && stderr.contains("640x480"),
+        "{stderr}"
+    );
+}

@@ -13,6 +13,9 @@ pub struct InfoArgs {
     /// A calibration file that replaces the dataset's camera (as `monocle run --camera`).
     #[arg(long)]
     camera: Option<PathBuf>,
+    /// A mask image replacing DATASET/mask.png (as `monocle run --mask`).
+    #[arg(long)]
+    mask: Option<PathBuf>,
     /// Read only the metadata and the first frame's header; do not decode every frame.
     #[arg(long)]
     quick: bool,
@@ -21,6 +24,7 @@ pub struct InfoArgs {
 pub fn run(args: &InfoArgs) -> Result<(), Box<dyn std::error::Error>> {
     let options = OpenOptions {
         camera: args.camera.clone(),
+        mask: args.mask.clone(),
     };
     let ds: Arc<dyn Dataset> = Arc::from(open_dataset_with(&args.dataset, &options)?);
     for warning in ds.warnings() {
@@ -32,6 +36,13 @@ pub fn run(args: &InfoArgs) -> Result<(), Box<dyn std::error::Error>> {
     println!("frames:       {}", ds.len());
     println!("resolution:   {}x{}", cam.width(), cam.height());
     println!("camera:       {}", cam.describe());
+    if let Some(m) = ds.mask() {
+        let used = m.iter().filter(|p| **p >= 128).count();
+        println!(
+            "mask:         yes ({:.1} % of the image used)",
+            100.0 * used as f64 / m.len().max(1) as f64
+        );
+    }
     let source = ds.camera_source();
     if !source.is_empty() {
         println!("calibration:  {source}");

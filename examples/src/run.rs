@@ -28,6 +28,10 @@ pub struct RunArgs {
     /// (or a calibration beside it).
     #[arg(long)]
     pub camera: Option<PathBuf>,
+    /// A mask image of the frames' size: white pixels are used, black ones (the robot in
+    /// view, a watermark) never yield corners or tracks. Default: DATASET/mask.png if any.
+    #[arg(long)]
+    pub mask: Option<PathBuf>,
     /// Pipeline configuration (TOML; every key optional, see configs/default.toml).
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -142,6 +146,7 @@ pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Err
     let (config, fusion_config) = load_configs(args.config.as_deref(), args.seed)?;
     let options = OpenOptions {
         camera: args.camera.clone(),
+        mask: args.mask.clone(),
     };
     let ds: Arc<dyn Dataset> = Arc::from(open_dataset_with(&args.dataset, &options)?);
     let odometry_path = args.odometry.clone().or_else(|| {

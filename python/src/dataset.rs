@@ -69,11 +69,17 @@ fn decode(py: Python<'_>, ds: &Arc<dyn monocle_io::Dataset>, index: usize) -> Py
 }
 
 /// Opens the dataset at `path` (a folder in any layout `monocle run` reads, or a video file);
-/// `camera` (a calibration file of any supported format) replaces its own camera.
+/// `camera` (a calibration file of any supported format) replaces its own camera, and `mask`
+/// (an image file) its `mask.png`.
 #[pyfunction]
-#[pyo3(signature = (path, camera = None))]
-pub fn open_dataset(py: Python<'_>, path: PathBuf, camera: Option<PathBuf>) -> PyResult<Dataset> {
-    let options = OpenOptions { camera };
+#[pyo3(signature = (path, camera = None, mask = None))]
+pub fn open_dataset(
+    py: Python<'_>,
+    path: PathBuf,
+    camera: Option<PathBuf>,
+    mask: Option<PathBuf>,
+) -> PyResult<Dataset> {
+    let options = OpenOptions { camera, mask };
     let p = path.clone();
     let inner = py
         .detach(move || open_dataset_with(&p, &options))
@@ -130,6 +136,18 @@ impl Dataset {
             .iter()
             .map(|t| t.as_str().to_string())
             .collect()
+    }
+
+    /// The dataset's mask (uint8 (H, W): white used, black never), or None.
+    #[getter]
+    fn mask<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray2<u8>>>> {
+        self.inner
+            .mask()
+            .map(|m| {
+                PyArray1::from_vec(py, m.as_raw().clone())
+                    .reshape([m.height() as usize, m.width() as usize])
+            })
+            .transpose()
     }
 
     /// Whether the timestamps came from the dataset (else they are frame indices).

@@ -68,13 +68,27 @@ impl FrameResult {
 
 #[pymethods]
 impl VisualOdometry {
-    /// A pipeline for frames of `camera`, with `config` (the defaults when None).
+    /// A pipeline for frames of `camera`, with `config` (the defaults when None) and `mask`
+    /// (a uint8 (H, W) array: white pixels are used, black ones never yield corners or
+    /// tracks; e.g. `ds.mask`).
     #[new]
-    #[pyo3(signature = (camera, config = None))]
-    fn new(camera: &Camera, config: Option<&Config>) -> PyResult<Self> {
+    #[pyo3(signature = (camera, config = None, mask = None))]
+    fn new(
+        camera: &Camera,
+        config: Option<&Config>,
+        mask: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
         let config: PipelineConfig = config.map(|c| c.inner.clone()).unwrap_or_default();
-        let inner = monocle_pipeline::VisualOdometry::new(camera.inner.clone(), config)
-            .map_err(value_error)?;
+        let mask = mask
+            .filter(|m| !m.is_none())
+            .map(gray_from_array)
+            .transpose()?;
+        let inner = monocle_pipeline::VisualOdometry::with_mask(
+            camera.inner.clone(),
+            config,
+            mask.as_ref(),
+        )
+        .map_err(value_error)?;
         Ok(Self { inner })
     }
 

@@ -189,3 +189,33 @@ def test_config_floats_read_as_written():
     c.features.kappa = 0.05
     assert c.features.kappa == 0.05
     assert monocle.Config.from_toml_str("[features]\nkappa = 0.05\n") == c
+
+
+def test_evaluate_takes_what_the_pipeline_gives_on_a_long_run(data_dir):
+    # Poses composed over many frames are rotations to about 1e-6: evaluate takes them.
+    ds = monocle.open_dataset(data_dir / "parking")
+    vo = monocle.VisualOdometry(ds.camera)
+    for i in range(60):
+        vo.process(ds[i].image)
+    figures = monocle.evaluate(vo.trajectory(), ds.ground_truth()[:60])
+    assert 0.0 < figures["ate"]["rmse"] < 1.0
+    bent = vo.trajectory()
+    bent[5, :3, :3] *= 1.1
+    with pytest.raises(ValueError, match=r"estimate\[5\]"):
+        monocle.evaluate(bent, ds.ground_truth()[:60])
+
+
+def test_a_mask_keeps_tracks_off_its_black_pixels(rendered):
+    ds = monocle.open_dataset(rendered)
+    assert ds.mask is None
+    mask = np.full((480, 640), 255, np.uint8)
+    mask[:, :200] = 0
+    vo = monocle.VisualOdometry(ds.camera, mask=mask)
+    for frame in list(ds)[:15]:
+        r = vo.process(frame.image)
+        for pts in (r.keypoints, r.candidates):
+            assert (pts[:, 0] >= 200).all()
+    with pytest.raises(ValueError, match="mask is 100x480"):
+        monocle.VisualOdometry(ds.camera, mask=mask[:, :100].copy())
+    with pytest.raises(ValueError, match="nothing to track"):
+        monocle.VisualOdometry(ds.camera, mask=np.zeros((480, 640), np.uint8))
