@@ -26,6 +26,28 @@ fn build(width: u32, height: u32, k: [f64; 4], distortion: Distortion) -> PyResu
     Ok(Camera { inner })
 }
 
+/// `f` over the rows of an (N, I) array, into an (N, O) array: NaN rows where `f` gives none.
+fn map_rows<'py, const I: usize, const O: usize>(
+    py: Python<'py>,
+    input: &PyReadonlyArray2<f64>,
+    name: &str,
+    f: impl Fn([f64; I]) -> Option<[f64; O]>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    if input.shape()[1] != I {
+        return Err(value_error(format!(
+            "expected {name} of shape (N, {I}), got {:?}",
+            input.shape()
+        )));
+    }
+    let a = input.as_array();
+    rows_array(
+        py,
+        a.rows()
+            .into_iter()
+            .map(|r| f(std::array::from_fn(|k| r[k])).unwrap_or([f64::NAN; O])),
+    )
+}
+
 #[pymethods]
 impl Camera {
     /// An ideal pinhole camera.
@@ -209,22 +231,9 @@ impl Camera {
         py: Python<'py>,
         points: PyReadonlyArray2<f64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        if points.shape()[1] != 3 {
-            return Err(value_error(format!(
-                "expected points of shape (N, 3), got {:?}",
-                points.shape()
-            )));
-        }
-        let p = points.as_array();
-        rows_array(
-            py,
-            p.rows().into_iter().map(|r| {
-                match self.inner.project(&Point3::new(r[0], r[1], r[2])) {
-                    Some(px) => [px.x, px.y],
-                    None => [f64::NAN; 2],
-                }
-            }),
-        )
+        map_rows(py, &points, "points", |r: [f64; 3]| {
+            self.inner.project(&Point3::from(r)).map(|px| [px.x, px.y])
+        })
     }
 
     /// Unprojects (N, 2) pixels to (N, 3) unit bearing vectors; NaN where the model has no
@@ -234,22 +243,11 @@ impl Camera {
         py: Python<'py>,
         pixels: PyReadonlyArray2<f64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        if pixels.shape()[1] != 2 {
-            return Err(value_error(format!(
-                "expected pixels of shape (N, 2), got {:?}",
-                pixels.shape()
-            )));
-        }
-        let p = pixels.as_array();
-        rows_array(
-            py,
-            p.rows()
-                .into_iter()
-                .map(|r| match self.inner.unproject(&Point2::new(r[0], r[1])) {
-                    Some(b) => [b.x, b.y, b.z],
-                    None => [f64::NAN; 3],
-                }),
-        )
+        map_rows(py, &pixels, "pixels", |r: [f64; 2]| {
+            self.inner
+                .unproject(&Point2::from(r))
+                .map(|b| [b.x, b.y, b.z])
+        })
     }
 
     fn __repr__(&self) -> String {
