@@ -124,18 +124,24 @@ fn a_rendered_drive_with_odometry_is_metric() {
 #[test]
 fn parking_with_simulated_odometry_is_metric() {
     let mounting = repo().join("configs/odometry/parking.toml");
-    real_sequence_with_simulated_odometry_is_metric("parking", Some(&mounting));
+    // The 5 %-long odometry is checked on KITTI only: the same property, and parking's 599
+    // frames are the longest run of the CI.
+    real_sequence_with_simulated_odometry_is_metric("parking", Some(&mounting), false);
 }
 
 /// The first 200 frames of KITTI 00 with simulated wheel odometry.
 #[test]
 fn kitti00_with_simulated_odometry_is_metric() {
-    real_sequence_with_simulated_odometry_is_metric("kitti00_first200", None);
+    real_sequence_with_simulated_odometry_is_metric("kitti00_first200", None, true);
 }
 
-/// The fused trajectory of `name` is metric, and stays so through a 30 % outage and with
-/// odometry 5 % long.
-fn real_sequence_with_simulated_odometry_is_metric(name: &str, config: Option<&Path>) {
+/// The fused trajectory of `name` is metric, and stays so through a 30 % outage and (with
+/// `biased`) with odometry 5 % long.
+fn real_sequence_with_simulated_odometry_is_metric(
+    name: &str,
+    config: Option<&Path>,
+    biased: bool,
+) {
     let Some(data) = data_dir() else {
         eprintln!("skipped: no MONOCLE_DATA");
         return;
@@ -177,6 +183,9 @@ fn real_sequence_with_simulated_odometry_is_metric(name: &str, config: Option<&P
         (f(&gap, "fused_sim3_scale") - 1.0).abs() <= 0.03,
         "{name}: {gap}"
     );
+    if !biased {
+        return;
+    }
     // Odometry 5 % long: the output is 5 % long, and no worse in shape.
     let bias_log = dir.path().join(format!("{name}_bias.csv"));
     variant(&log, &bias_log, false);
