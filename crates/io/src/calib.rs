@@ -76,6 +76,11 @@ pub fn parse_k_txt(path: &Path, text: &str) -> Result<Intrinsics, IoError> {
     crate::calibration::intrinsics_from_matrix(path, &values)
 }
 
+/// The text of a `K.txt` for `k` (the inverse of [`parse_k_txt`]).
+pub fn k_txt_string(k: &Intrinsics) -> String {
+    format!("{} 0 {}\n0 {} {}\n0 0 1\n", k.fx, k.cx, k.fy, k.cy)
+}
+
 /// Reads the intrinsics of the left camera from a KITTI `calib.txt` (its `P0:` line).
 pub fn read_kitti_calib(path: &Path) -> Result<Intrinsics, IoError> {
     parse_kitti_calib(path, &read_text(path)?)

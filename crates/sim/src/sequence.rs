@@ -259,10 +259,9 @@ impl SimSequence {
         let write =
             |path: &Path, text: String| monocle_io::atomic::write_atomic(path, text.as_bytes());
         remove_stale_frames(&images, self.poses.len())?;
-        let k = self.camera.intrinsics();
         write(
             &dir.join("K.txt"),
-            format!("{} 0 {}\n0 {} {}\n0 0 1\n", k.fx, k.cx, k.fy, k.cy),
+            monocle_io::calib::k_txt_string(&self.camera.intrinsics()),
         )?;
         write(&dir.join("poses.txt"), kitti_string(&self.poses))?;
         write(

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use monocle_camera::{CameraModel, Distortion};
 use monocle_io::atomic::write_atomic;
-use monocle_io::calib::camera_toml_string;
+use monocle_io::calib::{camera_toml_string, k_txt_string};
 use monocle_io::image_io::write_png;
 use monocle_io::trajectory::{tum_string, StampedPose};
 use monocle_io::{Dataset, IoError, Timestamp};
@@ -47,8 +47,7 @@ impl SimSequence {
             tum_string(&poses)
         );
         write_atomic(&dir.join("groundtruth.txt"), gt.as_bytes())?;
-        let k = self.camera().intrinsics();
-        let k_txt = format!("{} 0 {}\n0 {} {}\n0 0 1\n", k.fx, k.cx, k.fy, k.cy);
+        let k_txt = k_txt_string(&self.camera().intrinsics());
         write_atomic(&dir.join("K.txt"), k_txt.as_bytes())?;
         if self.camera().distortion() != Distortion::None {
             write_atomic(

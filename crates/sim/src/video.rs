@@ -6,7 +6,7 @@ use std::path::Path;
 
 use monocle_camera::CameraModel;
 use monocle_io::atomic::write_atomic;
-use monocle_io::calib::camera_toml_string;
+use monocle_io::calib::{camera_toml_string, k_txt_string};
 use monocle_io::dataset::write_ffv1_video;
 use monocle_io::trajectory::kitti_string;
 use monocle_io::{Dataset, IoError};
@@ -21,8 +21,7 @@ impl SimSequence {
     /// Writes the video folder layout into `dir` (needs ffmpeg).
     pub fn write_video(&self, dir: &Path) -> Result<(), SimError> {
         std::fs::create_dir_all(dir).map_err(|e| IoError::file(dir, e))?;
-        let k = self.camera().intrinsics();
-        let k_txt = format!("{} 0 {}\n0 {} {}\n0 0 1\n", k.fx, k.cx, k.fy, k.cy);
+        let k_txt = k_txt_string(&self.camera().intrinsics());
         write_atomic(&dir.join("K.txt"), k_txt.as_bytes())?;
         write_atomic(
             &dir.join("poses.txt"),

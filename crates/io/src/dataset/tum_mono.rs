@@ -32,7 +32,7 @@ use super::zip_frames::ZipFrames;
 use super::{ImageSequence, Layout};
 use crate::calib::{parse_numbers, read_text};
 use crate::calibration::{named_distortion, resolution};
-use crate::image_io::{decode_gray, read_dimensions};
+use crate::image_io::read_dimensions;
 use crate::{IoError, Timestamp};
 
 /// Whether `root` looks like a TUM mono VO sequence.
@@ -342,7 +342,7 @@ pub fn open_tum_mono(root: &Path) -> Result<ImageSequence, IoError> {
             .into_iter()
             .cloned()
             .collect();
-        let first = decode_gray(&archive.name(&entries[0]), &archive.read(&entries[0])?)?;
+        let first = archive.decode(&entries[0])?;
         check_size(&archive.name(&entries[0]), first.dimensions())?;
         ImageSequence::from_archive(
             Layout::TumMono,

@@ -52,13 +52,18 @@ pub(super) fn video_in(dir: &Path) -> Option<PathBuf> {
     videos.next().is_none().then_some(first)
 }
 
-/// Runs a probe or decoder tool, naming the video and saying how to install ffmpeg when the
-/// tool is missing.
-fn spawn(tool: &str, args: &[&std::ffi::OsStr], video: &Path) -> Result<Child, IoError> {
+/// Runs ffmpeg or ffprobe on `video` (its stdin piped when `feed`), naming the video and
+/// saying how to install ffmpeg when the tool is missing.
+fn spawn(
+    tool: &str,
+    args: &[&std::ffi::OsStr],
+    video: &Path,
+    feed: bool,
+) -> Result<Child, IoError> {
     Command::new(tool)
         .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
+        .stdin(if feed { Stdio::piped() } else { Stdio::null() })
+        .stdout(if feed { Stdio::null() } else { Stdio::piped() })
         .stderr(Stdio::piped())
         .spawn()
         .map_err(|e| match e.kind() {
@@ -72,7 +77,7 @@ fn probe(video: &Path, args: &[&str]) -> Result<String, IoError> {
     let mut all: Vec<&std::ffi::OsStr> = vec!["-v".as_ref(), "error".as_ref()];
     all.extend(args.iter().map(|a| std::ffi::OsStr::new(*a)));
     all.push(video.as_os_str());
-    let out = spawn("ffprobe", &all, video)?
+    let out = spawn("ffprobe", &all, video, false)?
         .wait_with_output()
         .map_err(|e| IoError::file(video, e))?;
     if !out.status.success() {
@@ -201,7 +206,7 @@ impl Decoder {
                 .map(std::ffi::OsStr::new),
             )
             .collect();
-        let mut child = spawn("ffmpeg", &args, video)?;
+        let mut child = spawn("ffmpeg", &args, video, false)?;
         let stdout = child
             .stdout
             .take()
@@ -428,16 +433,7 @@ pub fn write_ffv1_video(
         .map(std::ffi::OsStr::new)
         .chain([tmp.as_os_str()])
         .collect();
-    let mut child = Command::new("ffmpeg")
-        .args(&args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .map_err(|e| match e.kind() {
-            std::io::ErrorKind::NotFound => IoError::layout(path, INSTALL_FFMPEG),
-            _ => IoError::layout(path, format!("cannot run ffmpeg: {e}")),
-        })?;
+    let mut child = spawn("ffmpeg", &args, path, true)?;
     let mut stdin = child.stdin.take().expect("piped above");
     let mut failure = None;
     while let Some(frame) = next() {
