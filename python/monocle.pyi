@@ -113,10 +113,15 @@ class Dataset:
     def ground_truth(self) -> Optional[npt.NDArray[np.float64]]:
         """(N, 4, 4) camera-to-world poses, or None."""
 
-def open_dataset(path: _Path, camera: Optional[_Path] = None, mask: Optional[_Path] = None) -> Dataset:
+def open_dataset(
+    path: _Path,
+    camera: Optional[_Path] = None,
+    mask: Optional[_Path] = None,
+    topic: Optional[str] = None,
+) -> Dataset:
     """Every layout `monocle run` reads (image folder, KITTI, Malaga, EuRoC, TUM RGB-D, TUM
-    mono, a video); `camera` is a calibration file replacing the dataset's own camera, `mask`
-    an image replacing its mask.png."""
+    mono, a video, a ROS 1 or ROS 2 bag); `camera` is a calibration file replacing the
+    dataset's own camera, `mask` an image replacing its mask.png, `topic` a bag's image topic."""
 
 class FrameResult:
     index: int

@@ -307,3 +307,45 @@ fn a_mask_is_read_beside_the_frames_or_given() {
         "{stderr}"
     );
 }
+
+/// The same frames as a ROS 1 bag and as a ROS 2 (MCAP) bag, sensor_msgs/Image mono8 with a
+/// zero-distortion CameraInfo: the same poses byte for byte, the same ATE, the header stamps
+/// kept to the nanosecond; `info` lists the topics with their types and counts.
+#[test]
+fn ros_bags_give_the_image_folder_poses() {
+    let dir = tempfile::tempdir().unwrap();
+    for (layout, kind, image_type) in [
+        ("ros1", "ROS 1 bag", "sensor_msgs/Image"),
+        ("ros2", "ROS 2 bag", "sensor_msgs/msg/Image"),
+    ] {
+        let sub = dir.path().join(layout);
+        let bag = assert_same_poses_as_an_image_folder(&sub, layout, "1403636579.763555584");
+        let (stdout, _) = text(&monocle(&["info", bag.to_str().unwrap(), "--quick"]));
+        for needle in [
+            kind,
+            "frames:       40",
+            "/camera/image_raw",
+            image_type,
+            "calibration:  sensor_msgs/CameraInfo on /camera/camera_info",
+            "ground truth: yes",
+        ] {
+            assert!(stdout.contains(needle), "{needle}: {stdout}");
+        }
+        let (_, stderr) = text(&monocle(&[
+            "info",
+            bag.to_str().unwrap(),
+            "--topic",
+            "/camera/camera_info",
+        ]));
+        assert!(stderr.contains("not sensor_msgs/Image"), "{stderr}");
+    }
+    // --topic on something that is not a bag.
+    let folder = dir.path().join("ros1/folder");
+    let (_, stderr) = text(&monocle(&[
+        "info",
+        folder.to_str().unwrap(),
+        "--topic",
+        "/x",
+    ]));
+    assert!(stderr.contains("not a bag"), "{stderr}");
+}

@@ -8,7 +8,7 @@ use monocle_io::dataset::{open_dataset_with, prefetch, Dataset, OpenOptions};
 /// Arguments of `monocle info`.
 #[derive(Debug, Args)]
 pub struct InfoArgs {
-    /// The dataset: a folder in any layout `monocle run` reads, or a video file.
+    /// The dataset: a folder in any layout `monocle run` reads, a video file or a ROS bag.
     dataset: PathBuf,
     /// A calibration file that replaces the dataset's camera (as `monocle run --camera`).
     #[arg(long)]
@@ -16,6 +16,9 @@ pub struct InfoArgs {
     /// A mask image replacing DATASET/mask.png (as `monocle run --mask`).
     #[arg(long)]
     mask: Option<PathBuf>,
+    /// The image topic of a bag with several (as `monocle run --topic`).
+    #[arg(long)]
+    topic: Option<String>,
     /// Read only the metadata and the first frame's header; do not decode every frame.
     #[arg(long)]
     quick: bool,
@@ -25,6 +28,7 @@ pub fn run(args: &InfoArgs) -> Result<(), Box<dyn std::error::Error>> {
     let options = OpenOptions {
         camera: args.camera.clone(),
         mask: args.mask.clone(),
+        topic: args.topic.clone(),
     };
     let ds: Arc<dyn Dataset> = Arc::from(open_dataset_with(&args.dataset, &options)?);
     for warning in ds.warnings() {
@@ -34,6 +38,12 @@ pub fn run(args: &InfoArgs) -> Result<(), Box<dyn std::error::Error>> {
     println!("dataset:      {}", args.dataset.display());
     println!("layout:       {}", ds.layout());
     println!("frames:       {}", ds.len());
+    if let Some(bag) = monocle_io::bag::bag_kind(&args.dataset)? {
+        println!("topics:");
+        for t in monocle_io::bag::bag_topics(&bag)? {
+            println!("  {:<40} {:<36} {:>7}", t.topic, t.msg_type, t.count);
+        }
+    }
     println!("resolution:   {}x{}", cam.width(), cam.height());
     println!("camera:       {}", cam.describe());
     if let Some(m) = ds.mask() {

@@ -2,7 +2,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
-use monocle_sim::{CameraPreset, Motion, SimConfig, SimSequence};
+use monocle_sim::{BagFormat, BagImages, CameraPreset, Motion, SimConfig, SimSequence};
 
 /// Arguments of `monocle render`.
 #[derive(Debug, Args)]
@@ -31,9 +31,14 @@ pub struct RenderArgs {
     /// The layout written: `folder` (images/ + K.txt), `euroc` (mav0/cam0/…, with a
     /// EuRoC-like, non-identity T_BS and the body's ground truth), `tum-rgbd` (rgb.txt,
     /// rgb/, groundtruth.txt, and a K.txt beside them), `tum-mono` (images/, times.txt,
-    /// camera.txt) or `video` (clip.mkv, lossless FFV1, + K.txt and poses.txt; needs ffmpeg).
+    /// camera.txt), `video` (clip.mkv, lossless FFV1, + K.txt and poses.txt; needs ffmpeg),
+    /// `ros1` (sequence.bag + poses.txt) or `ros2` (the folder is a ROS 2 MCAP bag).
     #[arg(long, value_enum, default_value = "folder")]
     layout: RenderLayout,
+    /// How a bag (`--layout ros1|ros2`) carries the frames: `mono8` (sensor_msgs/Image), `png`
+    /// or `jpeg` (sensor_msgs/CompressedImage).
+    #[arg(long, value_enum, default_value = "mono8")]
+    bag_images: BagImagesArg,
     /// Also write `odometry.csv`: wheel odometry simulated from the ground truth (meant for
     /// the ground motions: forward, sideways, stop-and-go).
     #[arg(long)]
@@ -58,6 +63,31 @@ pub enum RenderLayout {
     TumMono,
     /// A lossless video (FFV1 in clip.mkv, gray) with K.txt and poses.txt: needs ffmpeg.
     Video,
+    /// A ROS 1 bag, sequence.bag, with poses.txt beside.
+    Ros1,
+    /// A ROS 2 bag folder (metadata.yaml + MCAP), with poses.txt in it.
+    Ros2,
+}
+
+/// How a rendered bag carries its frames.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BagImagesArg {
+    /// sensor_msgs/Image, mono8.
+    Mono8,
+    /// sensor_msgs/CompressedImage, PNG.
+    Png,
+    /// sensor_msgs/CompressedImage, JPEG (quality 95).
+    Jpeg,
+}
+
+impl From<BagImagesArg> for BagImages {
+    fn from(a: BagImagesArg) -> BagImages {
+        match a {
+            BagImagesArg::Mono8 => BagImages::Mono8,
+            BagImagesArg::Png => BagImages::Png,
+            BagImagesArg::Jpeg => BagImages::Jpeg,
+        }
+    }
 }
 
 /// The `T_BS` of rendered EuRoC layouts: close to EuRoC cam0's (the camera about 90° about the
@@ -93,6 +123,12 @@ pub fn run(args: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
         RenderLayout::TumRgbd => seq.write_tum_rgbd(&args.out_dir)?,
         RenderLayout::TumMono => seq.write_tum_mono(&args.out_dir)?,
         RenderLayout::Video => seq.write_video(&args.out_dir)?,
+        RenderLayout::Ros1 => {
+            seq.write_bag(&args.out_dir, BagFormat::Ros1, args.bag_images.into())?
+        }
+        RenderLayout::Ros2 => {
+            seq.write_bag(&args.out_dir, BagFormat::Ros2, args.bag_images.into())?
+        }
     }
     if args.odometry {
         let times = crate::odometry::frame_times(&seq);

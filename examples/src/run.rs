@@ -21,8 +21,13 @@ use monocle_pipeline::{
 #[derive(Debug, Args)]
 pub struct RunArgs {
     /// The dataset: a folder in any layout monocle reads (images/ + K.txt, KITTI, Malaga,
-    /// EuRoC, TUM RGB-D, TUM mono VO, a folder holding one video) or a video file.
+    /// EuRoC, TUM RGB-D, TUM mono VO, a folder holding one video), a video file, or a ROS bag
+    /// (a ROS 1 .bag file, a ROS 2 bag folder with metadata.yaml and .mcap, an .mcap file).
     pub dataset: PathBuf,
+    /// The image topic of a bag with several (sensor_msgs/Image or CompressedImage);
+    /// `monocle info BAG` lists them.
+    #[arg(long)]
+    pub topic: Option<String>,
     /// A calibration file that replaces the dataset's camera: K.txt, camera.toml, OpenCV
     /// YAML / XML, a Kalibr camchain.yaml or a ROS camera_info YAML. A video file needs one
     /// (or a calibration beside it).
@@ -147,6 +152,7 @@ pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Err
     let options = OpenOptions {
         camera: args.camera.clone(),
         mask: args.mask.clone(),
+        topic: args.topic.clone(),
     };
     let ds: Arc<dyn Dataset> = Arc::from(open_dataset_with(&args.dataset, &options)?);
     let odometry_path = args.odometry.clone().or_else(|| {

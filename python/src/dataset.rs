@@ -68,18 +68,23 @@ fn decode(py: Python<'_>, ds: &Arc<dyn monocle_io::Dataset>, index: usize) -> Py
     })
 }
 
-/// Opens the dataset at `path` (a folder in any layout `monocle run` reads, or a video file);
-/// `camera` (a calibration file of any supported format) replaces its own camera, and `mask`
-/// (an image file) its `mask.png`.
+/// Opens the dataset at `path` (a folder in any layout `monocle run` reads, a video file or a
+/// ROS bag); `camera` (a calibration file of any supported format) replaces its own camera,
+/// `mask` (an image file) its `mask.png`, and `topic` picks a bag's image topic.
 #[pyfunction]
-#[pyo3(signature = (path, camera = None, mask = None))]
+#[pyo3(signature = (path, camera = None, mask = None, topic = None))]
 pub fn open_dataset(
     py: Python<'_>,
     path: PathBuf,
     camera: Option<PathBuf>,
     mask: Option<PathBuf>,
+    topic: Option<String>,
 ) -> PyResult<Dataset> {
-    let options = OpenOptions { camera, mask };
+    let options = OpenOptions {
+        camera,
+        mask,
+        topic,
+    };
     let p = path.clone();
     let inner = py
         .detach(move || open_dataset_with(&p, &options))

@@ -8,11 +8,13 @@
 //! - [`dataset`]: the [`dataset::Dataset`] trait and loaders for image folders, the official
 //!   KITTI odometry layout, the Malaga extract and the VAMR parking layout, auto-detected.
 //! - [`trajectory`]: TUM and KITTI trajectory files; [`ply`]: point clouds.
+//! - [`bag`]: ROS 1 bags and ROS 2 MCAP bags, streamed; their camera messages decoded.
 //! - [`timestamp`]: timestamps kept exactly as the dataset wrote them.
 //!
 //! Every file is written atomically ([`atomic`]). Every malformed input is an [`IoError`] that names the file (and the line where there is one).
 
 pub mod atomic;
+pub mod bag;
 pub mod calib;
 pub mod calibration;
 pub mod dataset;

@@ -11,6 +11,7 @@
 //! seq.write_dataset(std::path::Path::new("out/forward")).unwrap();
 //! ```
 
+mod bag;
 mod bal;
 pub mod data;
 mod euroc;
@@ -23,6 +24,7 @@ mod tum_mono;
 mod tum_rgbd;
 mod video;
 
+pub use bag::{BagFormat, BagImages};
 pub use euroc::EUROC_FIRST_STAMP_NS;
 pub use motion::{trajectory, Motion};
 pub use render::Renderer;

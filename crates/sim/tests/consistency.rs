@@ -183,3 +183,59 @@ fn frames_are_textured_everywhere() {
         }
     }
 }
+
+#[test]
+fn bags_read_back_the_rendered_frames_and_camera() {
+    use monocle_sim::{BagFormat, BagImages};
+    for (camera, format, images) in [
+        (
+            CameraPreset::RadialTangential,
+            BagFormat::Ros1,
+            BagImages::Mono8,
+        ),
+        (CameraPreset::Fisheye, BagFormat::Ros2, BagImages::Png),
+        (CameraPreset::VamrRadial, BagFormat::Ros1, BagImages::Jpeg),
+        (CameraPreset::Pinhole, BagFormat::Ros2, BagImages::Mono8),
+    ] {
+        let cfg = SimConfig {
+            motion: Motion::Sideways,
+            frames: 4,
+            width: 96,
+            height: 64,
+            camera,
+            ..SimConfig::default()
+        };
+        let seq = SimSequence::new(&cfg).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        seq.write_bag(dir.path(), format, images).unwrap();
+        let ds = monocle_io::open_dataset(dir.path()).unwrap();
+        let what = format!("{camera:?} {format:?} {images:?}");
+        assert_eq!(ds.len(), 4, "{what}");
+        // The camera info (or, for the VAMR model ROS has no name for, K.txt + camera.toml).
+        assert_eq!(ds.camera(), seq.camera(), "{what}");
+        assert_eq!(ds.ground_truth().unwrap(), seq.poses(), "{what}");
+        // Stamps: exact nanoseconds from a EuRoC-sized epoch, 0.1 s apart.
+        assert_eq!(
+            ds.timestamps()[1].as_str(),
+            "1403636579.863555584",
+            "{what}"
+        );
+        for i in 0..4 {
+            let (a, b) = (ds.frame(i).unwrap().image, seq.render(i).unwrap());
+            if images == BagImages::Jpeg {
+                let err: f64 = a
+                    .iter()
+                    .zip(b.iter())
+                    .map(|(p, q)| (f64::from(*p) - f64::from(*q)).abs())
+                    .sum::<f64>()
+                    / a.len() as f64;
+                assert!(
+                    err < 3.0,
+                    "{what}: JPEG off by {err} grey levels on average"
+                );
+            } else {
+                assert_eq!(a, b, "{what} frame {i}");
+            }
+        }
+    }
+}

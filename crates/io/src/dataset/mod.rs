@@ -10,6 +10,7 @@
 //! - **Malaga extract**: `malaga-urban-dataset-extract-NN_rectified_800x600_Images/*_left.jpg`
 //!   (the folder itself or its parent), with the published rectified intrinsics.
 
+mod bag;
 mod camera_source;
 mod euroc;
 mod folder;
@@ -30,6 +31,7 @@ use std::path::{Path, PathBuf};
 use image::GrayImage;
 use monocle_geometry::WorldFromCamera;
 
+pub use bag::{open_bag, BagSequence};
 pub use euroc::open_euroc;
 pub use folder::open_image_folder;
 pub use kitti::open_kitti;
@@ -75,6 +77,10 @@ pub enum Layout {
     TumMono,
     /// A video file decoded by ffmpeg (given directly, or a folder holding one).
     Video,
+    /// A ROS 1 `.bag` file.
+    Ros1Bag,
+    /// A ROS 2 bag in MCAP storage (`metadata.yaml` + `.mcap`, or one `.mcap` file).
+    Ros2Bag,
     /// Rendered in memory by the sim crate.
     Synthetic,
 }
@@ -90,6 +96,8 @@ impl fmt::Display for Layout {
             Layout::TumRgbd => "TUM RGB-D (rgb.txt + rgb/, colour camera as gray)",
             Layout::TumMono => "TUM mono VO (images/ or images.zip + times.txt + camera.txt)",
             Layout::Video => "video file (decoded by ffmpeg)",
+            Layout::Ros1Bag => "ROS 1 bag (.bag)",
+            Layout::Ros2Bag => "ROS 2 bag (MCAP storage)",
             Layout::Synthetic => "synthetic (rendered in memory)",
         })
     }
@@ -143,6 +151,8 @@ pub struct OpenOptions {
     pub camera: Option<PathBuf>,
     /// A mask image replacing the dataset's `mask.png`: `monocle run --mask FILE`.
     pub mask: Option<PathBuf>,
+    /// The image topic of a bag that has several: `monocle run BAG --topic /cam0/image_raw`.
+    pub topic: Option<String>,
 }
 
 /// Opens the dataset in `path`, detecting its layout.
@@ -156,7 +166,18 @@ pub fn open_dataset_with(path: &Path, options: &OpenOptions) -> Result<Box<dyn D
         Some(p) => Some(read_calibration(p)?),
         None => None,
     };
-    let dataset: Box<dyn Dataset> = if path.is_file() {
+    let bag = crate::bag::bag_kind(path)?;
+    if bag.is_none() {
+        if let Some(t) = &options.topic {
+            return Err(IoError::layout(
+                path,
+                format!("--topic {t} picks an image topic of a ROS bag, and this is not a bag"),
+            ));
+        }
+    }
+    let dataset: Box<dyn Dataset> = if let Some(bag) = bag {
+        Box::new(open_bag(bag, options.topic.as_deref(), given.as_ref())?)
+    } else if path.is_file() {
         Box::new(open_video(path, None, given.as_ref())?)
     } else if let Some(video) = video::video_in(path).filter(|_| !path.join("images").is_dir()) {
         Box::new(open_video(&video, Some(path), given.as_ref())?)
