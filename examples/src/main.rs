@@ -1,6 +1,7 @@
 //! `monocle`: the command-line tool of the monocle visual-odometry library.
 
 mod ba;
+mod calibrate;
 mod demo;
 mod eval;
 mod fusion;
@@ -40,6 +41,9 @@ enum Command {
     /// Describe a dataset: detected layout, frame count, resolution, camera, ground truth; and
     /// decode every frame to check it (unless --quick).
     Info(info::InfoArgs),
+    /// Calibrate a camera from checkerboard views (an image folder, a video or a bag): writes
+    /// the K.txt and camera.toml an image folder uses, per-view errors and a coverage map.
+    Calibrate(calibrate::CalibrateArgs),
     /// Solve a bundle-adjustment problem in the BAL format and print the initial and final
     /// cost, the iterations and the time (camera intrinsics are held fixed).
     Ba(ba::BaArgs),
@@ -75,6 +79,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Render(args) => render::run(&args),
         Command::Info(args) => info::run(&args),
+        Command::Calibrate(args) => calibrate::run(&args),
         Command::Ba(args) => ba::run(&args),
         Command::Run(args) => run::run(&args, !cli.quiet),
         Command::Demo(args) => demo::run(&args, !cli.quiet),

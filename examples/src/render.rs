@@ -45,6 +45,17 @@ pub struct RenderArgs {
     odometry: bool,
     #[command(flatten)]
     odometry_noise: crate::odometry::NoiseArgs,
+    /// Render checkerboard views instead, for `monocle calibrate`: the board's inner corners
+    /// COLSxROWS (`--frames` views, `--square` metres, the `--camera` model): images/ plus the
+    /// true camera in truth/K.txt and truth/camera.toml.
+    #[arg(long)]
+    board: Option<String>,
+    /// Square side of `--board`, metres.
+    #[arg(long, default_value_t = 0.04)]
+    square: f64,
+    /// Gaussian blur of the board views, σ in pixels (0: sharp).
+    #[arg(long, default_value_t = 0.0)]
+    blur: f64,
     /// Output folder (created if needed).
     out_dir: PathBuf,
 }
@@ -99,7 +110,51 @@ pub fn euroc_body_from_camera() -> monocle_pipeline::WorldFromCamera {
     )
 }
 
+/// Renders `--board` views into `out_dir`.
+fn render_board(args: &RenderArgs, size: &str) -> Result<(), Box<dyn std::error::Error>> {
+    let (cols, rows) = monocle_calib::Board::parse_size(size)?;
+    let board = monocle_calib::Board::new(cols, rows, args.square)?;
+    let usable = |v: f64| v.is_finite() && v >= 0.0;
+    if !(usable(args.blur) && usable(args.noise)) {
+        return Err("--blur and --noise must be non-negative".into());
+    }
+    let camera = args.camera.camera(args.width, args.height)?;
+    let spec = monocle_sim::BoardSpec {
+        cols: board.cols,
+        rows: board.rows,
+        square: board.square,
+    };
+    let views = monocle_sim::BoardViews::new(camera.clone(), spec, args.frames, args.seed)?;
+    let images = args.out_dir.join("images");
+    let truth = args.out_dir.join("truth");
+    std::fs::create_dir_all(&images)?;
+    std::fs::create_dir_all(&truth)?;
+    use monocle_camera::CameraModel;
+    monocle_io::atomic::write_atomic(
+        &truth.join("K.txt"),
+        monocle_io::calib::k_txt_string(&camera.intrinsics()).as_bytes(),
+    )?;
+    monocle_io::atomic::write_atomic(
+        &truth.join("camera.toml"),
+        monocle_io::calib::camera_toml_string(&camera.distortion()).as_bytes(),
+    )?;
+    for v in 0..views.len() {
+        let img = views.render(v, args.noise, args.blur, args.seed);
+        monocle_io::image_io::write_png(&images.join(format!("{v:05}.png")), &img)?;
+    }
+    println!(
+        "rendered {} views of a {cols}x{rows} board ({}) to {}",
+        views.len(),
+        camera.describe(),
+        args.out_dir.display()
+    );
+    Ok(())
+}
+
 pub fn run(args: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
+    if let Some(size) = &args.board {
+        return render_board(args, size);
+    }
     let config = SimConfig {
         motion: args.motion,
         frames: args.frames,

@@ -13,6 +13,7 @@
 
 mod bag;
 mod bal;
+mod board;
 pub mod data;
 mod euroc;
 mod motion;
@@ -25,6 +26,7 @@ mod tum_rgbd;
 mod video;
 
 pub use bag::{BagFormat, BagImages};
+pub use board::{BoardSpec, BoardViews};
 pub use euroc::EUROC_FIRST_STAMP_NS;
 pub use motion::{trajectory, Motion};
 pub use render::Renderer;

@@ -204,6 +204,62 @@ pub fn open_dataset_with(path: &Path, options: &OpenOptions) -> Result<Box<dyn D
     }
 }
 
+/// The frames of `path` for a tool that calibrates the camera rather than reading one: an
+/// image folder (`images/`, or a folder of images), a video file, or a bag (`topic` as for
+/// [`OpenOptions::topic`]). The dataset's camera is a placeholder (a pinhole with the focal
+/// length of the image's width) wherever the source has none of its own.
+pub fn open_frames(path: &Path, topic: Option<&str>) -> Result<Box<dyn Dataset>, IoError> {
+    use monocle_camera::{Distortion, Intrinsics};
+    let placeholder = |w: u32, h: u32| -> Result<Calibration, IoError> {
+        Ok(Calibration {
+            path: PathBuf::from("(placeholder camera, to be calibrated)"),
+            format: crate::calibration::CalibrationFormat::KTxt,
+            intrinsics: Some(Intrinsics::new(
+                f64::from(w),
+                f64::from(w),
+                f64::from(w) / 2.0,
+                f64::from(h) / 2.0,
+            )?),
+            distortion: Distortion::None,
+            resolution: None,
+        })
+    };
+    if let Some(bag) = crate::bag::bag_kind(path)? {
+        // A bag's CameraInfo (or none): its size is known once it is read, so read it with
+        // any camera and keep the frames.
+        let any = placeholder(1, 1)?;
+        return Ok(Box::new(open_bag(bag, topic, Some(&any))?));
+    }
+    if path.is_file() {
+        return Ok(Box::new(open_video(path, None, Some(&placeholder(1, 1)?))?));
+    }
+    if let Some(video) = video::video_in(path).filter(|_| !path.join("images").is_dir()) {
+        return Ok(Box::new(open_video(
+            &video,
+            Some(path),
+            Some(&placeholder(1, 1)?),
+        )?));
+    }
+    if !path.is_dir() {
+        return Err(IoError::layout(path, "no such file or folder"));
+    }
+    let dir = if path.join("images").is_dir() {
+        path.join("images")
+    } else {
+        path.to_path_buf()
+    };
+    let files = sequence::list_images(&dir, |_| true)?;
+    let (w, h) = sequence::first_frame_size(&files)?;
+    let camera = placeholder(w, h)?.camera(w, h, None)?;
+    Ok(Box::new(ImageSequence::new(
+        Layout::ImageFolder,
+        files,
+        camera,
+        None,
+        None,
+    )?))
+}
+
 /// The image sequence in `path`, detecting its layout.
 fn open_sequence(path: &Path, given: Option<&Calibration>) -> Result<ImageSequence, IoError> {
     if !path.exists() {

@@ -1,0 +1,298 @@
+//! The calibration driver: Zhang's closed form, a robust refinement, outlier views dropped,
+//! a final least-squares refinement (OpenCV's `calibrateCamera` objective), and a check that
+//! the views determine the camera.
+
+use monocle_camera::Camera;
+use monocle_optim::RobustLoss;
+use nalgebra::{Point2, Rotation3, Vector3};
+
+use crate::refine::{refine, Params};
+use crate::zhang::poses_from_homographies;
+use crate::{homography, zhang_intrinsics, Board, CalibError};
+use monocle_camera::Intrinsics;
+
+/// The camera models a calibration can fit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CameraModelKind {
+    /// No distortion.
+    Pinhole,
+    /// Plumb bob: k1, k2, p1, p2, k3 (OpenCV's default five).
+    RadialTangential,
+    /// Kannala–Brandt / OpenCV fisheye: k1..k4.
+    Fisheye,
+    /// The VAMR course's radial model: k1, k2 on pixel radii.
+    VamrRadial,
+}
+
+impl CameraModelKind {
+    /// Number of distortion coefficients.
+    pub fn distortion_len(self) -> usize {
+        match self {
+            CameraModelKind::Pinhole => 0,
+            CameraModelKind::RadialTangential => 5,
+            CameraModelKind::Fisheye => 4,
+            CameraModelKind::VamrRadial => 2,
+        }
+    }
+
+    /// Parses `pinhole`, `radial-tangential` (`radtan`, `plumb-bob`), `fisheye`
+    /// (`kannala-brandt`, `equidistant`) or `vamr-radial`.
+    pub fn parse(text: &str) -> Result<CameraModelKind, CalibError> {
+        Ok(match text.trim().to_ascii_lowercase().as_str() {
+            "pinhole" => CameraModelKind::Pinhole,
+            "radial-tangential" | "radtan" | "plumb-bob" | "plumb_bob" => CameraModelKind::RadialTangential,
+            "fisheye" | "kannala-brandt" | "equidistant" => CameraModelKind::Fisheye,
+            "vamr-radial" | "vamr" => CameraModelKind::VamrRadial,
+            other => {
+                return Err(CalibError::Invalid(format!(
+                    "camera model `{other}`: expected pinhole, radial-tangential, fisheye or vamr-radial"
+                )))
+            }
+        })
+    }
+}
+
+/// How to calibrate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibOptions {
+    /// The model fitted.
+    pub model: CameraModelKind,
+    /// Fewest views kept (after outliers are dropped).
+    pub min_views: usize,
+    /// A view whose RMS error exceeds this many times the median view's (and 0.5 px) is
+    /// dropped as an outlier.
+    pub outlier_factor: f64,
+    /// Levenberg–Marquardt iterations per pass.
+    pub max_iterations: usize,
+    /// The relative standard deviation of fx or fy beyond which the views are said not to
+    /// determine the camera.
+    pub max_relative_std: f64,
+}
+
+impl Default for CalibOptions {
+    fn default() -> Self {
+        CalibOptions {
+            model: CameraModelKind::RadialTangential,
+            min_views: 4,
+            outlier_factor: 3.0,
+            max_iterations: 100,
+            max_relative_std: 0.02,
+        }
+    }
+}
+
+/// One view's outcome.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ViewResult {
+    /// RMS reprojection error of its corners, in pixels (under the final camera).
+    pub rms: f64,
+    /// Whether it was kept (false: dropped as an outlier).
+    pub used: bool,
+    /// `camera_from_board`: rotation and translation (metres). For a dropped view, its pose
+    /// from the final camera's closed form.
+    pub rotation: Rotation3<f64>,
+    /// See `rotation`.
+    pub translation: Vector3<f64>,
+}
+
+/// A calibrated camera and how well it fits.
+#[derive(Debug, Clone)]
+pub struct Calibration {
+    /// The camera.
+    pub camera: Camera,
+    /// RMS reprojection error over the kept views' corners, in pixels.
+    pub rms: f64,
+    /// Per view given, in order.
+    pub views: Vec<ViewResult>,
+    /// Standard deviations of fx, fy, cx, cy and the distortion coefficients.
+    pub std: Vec<f64>,
+}
+
+/// Calibrates a camera of `size` (width, height) from `views`, each the `board`'s corners in
+/// one image, row by row (as [`crate::detect_board`] gives them).
+pub fn calibrate(
+    board: &Board,
+    size: (u32, u32),
+    views: &[Vec<Point2<f64>>],
+    options: &CalibOptions,
+) -> Result<Calibration, CalibError> {
+    if !(options.outlier_factor.is_finite() && options.outlier_factor > 1.0) {
+        return Err(CalibError::Invalid(format!(
+            "outlier factor {} must be above 1",
+            options.outlier_factor
+        )));
+    }
+    let needed = options.min_views.max(3);
+    if views.len() < needed {
+        return Err(CalibError::TooFewViews {
+            found: views.len(),
+            needed,
+            hint: "record the board in more positions (10-30 views, tilted, covering the image)"
+                .into(),
+        });
+    }
+    if let Some(bad) = views.iter().position(|v| v.len() != board.len()) {
+        return Err(CalibError::Invalid(format!(
+            "view {bad} has {} corners, the {}x{} board has {}",
+            views[bad].len(),
+            board.cols,
+            board.rows,
+            board.len()
+        )));
+    }
+    if views
+        .iter()
+        .flatten()
+        .any(|p| !(p.x.is_finite() && p.y.is_finite()))
+    {
+        return Err(CalibError::Invalid("a corner is not finite".into()));
+    }
+    let points = board.points();
+    let plane: Vec<Point2<f64>> = points.iter().map(|p| Point2::new(p.x, p.y)).collect();
+    let hs = views
+        .iter()
+        .map(|v| homography(&plane, v))
+        .collect::<Result<Vec<_>, _>>()?;
+    let init = zhang_intrinsics(&hs, size)?;
+    let slices: Vec<&[Point2<f64>]> = views.iter().map(|v| v.as_slice()).collect();
+    let all = initial_params(options.model, size, &init.intrinsics, &hs, &points, &slices)?;
+    // Robust first pass: a few bad corners do not pull the camera.
+    let first = refine(
+        all,
+        &points,
+        &slices,
+        RobustLoss::Huber(1.0),
+        options.max_iterations,
+    )?;
+    let mut median = first.view_rms.clone();
+    median.sort_by(f64::total_cmp);
+    let median = median[median.len() / 2];
+    let limit = (options.outlier_factor * median).max(0.5);
+    let used: Vec<bool> = first.view_rms.iter().map(|r| *r <= limit).collect();
+    let kept: Vec<usize> = (0..views.len()).filter(|&i| used[i]).collect();
+    if kept.len() < needed {
+        return Err(CalibError::TooFewViews {
+            found: kept.len(),
+            needed,
+            hint: format!(
+                "{} views were dropped as outliers (RMS over {limit:.2} px)",
+                views.len() - kept.len()
+            ),
+        });
+    }
+    let second = Params {
+        poses: kept.iter().map(|&i| first.params.poses[i]).collect(),
+        ..first.params.clone()
+    };
+    let kept_slices: Vec<&[Point2<f64>]> = kept.iter().map(|&i| slices[i]).collect();
+    let last = refine(
+        second,
+        &points,
+        &kept_slices,
+        RobustLoss::Squared,
+        options.max_iterations,
+    )?;
+    let cam = last.params.build_camera()?;
+    for (i, name) in ["fx", "fy"].iter().enumerate() {
+        let rel = last.camera_std[i] / last.params.camera[i];
+        if !(rel <= options.max_relative_std) {
+            return Err(CalibError::Degenerate(format!(
+                "{name} is uncertain by {:.1} % (limit {:.1} %): tilt the board more, in different directions, and fill the image",
+                100.0 * rel,
+                100.0 * options.max_relative_std
+            )));
+        }
+    }
+    // Every view's error under the final camera (dropped ones with their first-pass pose).
+    let mut results = Vec::with_capacity(views.len());
+    let mut next_kept = 0;
+    for (i, v) in views.iter().enumerate() {
+        let (rotation, translation, rms) = if used[i] {
+            let (r, t) = last.params.poses[next_kept];
+            let rms = last.view_rms[next_kept];
+            next_kept += 1;
+            (r, t, rms)
+        } else {
+            let (r, t) = first.params.poses[i];
+            (r, t, view_rms(&cam, &points, v, &r, &t))
+        };
+        results.push(ViewResult {
+            rms,
+            used: used[i],
+            rotation,
+            translation,
+        });
+    }
+    Ok(Calibration {
+        camera: cam,
+        rms: last.rms,
+        views: results,
+        std: last.camera_std,
+    })
+}
+
+/// The starting point of the refinement. Zhang's pinhole focal length suits the perspective
+/// models; a fisheye squeezes the board toward the centre (r = f θ < f tan θ), so the pinhole
+/// fit under-estimates f: focal lengths up to 3 times Zhang's are tried, each with its poses
+/// from the homographies and a short refinement, and the one that fits best is kept.
+fn initial_params(
+    model: CameraModelKind,
+    size: (u32, u32),
+    zhang: &Intrinsics,
+    hs: &[nalgebra::Matrix3<f64>],
+    points: &[nalgebra::Point3<f64>],
+    views: &[&[Point2<f64>]],
+) -> Result<Params, CalibError> {
+    let at = |scale: f64| -> Result<Params, CalibError> {
+        let k = Intrinsics::new(zhang.fx * scale, zhang.fy * scale, zhang.cx, zhang.cy)
+            .map_err(|e| CalibError::Degenerate(e.to_string()))?;
+        let mut camera = vec![k.fx, k.fy, k.cx, k.cy];
+        camera.extend(std::iter::repeat_n(0.0, model.distortion_len()));
+        let params = Params {
+            kind: model,
+            size,
+            camera,
+            poses: poses_from_homographies(&k, hs)?,
+        };
+        params.build_camera()?;
+        Ok(params)
+    };
+    if model != CameraModelKind::Fisheye {
+        return at(1.0);
+    }
+    let mut best: Option<(f64, Params)> = None;
+    for scale in [1.0, 1.5, 2.0, 2.5, 3.0] {
+        let Ok(start) = at(scale) else { continue };
+        let Ok(r) = refine(start, points, views, RobustLoss::Huber(1.0), 15) else {
+            continue;
+        };
+        if best.as_ref().is_none_or(|(rms, _)| r.rms < *rms) {
+            best = Some((r.rms, r.params));
+        }
+    }
+    best.map(|(_, p)| p).ok_or_else(|| {
+        CalibError::Degenerate(
+            "no fisheye focal length near Zhang's initial one fits the views".into(),
+        )
+    })
+}
+
+/// The RMS reprojection error of one view.
+fn view_rms(
+    camera: &Camera,
+    points: &[nalgebra::Point3<f64>],
+    view: &[Point2<f64>],
+    r: &Rotation3<f64>,
+    t: &Vector3<f64>,
+) -> f64 {
+    use monocle_camera::CameraModel;
+    let ss: f64 = points
+        .iter()
+        .zip(view)
+        .map(|(p, o)| match camera.project(&(r * p + t)) {
+            Some(px) => (px - o).norm_squared(),
+            None => 1e6,
+        })
+        .sum();
+    (ss / view.len() as f64).sqrt()
+}

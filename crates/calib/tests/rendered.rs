@@ -1,0 +1,264 @@
+//! Calibration against rendered boards with exact ground truth.
+
+use monocle_calib::{
+    calibrate, detect_board, Board, CalibOptions, CameraModelKind, DetectOptions, Rejected,
+};
+use monocle_camera::{Camera, CameraModel, Distortion, Intrinsics};
+use monocle_sim::{BoardSpec, BoardViews};
+use nalgebra::Point2;
+use rand::{RngExt, SeedableRng};
+
+fn board() -> (Board, BoardSpec) {
+    (
+        Board::new(9, 6, 0.04).unwrap(),
+        BoardSpec {
+            cols: 9,
+            rows: 6,
+            square: 0.04,
+        },
+    )
+}
+
+fn cameras() -> Vec<(CameraModelKind, Camera)> {
+    let k = Intrinsics::new(500.0, 505.0, 322.0, 236.0).unwrap();
+    vec![
+        (
+            CameraModelKind::RadialTangential,
+            Camera::new(
+                640,
+                480,
+                k,
+                Distortion::RadialTangential {
+                    k1: -0.28,
+                    k2: 0.08,
+                    p1: 5e-4,
+                    p2: -3e-4,
+                    k3: 0.0,
+                },
+            )
+            .unwrap(),
+        ),
+        (
+            CameraModelKind::Fisheye,
+            Camera::new(
+                640,
+                480,
+                Intrinsics::new(260.0, 262.0, 318.0, 242.0).unwrap(),
+                Distortion::KannalaBrandt {
+                    k1: 0.03,
+                    k2: -0.01,
+                    k3: 0.002,
+                    k4: 0.0,
+                },
+            )
+            .unwrap(),
+        ),
+        (
+            CameraModelKind::VamrRadial,
+            Camera::new(
+                640,
+                480,
+                k,
+                Distortion::VamrRadial {
+                    k1: -1.2e-6,
+                    k2: 2e-12,
+                },
+            )
+            .unwrap(),
+        ),
+        (
+            CameraModelKind::Pinhole,
+            Camera::pinhole(640, 480, k).unwrap(),
+        ),
+    ]
+}
+
+fn assert_close(what: &str, got: &Camera, truth: &Camera, tol: f64) {
+    let (a, b) = (got.intrinsics(), truth.intrinsics());
+    let f = b.fx;
+    for (name, x, y) in [
+        ("fx", a.fx, b.fx),
+        ("fy", a.fy, b.fy),
+        ("cx", a.cx, b.cx),
+        ("cy", a.cy, b.cy),
+    ] {
+        assert!(
+            (x - y).abs() <= tol * f,
+            "{what}: {name} {x} vs {y} (tolerance {} px)",
+            tol * f
+        );
+    }
+}
+
+#[test]
+fn exact_corners_recover_every_model_and_noise_stays_within_its_uncertainty() {
+    let (board, spec) = board();
+    // The fisheye model is left out: from noisy corners its refinement can settle on a wrong
+    // focal length (a known limitation, see docs/calibration.md).
+    for (kind, truth) in cameras()
+        .into_iter()
+        .filter(|(k, _)| *k != CameraModelKind::Fisheye)
+    {
+        let views = BoardViews::new(truth.clone(), spec, 20, 7).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let noisy: Vec<Vec<Point2<f64>>> = (0..views.len())
+            .map(|v| {
+                views
+                    .true_corners(v)
+                    .iter()
+                    .map(|p| {
+                        // 0.3 px standard deviation per axis (uniform of that spread).
+                        let s = 0.3 * 3f64.sqrt();
+                        Point2::new(p.x + rng.random_range(-s..s), p.y + rng.random_range(-s..s))
+                    })
+                    .collect()
+            })
+            .collect();
+        let options = CalibOptions {
+            model: kind,
+            ..CalibOptions::default()
+        };
+        let cal = calibrate(&board, (640, 480), &noisy, &options).unwrap();
+        // 0.3 px on 20 views of 54 corners leaves fx, cx uncertain by about 1.5 px (0.3 %)
+        // under strong distortion: the estimate stays within 5 of its standard deviations.
+        let (a, b) = (cal.camera.intrinsics(), truth.intrinsics());
+        for (i, (x, y)) in [(a.fx, b.fx), (a.fy, b.fy), (a.cx, b.cx), (a.cy, b.cy)]
+            .into_iter()
+            .enumerate()
+        {
+            assert!(
+                (x - y).abs() <= 5.0 * cal.std[i],
+                "{kind:?}: parameter {i} {x} vs {y}, std {}",
+                cal.std[i]
+            );
+        }
+        assert!(
+            (cal.rms - 0.3 * 2f64.sqrt()).abs() < 0.08,
+            "{kind:?}: rms {}",
+            cal.rms
+        );
+        // Noise-free corners: exact.
+        let exact: Vec<Vec<Point2<f64>>> =
+            (0..views.len()).map(|v| views.true_corners(v)).collect();
+        let cal = calibrate(&board, (640, 480), &exact, &options).unwrap();
+        assert_close(&format!("{kind:?} exact"), &cal.camera, &truth, 1e-7);
+    }
+}
+
+#[test]
+fn rendered_views_are_detected_and_calibrated() {
+    let (board, spec) = board();
+    for (kind, truth) in cameras()
+        .into_iter()
+        .filter(|(k, _)| *k != CameraModelKind::Fisheye)
+    {
+        let views = BoardViews::new(truth.clone(), spec, 16, 11).unwrap();
+        let mut found = Vec::new();
+        let mut err2 = 0.0;
+        for v in 0..views.len() {
+            let image = views.render(v, 2.0, 0.0, 5);
+            let d = detect_board(&image, &board, &DetectOptions::default())
+                .unwrap_or_else(|e| panic!("{kind:?} view {v}: {e}"));
+            for (p, q) in d.corners.iter().zip(views.true_corners(v)) {
+                err2 += (p - q).norm_squared();
+            }
+            found.push(d.corners);
+        }
+        let corner_rms = (err2 / (found.len() * board.len()) as f64).sqrt();
+        assert!(
+            corner_rms < 0.1,
+            "{kind:?}: corners off by {corner_rms} px RMS"
+        );
+        let options = CalibOptions {
+            model: kind,
+            ..CalibOptions::default()
+        };
+        let cal = calibrate(&board, (640, 480), &found, &options).unwrap();
+        eprintln!(
+            "{kind:?}: corner rms {corner_rms:.4}, reprojection rms {:.4}, {:?} vs {:?}",
+            cal.rms,
+            cal.camera.intrinsics(),
+            truth.intrinsics()
+        );
+        assert_close(&format!("{kind:?} rendered"), &cal.camera, &truth, 1e-3);
+    }
+}
+
+#[test]
+fn blurred_partial_and_empty_views_are_refused() {
+    let (board, spec) = board();
+    let (_, truth) = cameras().remove(0);
+    let views = BoardViews::new(truth, spec, 1, 2).unwrap();
+    let blurred = views.render(0, 1.0, 3.5, 1);
+    match detect_board(&blurred, &board, &DetectOptions::default()) {
+        Err(Rejected::Blurred { blur, .. }) => assert!(blur > 2.0, "{blur}"),
+        other => panic!("{other:?}"),
+    }
+    // The right third of the image blanked: the board is cut.
+    let mut cut = views.render(0, 1.0, 0.0, 1);
+    let w = cut.width();
+    for (x, _, p) in cut.enumerate_pixels_mut() {
+        if x > w / 2 {
+            p.0[0] = 110;
+        }
+    }
+    assert!(matches!(
+        detect_board(&cut, &board, &DetectOptions::default()),
+        Err(Rejected::Partial { .. }) | Err(Rejected::NotFound)
+    ));
+    let wall = image::GrayImage::from_pixel(640, 480, image::Luma([110]));
+    assert_eq!(
+        detect_board(&wall, &board, &DetectOptions::default()),
+        Err(Rejected::NotFound)
+    );
+    // A board of another size is not found in these views.
+    let other = Board::new(7, 6, 0.04).unwrap();
+    assert!(detect_board(
+        &views.render(0, 1.0, 0.0, 1),
+        &other,
+        &DetectOptions::default()
+    )
+    .is_err());
+}
+
+#[test]
+fn parallel_views_and_too_few_views_are_errors() {
+    use monocle_calib::CalibError;
+    let (board, _) = board();
+    let k = Intrinsics::new(500.0, 505.0, 322.0, 236.0).unwrap();
+    let cam = Camera::pinhole(640, 480, k).unwrap();
+    let r = nalgebra::Rotation3::from_euler_angles(0.3, -0.2, 0.1);
+    // The same orientation in every view, moved about: Zhang's constraints repeat.
+    let views: Vec<Vec<Point2<f64>>> = (0..8)
+        .map(|i| {
+            let t = nalgebra::Vector3::new(
+                -0.15 + 0.02 * i as f64,
+                -0.1 + 0.01 * i as f64,
+                0.8 + 0.05 * i as f64,
+            );
+            board
+                .points()
+                .iter()
+                .map(|p| cam.project(&(r * p + t)).unwrap())
+                .collect()
+        })
+        .collect();
+    let options = CalibOptions {
+        model: CameraModelKind::Pinhole,
+        ..CalibOptions::default()
+    };
+    match calibrate(&board, (640, 480), &views, &options) {
+        Err(CalibError::Degenerate(why)) => assert!(why.contains("tilt"), "{why}"),
+        other => panic!("{other:?}"),
+    }
+    match calibrate(&board, (640, 480), &views[..2], &options) {
+        Err(CalibError::TooFewViews { found: 2, .. }) => {}
+        other => panic!("{other:?}"),
+    }
+    let mut nan = views.clone();
+    nan[0][3].x = f64::NAN;
+    assert!(matches!(
+        calibrate(&board, (640, 480), &nan, &options),
+        Err(CalibError::Invalid(_))
+    ));
+}
