@@ -231,10 +231,12 @@ pub fn calibrate(
     })
 }
 
-/// The starting point of the refinement. Zhang's pinhole focal length suits the perspective
-/// models; a fisheye squeezes the board toward the centre (r = f θ < f tan θ), so the pinhole
-/// fit under-estimates f: focal lengths up to 3 times Zhang's are tried, each with its poses
-/// from the homographies and a short refinement, and the one that fits best is kept.
+/// The starting point of the refinement. Zhang's pinhole solution suits the perspective
+/// models. A fisheye squeezes the board toward the centre (r = f θ < f tan θ), so a pinhole fit
+/// of its corners is far off: as OpenCV's `fisheye::calibrate` does, the corners are first
+/// mapped to a pinhole's with a guessed equidistant focal length (r ↦ f tan(r / f) about the
+/// image centre), Zhang's solution of those starts the refinement, and of the guesses (0.4 to
+/// 1.3 times the half diagonal) the one that fits best is kept.
 fn initial_params(
     model: CameraModelKind,
     size: (u32, u32),
@@ -243,27 +245,60 @@ fn initial_params(
     points: &[nalgebra::Point3<f64>],
     views: &[&[Point2<f64>]],
 ) -> Result<Params, CalibError> {
-    let at = |scale: f64| -> Result<Params, CalibError> {
-        let k = Intrinsics::new(zhang.fx * scale, zhang.fy * scale, zhang.cx, zhang.cy)
-            .map_err(|e| CalibError::Degenerate(e.to_string()))?;
+    let start = |k: &Intrinsics, hs: &[nalgebra::Matrix3<f64>]| -> Result<Params, CalibError> {
         let mut camera = vec![k.fx, k.fy, k.cx, k.cy];
         camera.extend(std::iter::repeat_n(0.0, model.distortion_len()));
         let params = Params {
             kind: model,
             size,
             camera,
-            poses: poses_from_homographies(&k, hs)?,
+            poses: poses_from_homographies(k, hs)?,
         };
         params.build_camera()?;
         Ok(params)
     };
     if model != CameraModelKind::Fisheye {
-        return at(1.0);
+        return start(zhang, hs);
     }
+    let (w, h) = (f64::from(size.0), f64::from(size.1));
+    let centre = Point2::new((w - 1.0) / 2.0, (h - 1.0) / 2.0);
+    let half_diagonal = 0.5 * w.hypot(h);
+    let plane: Vec<Point2<f64>> = points.iter().map(|p| Point2::new(p.x, p.y)).collect();
     let mut best: Option<(f64, Params)> = None;
-    for scale in [1.0, 1.5, 2.0, 2.5, 3.0] {
-        let Ok(start) = at(scale) else { continue };
-        let Ok(r) = refine(start, points, views, RobustLoss::Huber(1.0), 15) else {
+    for guess in [0.4, 0.55, 0.7, 0.85, 1.0, 1.3] {
+        let f = guess * half_diagonal;
+        let pinhole: Option<Vec<Vec<Point2<f64>>>> = views
+            .iter()
+            .map(|v| {
+                v.iter()
+                    .map(|p| {
+                        let d = p - centre;
+                        let r = d.norm();
+                        let theta = r / f;
+                        if theta >= 1.4 {
+                            return None;
+                        }
+                        let scale = if r > 1e-9 { f * theta.tan() / r } else { 1.0 };
+                        Some(centre + d * scale)
+                    })
+                    .collect()
+            })
+            .collect();
+        let Some(pinhole) = pinhole else { continue };
+        let Ok(hs) = pinhole
+            .iter()
+            .map(|v| homography(&plane, v))
+            .collect::<Result<Vec<_>, _>>()
+        else {
+            continue;
+        };
+        let Ok(init) = zhang_intrinsics(&hs, size) else {
+            continue;
+        };
+        let Ok(params) = start(&init.intrinsics, &hs) else {
+            continue;
+        };
+        let Ok(r) = refine(params, points, views, RobustLoss::Huber(1.0), 100) else {
             continue;
         };
         if best.as_ref().is_none_or(|(rms, _)| r.rms < *rms) {
@@ -271,9 +306,7 @@ fn initial_params(
         }
     }
     best.map(|(_, p)| p).ok_or_else(|| {
-        CalibError::Degenerate(
-            "no fisheye focal length near Zhang's initial one fits the views".into(),
-        )
+        CalibError::Degenerate("no equidistant focal length fits the views as a fisheye".into())
     })
 }
 

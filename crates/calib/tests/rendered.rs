@@ -93,12 +93,7 @@ fn assert_close(what: &str, got: &Camera, truth: &Camera, tol: f64) {
 #[test]
 fn exact_corners_recover_every_model_and_noise_stays_within_its_uncertainty() {
     let (board, spec) = board();
-    // The fisheye model is left out: from noisy corners its refinement can settle on a wrong
-    // focal length (a known limitation, see docs/calibration.md).
-    for (kind, truth) in cameras()
-        .into_iter()
-        .filter(|(k, _)| *k != CameraModelKind::Fisheye)
-    {
+    for (kind, truth) in cameras() {
         let views = BoardViews::new(truth.clone(), spec, 20, 7).unwrap();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let noisy: Vec<Vec<Point2<f64>>> = (0..views.len())
@@ -148,22 +143,29 @@ fn exact_corners_recover_every_model_and_noise_stays_within_its_uncertainty() {
 #[test]
 fn rendered_views_are_detected_and_calibrated() {
     let (board, spec) = board();
-    for (kind, truth) in cameras()
-        .into_iter()
-        .filter(|(k, _)| *k != CameraModelKind::Fisheye)
-    {
+    for (kind, truth) in cameras() {
         let views = BoardViews::new(truth.clone(), spec, 16, 11).unwrap();
         let mut found = Vec::new();
         let mut err2 = 0.0;
         for v in 0..views.len() {
             let image = views.render(v, 2.0, 0.0, 5);
-            let d = detect_board(&image, &board, &DetectOptions::default())
-                .unwrap_or_else(|e| panic!("{kind:?} view {v}: {e}"));
+            let d = match detect_board(&image, &board, &DetectOptions::default()) {
+                Ok(d) => d,
+                // The far side of a steeply tilted board seen by the fisheye shrinks below
+                // the detector's ring (squares of ~10 px): such views are refused as partial.
+                Err(Rejected::Partial { .. }) if kind == CameraModelKind::Fisheye => continue,
+                Err(e) => panic!("{kind:?} view {v}: {e}"),
+            };
             for (p, q) in d.corners.iter().zip(views.true_corners(v)) {
                 err2 += (p - q).norm_squared();
             }
             found.push(d.corners);
         }
+        assert!(
+            found.len() >= 12,
+            "{kind:?}: {} of 16 views found",
+            found.len()
+        );
         let corner_rms = (err2 / (found.len() * board.len()) as f64).sqrt();
         assert!(
             corner_rms < 0.1,
