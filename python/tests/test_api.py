@@ -219,3 +219,15 @@ def test_a_mask_keeps_tracks_off_its_black_pixels(rendered):
         monocle.VisualOdometry(ds.camera, mask=mask[:, :100].copy())
     with pytest.raises(ValueError, match="nothing to track"):
         monocle.VisualOdometry(ds.camera, mask=np.zeros((480, 640), np.uint8))
+
+
+def test_a_bag_opens_with_its_topic_and_exact_stamps():
+    bag = REPO / "crates/io/tests/fixtures/bags/lz4.bag"
+    with pytest.raises(ValueError, match="--topic"):
+        monocle.open_dataset(bag)
+    ds = monocle.open_dataset(bag, topic="/cam0/image_raw")
+    frames = list(ds)
+    assert len(frames) == 3
+    assert frames[1].timestamp == "1403636579.050000001"
+    # make_bags.py: grey 10 * i + 3 * x + 7 * y.
+    assert int(frames[2].image[1, 2]) == 20 + 6 + 7

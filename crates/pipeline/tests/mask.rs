@@ -45,6 +45,73 @@ fn no_track_lives_on_the_black_part_of_the_mask() {
     assert!(free.tracks().any(|t| t.pixel.x < (w / 3) as f64));
 }
 
+/// Frame `i` of `seq` with a high-contrast checkered block moving across the left half (as a
+/// robot's arm or a passer-by would), kept 40 px off the half's edge.
+fn with_moving_object(seq: &SimSequence, i: usize) -> GrayImage {
+    let mut img = seq.frame(i).unwrap().image;
+    let (w, h) = img.dimensions();
+    let size = 90;
+    let span = w / 2 - 40 - size;
+    let x0 = (i as u32 * 7) % span;
+    let y0 = (h - size) / 2 + ((i as u32 * 3) % 60);
+    for y in y0..y0 + size {
+        for x in x0..x0 + size {
+            let dark = ((x - x0) / 15 + (y - y0) / 15) % 2 == 0;
+            img.put_pixel(x, y, image::Luma([if dark { 10 } else { 245 }]));
+        }
+    }
+    img
+}
+
+/// The camera positions of a run of `frames` through a VO with the left half masked.
+fn masked_run(
+    seq: &SimSequence,
+    frames: impl Fn(usize) -> GrayImage,
+) -> Vec<monocle_pipeline::WorldFromCamera> {
+    let (w, h) = (seq.camera().width(), seq.camera().height());
+    let mask = GrayImage::from_fn(w, h, |x, _| image::Luma([if x < w / 2 { 0 } else { 255 }]));
+    let mut vo =
+        VisualOdometry::with_mask(seq.camera().clone(), PipelineConfig::default(), Some(&mask))
+            .unwrap();
+    for i in 0..seq.len() {
+        vo.process(&frames(i)).unwrap();
+        for t in vo.tracks() {
+            assert!(
+                t.pixel.x >= (w / 2) as f64 + 3.5,
+                "frame {i}: a track at {:?}",
+                t.pixel
+            );
+        }
+    }
+    vo.trajectory().to_vec()
+}
+
+#[test]
+fn a_moving_object_under_the_mask_starts_no_track_and_leaves_the_trajectory_alone() {
+    use monocle_eval::{absolute_trajectory_error, Alignment};
+    let seq = sequence();
+    let clean = masked_run(&seq, |i| seq.frame(i).unwrap().image);
+    let busy = masked_run(&seq, |i| with_moving_object(&seq, i));
+    let gt = seq.poses();
+    let ate = |t: &[monocle_pipeline::WorldFromCamera]| {
+        absolute_trajectory_error(t, gt, Alignment::Sim3)
+            .unwrap()
+            .translation
+            .rmse
+    };
+    let (a, b) = (ate(&clean), ate(&busy));
+    // The object changes only what the coarse pyramid levels see near the mask's edge.
+    assert!(
+        (a - b).abs() <= 0.1 * a.max(1e-3),
+        "ATE {a} without the object, {b} with it"
+    );
+    // Without the mask the object is tracked: it is the mask that keeps it out.
+    let mut free = VisualOdometry::new(seq.camera().clone(), PipelineConfig::default()).unwrap();
+    free.process(&with_moving_object(&seq, 0)).unwrap();
+    let w = seq.camera().width() as f64;
+    assert!(free.tracks().any(|t| t.pixel.x < w / 2.0 - 40.0));
+}
+
 #[test]
 fn a_mask_that_does_not_fit_or_leaves_nothing_is_an_error() {
     let seq = sequence();
