@@ -35,6 +35,11 @@ pub struct CalibrateArgs {
     /// The image topic of a bag with several.
     #[arg(long)]
     topic: Option<String>,
+    /// Also fit the radial-tangential r⁶ coefficient k3 (OpenCV's default; left at 0 otherwise,
+    /// as ROS's camera_calibration does: it is poorly determined and bends the model toward
+    /// the image corners).
+    #[arg(long)]
+    k3: bool,
     /// Refuse views blurred more than this (σ in pixels).
     #[arg(long, default_value_t = 2.0)]
     max_blur: f64,
@@ -86,6 +91,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn std::error::Error>> {
     let views: Vec<Vec<nalgebra::Point2<f64>>> = found.iter().map(|(_, c)| c.clone()).collect();
     let options = CalibOptions {
         model,
+        fit_k3: args.k3,
         ..CalibOptions::default()
     };
     let cal = calibrate(&board, size, &views, &options).map_err(|e| {

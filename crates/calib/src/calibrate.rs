@@ -16,7 +16,7 @@ use monocle_camera::Intrinsics;
 pub enum CameraModelKind {
     /// No distortion.
     Pinhole,
-    /// Plumb bob: k1, k2, p1, p2, k3 (OpenCV's default five).
+    /// Plumb bob: k1, k2, p1, p2 and, with [`CalibOptions::fit_k3`], k3.
     RadialTangential,
     /// Kannala–Brandt / OpenCV fisheye: k1..k4.
     Fisheye,
@@ -67,6 +67,20 @@ pub struct CalibOptions {
     /// The relative standard deviation of fx or fy beyond which the views are said not to
     /// determine the camera.
     pub max_relative_std: f64,
+    /// Fit the radial-tangential model's r⁶ coefficient k3 too. Off by default, as in ROS's
+    /// `camera_calibration`: k3 is poorly determined by board views and bends the model
+    /// beyond them, toward the image corners where a VO still tracks.
+    pub fit_k3: bool,
+}
+
+impl CalibOptions {
+    /// The number of distortion coefficients fitted.
+    pub fn distortion_len(&self) -> usize {
+        match self.model {
+            CameraModelKind::RadialTangential if !self.fit_k3 => 4,
+            m => m.distortion_len(),
+        }
+    }
 }
 
 impl Default for CalibOptions {
@@ -77,6 +91,7 @@ impl Default for CalibOptions {
             outlier_factor: 3.0,
             max_iterations: 100,
             max_relative_std: 0.02,
+            fit_k3: false,
         }
     }
 }
@@ -155,7 +170,15 @@ pub fn calibrate(
         .collect::<Result<Vec<_>, _>>()?;
     let init = zhang_intrinsics(&hs, size)?;
     let slices: Vec<&[Point2<f64>]> = views.iter().map(|v| v.as_slice()).collect();
-    let all = initial_params(options.model, size, &init.intrinsics, &hs, &points, &slices)?;
+    let all = initial_params(
+        options.model,
+        options.distortion_len(),
+        size,
+        &init.intrinsics,
+        &hs,
+        &points,
+        &slices,
+    )?;
     // Robust first pass: a few bad corners do not pull the camera.
     let first = refine(
         all,
@@ -231,14 +254,16 @@ pub fn calibrate(
     })
 }
 
-/// The starting point of the refinement. Zhang's pinhole solution suits the perspective
-/// models. A fisheye squeezes the board toward the centre (r = f θ < f tan θ), so a pinhole fit
-/// of its corners is far off: as OpenCV's `fisheye::calibrate` does, the corners are first
-/// mapped to a pinhole's with a guessed equidistant focal length (r ↦ f tan(r / f) about the
-/// image centre), Zhang's solution of those starts the refinement, and of the guesses (0.4 to
-/// 1.3 times the half diagonal) the one that fits best is kept.
+/// The starting point of the refinement. Zhang's pinhole solution suits a pinhole. A lens with
+/// distortion squeezes the board toward the centre (a fisheye's r = f θ < f tan θ, strong
+/// barrel distortion alike), so a pinhole fit of its corners can be far off: as OpenCV's
+/// `fisheye::calibrate` does, the corners are also mapped to a pinhole's with a guessed
+/// equidistant focal length (r ↦ f tan(r / f) about the image centre), and Zhang's solution of
+/// those starts the refinement. Of the starts (Zhang's own, except for a fisheye, and the
+/// guesses 0.4 to 1.3 times the half diagonal), the one that refines to the best fit is kept.
 fn initial_params(
     model: CameraModelKind,
+    n_distortion: usize,
     size: (u32, u32),
     zhang: &Intrinsics,
     hs: &[nalgebra::Matrix3<f64>],
@@ -247,7 +272,7 @@ fn initial_params(
 ) -> Result<Params, CalibError> {
     let start = |k: &Intrinsics, hs: &[nalgebra::Matrix3<f64>]| -> Result<Params, CalibError> {
         let mut camera = vec![k.fx, k.fy, k.cx, k.cy];
-        camera.extend(std::iter::repeat_n(0.0, model.distortion_len()));
+        camera.extend(std::iter::repeat_n(0.0, n_distortion));
         let params = Params {
             kind: model,
             size,
@@ -257,7 +282,7 @@ fn initial_params(
         params.build_camera()?;
         Ok(params)
     };
-    if model != CameraModelKind::Fisheye {
+    if model == CameraModelKind::Pinhole {
         return start(zhang, hs);
     }
     let (w, h) = (f64::from(size.0), f64::from(size.1));
@@ -265,6 +290,19 @@ fn initial_params(
     let half_diagonal = 0.5 * w.hypot(h);
     let plane: Vec<Point2<f64>> = points.iter().map(|p| Point2::new(p.x, p.y)).collect();
     let mut best: Option<(f64, Params)> = None;
+    let mut keep = |params: Params| {
+        if let Ok(r) = refine(params, points, views, RobustLoss::Huber(1.0), 100) {
+            if best.as_ref().is_none_or(|(rms, _)| r.rms < *rms) {
+                best = Some((r.rms, r.params));
+            }
+        }
+    };
+    // A lens with strong barrel distortion can also lead a pinhole start astray.
+    if model != CameraModelKind::Fisheye {
+        if let Ok(params) = start(zhang, hs) {
+            keep(params);
+        }
+    }
     for guess in [0.4, 0.55, 0.7, 0.85, 1.0, 1.3] {
         let f = guess * half_diagonal;
         let pinhole: Option<Vec<Vec<Point2<f64>>>> = views
@@ -295,18 +333,12 @@ fn initial_params(
         let Ok(init) = zhang_intrinsics(&hs, size) else {
             continue;
         };
-        let Ok(params) = start(&init.intrinsics, &hs) else {
-            continue;
-        };
-        let Ok(r) = refine(params, points, views, RobustLoss::Huber(1.0), 100) else {
-            continue;
-        };
-        if best.as_ref().is_none_or(|(rms, _)| r.rms < *rms) {
-            best = Some((r.rms, r.params));
+        if let Ok(params) = start(&init.intrinsics, &hs) {
+            keep(params);
         }
     }
     best.map(|(_, p)| p).ok_or_else(|| {
-        CalibError::Degenerate("no equidistant focal length fits the views as a fisheye".into())
+        CalibError::Degenerate("no starting camera could be refined to fit the views".into())
     })
 }
 

@@ -117,35 +117,28 @@ fn blur(img: &GrayImage, sigma: f64) -> Plane {
         h,
         v: img.as_raw().iter().map(|&p| f32::from(p)).collect(),
     };
-    let mut tmp = Plane {
-        w,
-        h,
-        v: vec![0.0; w * h],
-    };
-    for y in 0..h {
-        for x in 0..w {
-            tmp.v[y * w + x] = kernel
-                .iter()
-                .enumerate()
-                .map(|(k, c)| c * src.at(x as isize + k as isize - r, y as isize))
-                .sum();
+    // One separable pass along (dx, dy).
+    let pass = |from: &Plane, dx: isize, dy: isize| -> Plane {
+        let mut out = Plane {
+            w,
+            h,
+            v: vec![0.0; w * h],
+        };
+        for y in 0..h {
+            for x in 0..w {
+                out.v[y * w + x] = kernel
+                    .iter()
+                    .enumerate()
+                    .map(|(k, c)| {
+                        let o = k as isize - r;
+                        c * from.at(x as isize + o * dx, y as isize + o * dy)
+                    })
+                    .sum();
+            }
         }
-    }
-    let mut out = Plane {
-        w,
-        h,
-        v: vec![0.0; w * h],
+        out
     };
-    for y in 0..h {
-        for x in 0..w {
-            out.v[y * w + x] = kernel
-                .iter()
-                .enumerate()
-                .map(|(k, c)| c * tmp.at(x as isize, y as isize + k as isize - r))
-                .sum();
-        }
-    }
-    out
+    pass(&pass(&src, 1, 0), 0, 1)
 }
 
 /// Finds `board` in `image`.

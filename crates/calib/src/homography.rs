@@ -1,25 +1,10 @@
 //! The plane-to-image homography by the normalized DLT (Hartley and Zisserman, "Multiple View
 //! Geometry", algorithm 4.2).
 
+use monocle_geometry::two_view::hartley;
 use nalgebra::{DMatrix, Matrix3, Point2};
 
 use crate::CalibError;
-
-/// The similarity that moves `points` to their centroid and scales them to mean distance √2.
-fn normalizer(points: &[Point2<f64>]) -> Matrix3<f64> {
-    let n = points.len() as f64;
-    let c = points
-        .iter()
-        .fold(nalgebra::Vector2::zeros(), |a, p| a + p.coords)
-        / n;
-    let d = points.iter().map(|p| (p.coords - c).norm()).sum::<f64>() / n;
-    let s = if d > 0.0 {
-        std::f64::consts::SQRT_2 / d
-    } else {
-        1.0
-    };
-    Matrix3::new(s, 0.0, -s * c.x, 0.0, s, -s * c.y, 0.0, 0.0, 1.0)
-}
 
 /// `H` with `image ~ H · [plane; 1]`, scaled so that `H[(2, 2)]` is 1 when it can be.
 /// Needs 4 or more correspondences, not all on a line.
@@ -34,7 +19,7 @@ pub fn homography(
             image.len()
         )));
     }
-    let (tp, ti) = (normalizer(plane), normalizer(image));
+    let (tp, ti) = (hartley(plane), hartley(image));
     let mut a = DMatrix::<f64>::zeros(2 * plane.len(), 9);
     for (k, (p, q)) in plane.iter().zip(image).enumerate() {
         let p = tp * p.to_homogeneous();

@@ -20,7 +20,8 @@ use crate::CalibError;
 pub(crate) struct Params {
     pub kind: CameraModelKind,
     pub size: (u32, u32),
-    /// fx, fy, cx, cy, then the model's distortion coefficients.
+    /// fx, fy, cx, cy, then the model's distortion coefficients (radial-tangential: k3 only
+    /// when fitted, else 0).
     pub camera: Vec<f64>,
     pub poses: Vec<(Rotation3<f64>, Vector3<f64>)>,
 }
@@ -46,7 +47,7 @@ pub(crate) fn camera_of(
             k2: p[5],
             p1: p[6],
             p2: p[7],
-            k3: p[8],
+            k3: p.get(8).copied().unwrap_or(0.0),
         },
         CameraModelKind::Fisheye => Distortion::KannalaBrandt {
             k1: p[4],

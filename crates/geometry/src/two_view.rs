@@ -50,8 +50,9 @@ pub fn essential_8pt(
     Ok(enforce_essential(&Matrix3::from_row_slice(e.as_slice())))
 }
 
-/// Hartley normalisation: translate the centroid to 0, scale the mean distance to √2.
-fn hartley(points: &[Point2<f64>]) -> Matrix3<f64> {
+/// Hartley normalisation ("In Defense of the Eight-Point Algorithm", 1997): the similarity
+/// that moves the centroid of `points` to 0 and scales their mean distance to √2.
+pub fn hartley(points: &[Point2<f64>]) -> Matrix3<f64> {
     let n = points.len() as f64;
     let c = points
         .iter()

@@ -258,28 +258,25 @@ fn gaussian_blur(v: &[f64], w: usize, h: usize, sigma: f64) -> Vec<f64> {
         .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp())
         .collect();
     let s: f64 = k.iter().sum();
-    let at = |x: isize, lim: usize| x.clamp(0, lim as isize - 1) as usize;
-    let mut tmp = vec![0.0; w * h];
-    for y in 0..h {
-        for x in 0..w {
-            tmp[y * w + x] = k
-                .iter()
-                .enumerate()
-                .map(|(i, c)| c * v[y * w + at(x as isize + i as isize - r, w)])
-                .sum::<f64>()
-                / s;
+    // One separable pass along (dx, dy), borders clamped.
+    let pass = |from: &[f64], dx: isize, dy: isize| -> Vec<f64> {
+        let mut out = vec![0.0; w * h];
+        for y in 0..h as isize {
+            for x in 0..w as isize {
+                out[y as usize * w + x as usize] = k
+                    .iter()
+                    .enumerate()
+                    .map(|(i, c)| {
+                        let o = i as isize - r;
+                        let xx = (x + o * dx).clamp(0, w as isize - 1) as usize;
+                        let yy = (y + o * dy).clamp(0, h as isize - 1) as usize;
+                        c * from[yy * w + xx]
+                    })
+                    .sum::<f64>()
+                    / s;
+            }
         }
-    }
-    let mut out = vec![0.0; w * h];
-    for y in 0..h {
-        for x in 0..w {
-            out[y * w + x] = k
-                .iter()
-                .enumerate()
-                .map(|(i, c)| c * tmp[at(y as isize + i as isize - r, h) * w + x])
-                .sum::<f64>()
-                / s;
-        }
-    }
-    out
+        out
+    };
+    pass(&pass(v, 1, 0), 0, 1)
 }
