@@ -38,9 +38,9 @@ pub fn run(args: &InfoArgs) -> Result<(), Box<dyn std::error::Error>> {
     println!("dataset:      {}", args.dataset.display());
     println!("layout:       {}", ds.layout());
     println!("frames:       {}", ds.len());
-    if let Some(bag) = monocle_io::bag::bag_kind(&args.dataset)? {
+    if !ds.bag_topics().is_empty() {
         println!("topics:");
-        for t in monocle_io::bag::bag_topics(&bag)? {
+        for t in ds.bag_topics() {
             println!("  {:<40} {:<36} {:>7}", t.topic, t.msg_type, t.count);
         }
     }

@@ -6,7 +6,6 @@ pub mod messages;
 pub mod ros1;
 pub mod ros2;
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -126,7 +125,7 @@ impl CameraMessage {
     }
 }
 
-/// One topic of a bag, for `monocle info`.
+/// One topic of a bag, for `monocle info` (`Dataset::bag_topics`).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct TopicSummary {
     /// The topic.
@@ -135,23 +134,6 @@ pub struct TopicSummary {
     pub msg_type: String,
     /// How many messages it has.
     pub count: usize,
-}
-
-/// Every topic of a bag with its type and message count, in topic order (reads the whole bag).
-pub fn bag_topics(bag: &BagKind) -> Result<Vec<TopicSummary>, IoError> {
-    let mut topics: BTreeMap<Arc<str>, (Arc<str>, usize)> = BTreeMap::new();
-    for m in bag.messages()? {
-        let m = m?;
-        topics.entry(m.topic).or_insert((m.msg_type, 0)).1 += 1;
-    }
-    Ok(topics
-        .into_iter()
-        .map(|(topic, (msg_type, count))| TopicSummary {
-            topic: topic.to_string(),
-            msg_type: msg_type.to_string(),
-            count,
-        })
-        .collect())
 }
 
 /// The namespace of a camera topic: everything before its last `/` (`/cam0/image_raw` →

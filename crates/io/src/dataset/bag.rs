@@ -63,15 +63,13 @@ struct TopicScan {
     camera_info: Option<CameraInfo>,
 }
 
-fn decode_frame(
-    m: &RawMessage,
-    kind: CameraMessage,
-) -> Result<(crate::bag::Stamp, GrayImage), String> {
+/// The frame of an image message (its stamp is read with [`header_stamp`]).
+fn decode_frame(m: &RawMessage, kind: CameraMessage) -> Result<GrayImage, String> {
     let d = match kind {
         CameraMessage::CompressedImage => decode_compressed_image(&m.data, m.wire)?,
         _ => decode_image(&m.data, m.wire)?,
     };
-    Ok((d.stamp, d.image))
+    Ok(d.image)
 }
 
 /// Opens the bag `bag`, on image topic `topic` (needed when it has several); `given` (the user's
@@ -97,13 +95,12 @@ pub fn open_bag(
             )
         };
         match kind {
-            Some(CameraMessage::Image | CameraMessage::CompressedImage) => {
+            Some(image @ (CameraMessage::Image | CameraMessage::CompressedImage)) => {
                 if topic.is_some_and(|t| t != &*m.topic) {
                     continue;
                 }
                 if scan.first_frame.is_none() {
-                    let (_, image) = decode_frame(&m, kind.expect("an image")).map_err(bad)?;
-                    scan.first_frame = Some(image);
+                    scan.first_frame = Some(decode_frame(&m, image).map_err(bad)?);
                 }
                 let stamp = header_stamp(&m.data, m.wire).map_err(bad)?;
                 scan.stamps.push(
@@ -274,14 +271,6 @@ impl BagSequence {
     pub fn topic(&self) -> &str {
         &self.topic
     }
-    /// Every topic of the bag, with its type and count.
-    pub fn topics(&self) -> &[TopicSummary] {
-        &self.topics
-    }
-    /// Where the bag is.
-    pub fn path(&self) -> PathBuf {
-        self.bag.path().to_path_buf()
-    }
 }
 
 impl Dataset for BagSequence {
@@ -308,6 +297,9 @@ impl Dataset for BagSequence {
     }
     fn ground_truth(&self) -> Option<&[WorldFromCamera]> {
         self.ground_truth.as_deref()
+    }
+    fn bag_topics(&self) -> &[TopicSummary] {
+        &self.topics
     }
 
     /// Decodes frame `index`, reading on through the bag (or starting over for an earlier one).
@@ -354,7 +346,7 @@ impl Dataset for BagSequence {
             if at < index {
                 continue;
             }
-            let (_, image) = decode_frame(&m, self.kind).map_err(|e| {
+            let image = decode_frame(&m, self.kind).map_err(|e| {
                 IoError::layout(path, format!("frame {index} on {}: {e}", self.topic))
             })?;
             let (w, h) = (self.camera.width(), self.camera.height());

@@ -69,6 +69,9 @@ impl Dataset for Masked {
     fn warnings(&self) -> Vec<String> {
         self.inner.warnings()
     }
+    fn bag_topics(&self) -> &[crate::bag::TopicSummary] {
+        self.inner.bag_topics()
+    }
     fn camera_source(&self) -> String {
         self.inner.camera_source()
     }

@@ -130,6 +130,11 @@ pub trait Dataset: Send + Sync {
     fn camera_source(&self) -> String {
         String::new()
     }
+    /// A ROS bag's topics with their types and counts, as read when it was opened (empty for
+    /// other layouts), for `monocle info`.
+    fn bag_topics(&self) -> &[crate::bag::TopicSummary] {
+        &[]
+    }
     /// Ground truth, one camera-to-world pose per frame, if the dataset has it.
     fn ground_truth(&self) -> Option<&[WorldFromCamera]>;
     /// Where the camera sees the scene: white pixels are used, black ones never yield corners
