@@ -14,6 +14,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
+use crate::render::gaussian;
 use crate::SimError;
 
 /// Subpixels per pixel side.
@@ -234,7 +235,7 @@ impl BoardViews {
             .iter()
             .map(|v| {
                 let n = if noise > 0.0 {
-                    noise * normal(&mut rng)
+                    noise * gaussian(&mut rng)
                 } else {
                     0.0
                 };
@@ -243,13 +244,6 @@ impl BoardViews {
             .collect();
         GrayImage::from_raw(w as u32, h as u32, pixels).expect("w x h pixels")
     }
-}
-
-/// A standard normal draw (Box–Muller).
-fn normal(rng: &mut ChaCha8Rng) -> f64 {
-    let u1: f64 = rng.random_range(f64::EPSILON..1.0);
-    let u2: f64 = rng.random_range(0.0..1.0);
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
 fn gaussian_blur(v: &[f64], w: usize, h: usize, sigma: f64) -> Vec<f64> {

@@ -320,7 +320,7 @@ fn shade(
 }
 
 /// A standard normal draw (Box–Muller).
-fn gaussian(rng: &mut impl RngExt) -> f64 {
+pub(crate) fn gaussian(rng: &mut impl RngExt) -> f64 {
     let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
     let u2: f64 = rng.random::<f64>();
     (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
