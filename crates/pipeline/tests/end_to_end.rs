@@ -350,3 +350,39 @@ fn no_frame_keeps_a_placeholder_pose_once_the_map_exists() {
     }
     assert_ate_within(poses, seq.poses(), 0.0015, "late bootstrap");
 }
+
+/// A keyframe stays free for `ba.window − ba.fixed` adjustments. Its pose must come out of
+/// each one a rigid motion: composing it with its own inverse doubled its rotation's departure
+/// from orthonormality at every adjustment, so with 40 free keyframes the rounding errors grew
+/// into sheared poses and a diverging map. Every rotation stays orthonormal to rounding, and
+/// the drive is recovered as with the default window.
+#[test]
+fn a_long_free_window_keeps_every_rotation_orthonormal() {
+    let seq = SimSequence::new(&SimConfig {
+        motion: Motion::Sideways,
+        frames: 240,
+        ..SimConfig::default()
+    })
+    .unwrap();
+    let mut config = PipelineConfig::default();
+    config.ba.window = 45;
+    config.ba.fixed = 5;
+    let mut vo = VisualOdometry::new(seq.camera().clone(), config).unwrap();
+    for i in 0..240 {
+        vo.process(&seq.frame(i).unwrap().image).unwrap();
+    }
+    let poses = vo.trajectory();
+    let worst = poses
+        .iter()
+        .map(|p| {
+            let r = p.rotation().matrix();
+            (r.transpose() * r - nalgebra::Matrix3::identity()).norm()
+        })
+        .fold(0.0f64, f64::max);
+    eprintln!("largest departure from orthonormality: {worst:e}");
+    assert!(
+        worst < 1e-12,
+        "a rotation departs from orthonormality by {worst:e}"
+    );
+    assert_ate_within(poses, seq.poses(), 0.003, "long window");
+}

@@ -137,8 +137,8 @@ impl Backend {
             return Ok(TrackChanges::default());
         }
         // The oldest keyframes hold the gauge; the prior ties the window to the keyframes
-        // that left it. (Holding fewer with the prior — 2, 5 — lets the free chain diverge
-        // on parking and KITTI 00, as without it; docs/pipeline.md.)
+        // that left it. (Holding fewer, 3 or 5, or a longer window, 40–80, is as accurate
+        // and no more; docs/pipeline.md.)
         let fixed = (0..records.len()).map(|c| c < cfg.fixed).collect();
         let Some((mut job, frames)) = self.window_problem(fixed) else {
             return Ok(TrackChanges::default());
@@ -170,8 +170,12 @@ impl Backend {
         if !(summary.final_cost <= summary.initial_cost) {
             return TrackChanges::default();
         }
-        // world_new_from_world_old of each keyframe, applied to it and the frames after it
-        // up to the next keyframe (the last one's up to `current`).
+        // world_new_from_world_old of each keyframe, applied to the frames after it up to the
+        // next keyframe (the last one's up to `current`). A keyframe takes its adjusted pose
+        // as it is: composing its correction with its old pose instead would multiply that
+        // pose's rotation by its own transpose, which doubles any departure from
+        // orthonormality at every adjustment (a keyframe is adjusted `window − fixed` times:
+        // past about 28, rounding errors grew into a visibly sheared, diverging chain).
         let first_free = frames.get(fixed).map_or(current + 1, |&f| f);
         let corrections: Vec<(usize, Pose<World, World>)> = frames
             .iter()
@@ -183,7 +187,11 @@ impl Backend {
             while k + 1 < corrections.len() && corrections[k + 1].0 <= f {
                 k += 1;
             }
-            self.poses[f] = corrections[k].1 * self.poses[f];
+            self.poses[f] = if corrections[k].0 == f {
+                job.problem.cameras[k].inverse()
+            } else {
+                corrections[k].1 * self.poses[f]
+            };
         }
         let mut outliers = vec![0usize; job.keys.len()];
         let mut seen = vec![0usize; job.keys.len()];
