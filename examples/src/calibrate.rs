@@ -78,17 +78,17 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn std::error::Error>> {
                 .map(|f| (f.index, detect_board(&f.image, &board, &detect))),
         );
     }
-    let found: Vec<(usize, Vec<nalgebra::Point2<f64>>)> = outcomes
+    // The frames where the board was found, and its corners in each.
+    let (found, views): (Vec<usize>, Vec<Vec<nalgebra::Point2<f64>>>) = outcomes
         .iter()
         .filter_map(|(i, d)| d.as_ref().ok().map(|d| (*i, d.corners.clone())))
-        .collect();
+        .unzip();
     let rejected = outcomes.len() - found.len();
     println!(
         "{} frames read, board {cols}x{rows} found in {} ({rejected} refused)",
         outcomes.len(),
         found.len()
     );
-    let views: Vec<Vec<nalgebra::Point2<f64>>> = found.iter().map(|(_, c)| c.clone()).collect();
     let options = CalibOptions {
         model,
         fit_k3: args.k3,
@@ -131,14 +131,14 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn std::error::Error>> {
     );
     write_atomic(&args.out.join("camera.toml"), toml.as_bytes())?;
     let mut csv = String::from("frame,name,status,rms_px\n");
-    let mut used = cal.views.iter().zip(&found);
+    let mut used = cal.views.iter();
     for (i, outcome) in &outcomes {
         match outcome {
             Err(e) => {
                 let _ = writeln!(csv, "{i},{},refused: {e},", ds.frame_name(*i));
             }
             Ok(_) => {
-                let (v, _) = used.next().expect("one result per found view");
+                let v = used.next().expect("one result per found view");
                 let status = if v.used { "used" } else { "dropped (outlier)" };
                 let _ = writeln!(csv, "{i},{},{status},{:.4}", ds.frame_name(*i), v.rms);
             }
@@ -168,7 +168,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn std::error::Error>> {
         cal.rms,
         kept.len()
     );
-    for ((i, _), v) in found.iter().zip(&cal.views) {
+    for (i, v) in found.iter().zip(&cal.views) {
         println!(
             "  {:<40} {:.3} px{}",
             ds.frame_name(*i),

@@ -6,7 +6,7 @@ use monocle_camera::Camera;
 use monocle_optim::RobustLoss;
 use nalgebra::{Point2, Rotation3, Vector3};
 
-use crate::refine::{refine, Params};
+use crate::refine::{refine, view_rms, Params, Refined};
 use crate::zhang::poses_from_homographies;
 use crate::{homography, zhang_intrinsics, Board, CalibError};
 use monocle_camera::Intrinsics;
@@ -170,23 +170,8 @@ pub fn calibrate(
         .collect::<Result<Vec<_>, _>>()?;
     let init = zhang_intrinsics(&hs, size)?;
     let slices: Vec<&[Point2<f64>]> = views.iter().map(|v| v.as_slice()).collect();
-    let all = initial_params(
-        options.model,
-        options.distortion_len(),
-        size,
-        &init.intrinsics,
-        &hs,
-        &points,
-        &slices,
-    )?;
     // Robust first pass: a few bad corners do not pull the camera.
-    let first = refine(
-        all,
-        &points,
-        &slices,
-        RobustLoss::Huber(1.0),
-        options.max_iterations,
-    )?;
+    let first = first_pass(options, size, &init.intrinsics, &hs, &points, &slices)?;
     let mut median = first.view_rms.clone();
     median.sort_by(f64::total_cmp);
     let median = median[median.len() / 2];
@@ -236,8 +221,8 @@ pub fn calibrate(
             next_kept += 1;
             (r, t, rms)
         } else {
-            let (r, t) = first.params.poses[i];
-            (r, t, view_rms(&cam, &points, v, &r, &t))
+            let pose = first.params.poses[i];
+            (pose.0, pose.1, view_rms(&cam, &points, v, &pose))
         };
         results.push(ViewResult {
             rms,
@@ -254,22 +239,32 @@ pub fn calibrate(
     })
 }
 
-/// The starting point of the refinement. Zhang's pinhole solution suits a pinhole. A lens with
+/// The robust first refinement (Huber at 1 px) and its starting point. Zhang's pinhole
+/// solution suits a pinhole. A lens with
 /// distortion squeezes the board toward the centre (a fisheye's r = f θ < f tan θ, strong
 /// barrel distortion alike), so a pinhole fit of its corners can be far off: as OpenCV's
 /// `fisheye::calibrate` does, the corners are also mapped to a pinhole's with a guessed
 /// equidistant focal length (r ↦ f tan(r / f) about the image centre), and Zhang's solution of
 /// those starts the refinement. Of the starts (Zhang's own, except for a fisheye, and the
 /// guesses 0.4 to 1.3 times the half diagonal), the one that refines to the best fit is kept.
-fn initial_params(
-    model: CameraModelKind,
-    n_distortion: usize,
+fn first_pass(
+    options: &CalibOptions,
     size: (u32, u32),
     zhang: &Intrinsics,
     hs: &[nalgebra::Matrix3<f64>],
     points: &[nalgebra::Point3<f64>],
     views: &[&[Point2<f64>]],
-) -> Result<Params, CalibError> {
+) -> Result<Refined, CalibError> {
+    let (model, n_distortion) = (options.model, options.distortion_len());
+    let robust = |params: Params| {
+        refine(
+            params,
+            points,
+            views,
+            RobustLoss::Huber(1.0),
+            options.max_iterations,
+        )
+    };
     let start = |k: &Intrinsics, hs: &[nalgebra::Matrix3<f64>]| -> Result<Params, CalibError> {
         let mut camera = vec![k.fx, k.fy, k.cx, k.cy];
         camera.extend(std::iter::repeat_n(0.0, n_distortion));
@@ -283,17 +278,17 @@ fn initial_params(
         Ok(params)
     };
     if model == CameraModelKind::Pinhole {
-        return start(zhang, hs);
+        return robust(start(zhang, hs)?);
     }
     let (w, h) = (f64::from(size.0), f64::from(size.1));
     let centre = Point2::new((w - 1.0) / 2.0, (h - 1.0) / 2.0);
     let half_diagonal = 0.5 * w.hypot(h);
     let plane: Vec<Point2<f64>> = points.iter().map(|p| Point2::new(p.x, p.y)).collect();
-    let mut best: Option<(f64, Params)> = None;
+    let mut best: Option<Refined> = None;
     let mut keep = |params: Params| {
-        if let Ok(r) = refine(params, points, views, RobustLoss::Huber(1.0), 100) {
-            if best.as_ref().is_none_or(|(rms, _)| r.rms < *rms) {
-                best = Some((r.rms, r.params));
+        if let Ok(r) = robust(params) {
+            if best.as_ref().is_none_or(|b| r.rms < b.rms) {
+                best = Some(r);
             }
         }
     };
@@ -337,27 +332,7 @@ fn initial_params(
             keep(params);
         }
     }
-    best.map(|(_, p)| p).ok_or_else(|| {
+    best.ok_or_else(|| {
         CalibError::Degenerate("no starting camera could be refined to fit the views".into())
     })
-}
-
-/// The RMS reprojection error of one view.
-fn view_rms(
-    camera: &Camera,
-    points: &[nalgebra::Point3<f64>],
-    view: &[Point2<f64>],
-    r: &Rotation3<f64>,
-    t: &Vector3<f64>,
-) -> f64 {
-    use monocle_camera::CameraModel;
-    let ss: f64 = points
-        .iter()
-        .zip(view)
-        .map(|(p, o)| match camera.project(&(r * p + t)) {
-            Some(px) => (px - o).norm_squared(),
-            None => 1e6,
-        })
-        .sum();
-    (ss / view.len() as f64).sqrt()
 }

@@ -197,6 +197,53 @@ fn normal_equations(
     Ok(Normal { cc, gc, cp, pp, gp })
 }
 
+/// `(S, rhs, Hpp⁻¹ per view)`, see [`reduce`].
+type Reduced = (DMatrix<f64>, DVector<f64>, Vec<Matrix6<f64>>);
+
+/// The normal equations reduced to the camera's parameters by the Schur complement of the
+/// per-view pose blocks, each block damped by `mu` (Marquardt's `μ diag`; 0 leaves them as
+/// they are): the reduced matrix `S = Hcc − Σ Hcp Hpp⁻¹ Hpc`, its right-hand side
+/// `−gc + Σ Hcp Hpp⁻¹ gp`, and each view's `Hpp⁻¹` for the back-substitution. The camera
+/// block itself is not damped here.
+fn reduce(n: &Normal, mu: f64) -> Result<Reduced, CalibError> {
+    let mut s = n.cc.clone();
+    let mut rhs = -n.gc.clone();
+    let mut pp_inv = Vec::with_capacity(n.pp.len());
+    for ((pp, cp), gp) in n.pp.iter().zip(&n.cp).zip(&n.gp) {
+        let mut d = *pp;
+        for i in 0..6 {
+            d[(i, i)] += mu * pp[(i, i)].max(1e-9);
+        }
+        let inv = d
+            .try_inverse()
+            .ok_or_else(|| CalibError::Degenerate("a view's pose is not determined".into()))?;
+        let cpi = cp * inv;
+        s -= &cpi * cp.transpose();
+        rhs += &cpi * gp;
+        pp_inv.push(inv);
+    }
+    Ok((s, rhs, pp_inv))
+}
+
+/// The RMS reprojection error of one view at `pose` (`camera_from_board`) under `camera`; a
+/// corner the camera cannot project counts 1000 px.
+pub(crate) fn view_rms(
+    camera: &Camera,
+    board: &[Point3<f64>],
+    view: &[Point2<f64>],
+    (r, t): &(Rotation3<f64>, Vector3<f64>),
+) -> f64 {
+    let ss: f64 = board
+        .iter()
+        .zip(view)
+        .map(|(p, o)| match camera.project(&(r * p + t)) {
+            Some(px) => (px - o).norm_squared(),
+            None => 1e6,
+        })
+        .sum();
+    (ss / view.len() as f64).sqrt()
+}
+
 /// The result of a refinement.
 #[derive(Debug, Clone)]
 pub(crate) struct Refined {
@@ -237,31 +284,16 @@ pub(crate) fn refine(
     let mut plus = Vec::new();
 
     for _ in 0..max_iterations {
-        let Normal { cc, gc, cp, pp, gp } =
-            normal_equations(&params, &camera, board, views, &res, loss)?;
-        // Damped solve by the Schur complement on the camera block.
-        let mut accepted = false;
+        let n = normal_equations(&params, &camera, board, views, &res, loss)?;
+        // Damped solve by the Schur complement on the camera block. Stop when no damping
+        // gives a lower cost, or the step gained next to nothing.
+        let mut stop = true;
         for _ in 0..12 {
-            let mut s = cc.clone();
-            let mut rhs = -gc.clone();
-            let mut pp_inv = Vec::with_capacity(nv);
-            for v in 0..nv {
-                let mut d = pp[v];
-                for i in 0..6 {
-                    d[(i, i)] += mu * pp[v][(i, i)].max(1e-9);
-                }
-                let inv = d.try_inverse().ok_or_else(|| {
-                    CalibError::Degenerate("a view's pose is not determined".into())
-                })?;
-                let cpi = &cp[v] * inv;
-                s -= &cpi * cp[v].transpose();
-                rhs += &cpi * gp[v];
-                pp_inv.push(inv);
-            }
+            let (mut s, rhs, pp_inv) = reduce(&n, mu)?;
             for i in 0..nc {
-                s[(i, i)] += mu * cc[(i, i)].max(1e-9);
+                s[(i, i)] += mu * n.cc[(i, i)].max(1e-9);
             }
-            let Some(chol) = s.clone().cholesky() else {
+            let Some(chol) = s.cholesky() else {
                 mu *= 10.0;
                 continue;
             };
@@ -270,9 +302,8 @@ pub(crate) fn refine(
             for i in 0..nc {
                 trial.camera[i] += dc[i];
             }
-            for v in 0..nv {
-                let dp = pp_inv[v] * (-gp[v] - cp[v].transpose() * &dc);
-                let (r, t) = &mut trial.poses[v];
+            for (v, (r, t)) in trial.poses.iter_mut().enumerate() {
+                let dp = pp_inv[v] * (-n.gp[v] - n.cp[v].transpose() * &dc);
                 *r = so3_exp(&Vector3::new(dp[0], dp[1], dp[2])) * *r;
                 *t += Vector3::new(dp[3], dp[4], dp[5]);
             }
@@ -285,46 +316,33 @@ pub(crate) fn refine(
                 _ => None,
             };
             if let Some(new_cost) = improved {
-                let done = (cost - new_cost) <= 1e-12 * cost.max(1e-300);
+                stop = (cost - new_cost) <= 1e-12 * cost.max(1e-300);
                 params = trial;
                 camera = new_camera.expect("checked above");
                 std::mem::swap(&mut res, &mut plus);
                 cost = new_cost;
                 mu = (mu / 3.0).max(1e-12);
-                accepted = true;
-                if done {
-                    accepted = false;
-                }
                 break;
             }
             mu *= 4.0;
         }
-        if !accepted {
+        if stop {
             break;
         }
     }
-    // Uncertainties from the undamped reduced normal matrix at the solution.
+    // Uncertainties from the undamped reduced normal matrix at the solution (infinite when a
+    // view's pose or the camera is not determined).
     let n = normal_equations(&params, &camera, board, views, &res, RobustLoss::Squared)?;
-    let mut s = n.cc.clone();
-    for v in 0..nv {
-        if let Some(inv) = n.pp[v].try_inverse() {
-            s -= &n.cp[v] * inv * n.cp[v].transpose();
-        }
-    }
-    let s_inv = s
-        .try_inverse()
+    let s_inv = reduce(&n, 0.0)
+        .ok()
+        .and_then(|(s, _, _)| s.try_inverse())
         .unwrap_or_else(|| DMatrix::from_element(nc, nc, f64::INFINITY));
     let n_obs = res.len();
-    let mut view_rms = Vec::with_capacity(nv);
-    let mut k = 0;
-    for obs in views {
-        let ss: f64 = res[k..k + obs.len()]
-            .iter()
-            .map(|r| r[0] * r[0] + r[1] * r[1])
-            .sum();
-        view_rms.push((ss / obs.len() as f64).sqrt());
-        k += obs.len();
-    }
+    let view_rms = views
+        .iter()
+        .zip(&params.poses)
+        .map(|(v, pose)| view_rms(&camera, board, v, pose))
+        .collect();
     let total: f64 = res.iter().map(|r| r[0] * r[0] + r[1] * r[1]).sum();
     let dof = (2 * n_obs).saturating_sub(nc + 6 * nv).max(1);
     let sigma2 = total / dof as f64;
