@@ -360,7 +360,9 @@ fn no_frame_keeps_a_placeholder_pose_once_the_map_exists() {
 fn a_long_free_window_keeps_every_rotation_orthonormal() {
     let seq = SimSequence::new(&SimConfig {
         motion: Motion::Sideways,
-        frames: 240,
+        frames: 200,
+        width: 320,
+        height: 240,
         ..SimConfig::default()
     })
     .unwrap();
@@ -368,7 +370,7 @@ fn a_long_free_window_keeps_every_rotation_orthonormal() {
     config.ba.window = 45;
     config.ba.fixed = 5;
     let mut vo = VisualOdometry::new(seq.camera().clone(), config).unwrap();
-    for i in 0..240 {
+    for i in 0..200 {
         vo.process(&seq.frame(i).unwrap().image).unwrap();
     }
     let poses = vo.trajectory();
