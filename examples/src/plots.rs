@@ -59,16 +59,27 @@ fn plane_axes(points: &[Point3<f64>]) -> (usize, usize) {
     let spread = |k: usize| {
         let (lo, hi) = points
             .iter()
+            .filter(|p| is_finite(p))
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
                 (a.min(p[k]), b.max(p[k]))
             });
-        hi - lo
+        if hi >= lo {
+            hi - lo
+        } else {
+            0.0
+        }
     };
     let weight = |k: usize| if k == 1 { 0.5 } else { 1.0 };
     let mut axes = [0usize, 2, 1];
     axes.sort_by(|&a, &b| (weight(b) * spread(b)).total_cmp(&(weight(a) * spread(a))));
     let (a, b) = (axes[0].min(axes[1]), axes[0].max(axes[1]));
     (a, b)
+}
+
+/// Whether every coordinate is finite: a diverged run's poses are drawn without the
+/// non-finite ones (which would break the axes' ranges and the line rasteriser).
+fn is_finite(p: &Point3<f64>) -> bool {
+    p.iter().all(|v| v.is_finite())
 }
 
 /// The top-down trajectory (estimate aligned to the reference), equal axes.
@@ -103,7 +114,11 @@ fn draw_trajectories(
     {
         let root = BitMapBackend::with_buffer(&mut canvas, (w, h)).into_drawing_area();
         root.fill(&WHITE)?;
-        let all: Vec<Point3<f64>> = lines.iter().flat_map(|l| l.2.iter().copied()).collect();
+        let all: Vec<Point3<f64>> = lines
+            .iter()
+            .flat_map(|l| l.2.iter().copied())
+            .filter(is_finite)
+            .collect();
         let first = lines
             .iter()
             .map(|l| l.2)
@@ -111,10 +126,17 @@ fn draw_trajectories(
             .unwrap_or(&[]);
         let (a, b) = plane_axes(first);
         let range = |k: usize| {
-            all.iter()
+            let (lo, hi) = all
+                .iter()
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
                     (lo.min(p[k]), hi.max(p[k]))
-                })
+                });
+            // Nothing finite to draw: any range will do.
+            if hi >= lo {
+                (lo, hi)
+            } else {
+                (0.0, 1.0)
+            }
         };
         let ((x0, x1), (y0, y1)) = (range(a), range(b));
         // Equal axes: widen the narrower range to the plot's aspect ratio.
@@ -140,7 +162,12 @@ fn draw_trajectories(
                 .y_desc(names[b])
                 .draw()?;
         }
-        let line = |pts: &[Point3<f64>]| pts.iter().map(|p| (p[a], p[b])).collect::<Vec<_>>();
+        let line = |pts: &[Point3<f64>]| {
+            pts.iter()
+                .filter(|p| is_finite(p))
+                .map(|p| (p[a], p[b]))
+                .collect::<Vec<_>>()
+        };
         for &(name, color, pts) in lines {
             if pts.is_empty() {
                 continue;
@@ -241,4 +268,28 @@ fn draw_series(
         root.present()?;
     }
     save_png(path, w, h, canvas)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A diverged run's infinite and NaN poses are left out: the plot is drawn (they made
+    /// plotters panic on a NaN range, or rasterise without end).
+    #[test]
+    fn non_finite_poses_are_left_out_of_the_plot() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = |x: f64, z: f64| Point3::new(x, 0.0, z);
+        let estimate = [
+            p(0.0, 0.0),
+            p(f64::INFINITY, 1.0),
+            p(f64::NAN, 2.0),
+            p(1.0, 3.0),
+        ];
+        let reference = [p(0.0, 0.0), p(0.5, 1.5), p(1.0, 3.0), p(1.0, 3.0)];
+        trajectory(&dir.path().join("some.png"), &estimate, &reference).unwrap();
+        let none = [p(f64::NAN, 0.0), p(f64::NEG_INFINITY, 1.0)];
+        trajectory(&dir.path().join("none.png"), &none, &none).unwrap();
+        assert!(dir.path().join("some.png").exists() && dir.path().join("none.png").exists());
+    }
 }
