@@ -141,13 +141,16 @@ impl VisualOdometry {
     }
 
     /// Every frame's pose so far, (N, 4, 4) camera-to-world, with the refinements of bundle
-    /// adjustment after each frame was reported.
-    fn trajectory<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f64>>> {
+    /// adjustment after each frame was reported (an adjustment still in the background is
+    /// applied first).
+    fn trajectory<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        self.inner.finish();
         poses_array(py, self.inner.trajectory())
     }
 
     /// The map: (M, 3) world positions of every landmark that bundle adjustment kept.
-    fn map_points<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn map_points<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        self.inner.finish();
         rows_array(
             py,
             self.inner

@@ -11,6 +11,14 @@ use crate::frame::{FrameResult, FrameStatus, Stage};
 use crate::frontend::Prediction;
 use crate::state::Event;
 
+/// Applies the adjustment in flight, if any, to the frames up to `current`.
+fn finish_ba(step: &mut Step, current: usize, result: &mut FrameResult) {
+    match step.backend.finish_ba(current, step.frontend.tracks()) {
+        Ok(changes) => step.frontend.apply(&changes),
+        Err(e) => result.fail(Stage::BundleAdjustment, &e),
+    }
+}
+
 /// One frame of the tracking state.
 pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
     let config = step.config;
@@ -35,7 +43,11 @@ pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
         .localise(step.frontend.tracks(), &config.localisation, step.rng);
     step.times.localisation = t1.elapsed();
     let Some(located) = located else {
-        // Lost: extrapolate, and bootstrap again from here.
+        // Lost: the adjustment in flight lands on the frames before this one; extrapolate,
+        // and bootstrap again from here.
+        let t = Instant::now();
+        finish_ba(step, index.saturating_sub(1), &mut result);
+        step.times.ba = t.elapsed();
         step.backend.poses.push(predicted);
         let speed = step.backend.recent_speed(index);
         let bootstrap = Bootstrap::begin(step, predicted, &mut result);
@@ -55,7 +67,24 @@ pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
     let keyframe = step
         .backend
         .is_keyframe(index, step.frontend.tracks(), &config.keyframes);
+    let mut waited = std::time::Duration::ZERO;
     if keyframe {
+        // The last keyframe's adjustment, if it ran in the background, lands first: this
+        // keyframe's landmarks are born from adjusted poses.
+        let t = Instant::now();
+        if step.backend.ba_in_flight() {
+            finish_ba(step, index, &mut result);
+            // This frame was localised against the map before that adjustment: again,
+            // against the adjusted one.
+            if let Some(again) =
+                step.backend
+                    .localise(step.frontend.tracks(), &config.localisation, step.rng)
+            {
+                step.frontend.apply(&again.changes);
+                step.backend.poses[index] = again.camera_from_world.inverse();
+            }
+        }
+        waited = t.elapsed();
         let (promoted, changes) = step.backend.promote(
             index,
             step.frontend.tracks(),
@@ -77,7 +106,7 @@ pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
         step.backend
             .record_keyframe(index, step.frontend.tracks(), &config.ba);
     }
-    step.times.mapping = t2.elapsed();
+    step.times.mapping = t2.elapsed() - waited;
 
     let t3 = Instant::now();
     if keyframe {
@@ -93,7 +122,7 @@ pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
             }
         }
     }
-    step.times.ba = t3.elapsed();
+    step.times.ba = t3.elapsed() + waited;
 
     let tracks = step.frontend.tracks();
     result.pose = step.backend.poses[index];

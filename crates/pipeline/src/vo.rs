@@ -189,8 +189,21 @@ impl VisualOdometry {
         Ok(result)
     }
 
+    /// Applies the bundle adjustment still running in the background (`ba.background`), if
+    /// any: call it after the last frame, before reading the final [`Self::trajectory`] and
+    /// [`Self::landmarks`]. (With the adjustment on the tracking thread there is never one in
+    /// flight; an adjustment that fails leaves the poses as they were, as in
+    /// [`Self::process`].)
+    pub fn finish(&mut self) {
+        let current = self.backend.poses.len().saturating_sub(1);
+        if let Ok(changes) = self.backend.finish_ba(current, self.frontend.tracks()) {
+            self.frontend.apply(&changes);
+        }
+    }
+
     /// Every frame's pose so far (camera-to-world, world = first camera), including the
-    /// refinements of bundle adjustment after the frame was reported.
+    /// refinements of bundle adjustment after the frame was reported (with `ba.background`,
+    /// those applied so far: see [`Self::finish`]).
     pub fn trajectory(&self) -> &[WorldFromCamera] {
         &self.backend.poses
     }

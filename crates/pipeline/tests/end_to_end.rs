@@ -136,6 +136,33 @@ fn the_same_input_gives_the_same_trajectory_bit_for_bit() {
     assert_eq!(a.landmarks, b.landmarks);
 }
 
+/// Bundle adjustment on its own thread (`ba.background`), applied at the next keyframe: the
+/// same trajectory bit for bit on every run (it does not depend on thread timing), and as
+/// accurate on a drive as the synchronous adjustment's bound.
+#[test]
+fn a_background_adjustment_is_deterministic_and_accurate() {
+    let ds = sim(Motion::Forward, 100);
+    let mut config = PipelineConfig::default();
+    config.ba.background = true;
+    let a = run_dataset(ds.clone(), 0..usize::MAX, &config, |_, _, _| {}).unwrap();
+    let b = run_dataset(ds.clone(), 0..usize::MAX, &config, |_, _, _| {}).unwrap();
+    assert_eq!(tum_string(&a.trajectory), tum_string(&b.trajectory));
+    assert_eq!(a.landmarks, b.landmarks);
+    let ate =
+        absolute_trajectory_error(&a.poses(), ds.ground_truth().unwrap(), Alignment::Sim3).unwrap();
+    let length = path_length(&*ds);
+    eprintln!(
+        "background BA: ATE {:.4} over {length:.2} ({} re-inits)",
+        ate.translation.rmse, a.reinitialisations
+    );
+    assert_eq!(a.reinitialisations, 0);
+    assert!(
+        ate.translation.rmse <= 0.003 * length,
+        "ATE {}",
+        ate.translation.rmse
+    );
+}
+
 #[test]
 fn a_frame_of_the_wrong_size_is_an_error_not_a_panic() {
     let ds = sim(Motion::Forward, 2);

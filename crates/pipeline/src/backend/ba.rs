@@ -3,10 +3,10 @@
 //! of the window stay fixed (they hold the gauge and the scale); observations flagged as
 //! outliers detach their keypoint, and landmarks that are mostly outliers are rejected.
 //!
-//! The adjustment runs synchronously on the keyframe and is applied at once. (Deferring it to
-//! a background thread and applying it a few frames later was tried: carrying the keyframe's
-//! correction to the frames tracked meanwhile destabilised the map on parking, and on two
-//! cores the overlap bought under 1 ms of median frame time.)
+//! The adjustment runs on the keyframe and is applied at once, or (`ba.background`) runs on a
+//! thread of its own and is applied at the next keyframe: the frames tracked meanwhile take
+//! their keyframe's correction, and no landmark is born in between (mapping happens on
+//! keyframes, after the result is applied).
 
 use std::collections::HashMap;
 
@@ -28,6 +28,16 @@ pub(crate) struct BaJob {
     pub keys: Vec<u32>,
     /// Track id of each observation.
     pub tracks: Vec<u64>,
+}
+
+/// A windowed adjustment running on its own thread, and how to apply its result.
+#[derive(Debug)]
+pub(crate) struct PendingBa {
+    worker: std::thread::JoinHandle<(BundleProblem, Result<BaSummary, OptimError>)>,
+    keys: Vec<u32>,
+    tracks: Vec<u64>,
+    frames: Vec<usize>,
+    fixed: usize,
 }
 
 /// The LM settings of bundle adjustment in the pipeline.
@@ -144,8 +154,59 @@ impl Backend {
             return Ok(TrackChanges::default());
         };
         let options = ba_options(cfg, cfg.outlier_threshold);
+        if cfg.background {
+            let camera = self.camera.clone();
+            let mut problem = std::mem::take(&mut job.problem);
+            let worker = std::thread::spawn(move || {
+                let summary = bundle_adjust(&mut problem, &camera, &options);
+                (problem, summary)
+            });
+            self.pending_ba = Some(PendingBa {
+                worker,
+                keys: job.keys,
+                tracks: job.tracks,
+                frames,
+                fixed: cfg.fixed,
+            });
+            return Ok(TrackChanges::default());
+        }
         let summary = bundle_adjust(&mut job.problem, &self.camera, &options)?;
         Ok(self.apply_ba(&job, &frames, cfg.fixed, &summary, current, tracks))
+    }
+
+    /// Whether an adjustment runs in the background.
+    pub fn ba_in_flight(&self) -> bool {
+        self.pending_ba.is_some()
+    }
+
+    /// Waits for the adjustment in flight, if any, and applies it to every frame up to
+    /// `current`; returns the changes of the track store, as [`Self::windowed_ba`].
+    pub fn finish_ba(
+        &mut self,
+        current: usize,
+        tracks: &Tracks,
+    ) -> Result<TrackChanges, OptimError> {
+        let Some(pending) = self.pending_ba.take() else {
+            return Ok(TrackChanges::default());
+        };
+        let (problem, summary) = match pending.worker.join() {
+            Ok(done) => done,
+            // A panic in the adjustment is a bug: raise it here, where it would have been.
+            Err(panic) => std::panic::resume_unwind(panic),
+        };
+        let job = BaJob {
+            problem,
+            keys: pending.keys,
+            tracks: pending.tracks,
+        };
+        Ok(self.apply_ba(
+            &job,
+            &pending.frames,
+            pending.fixed,
+            &summary?,
+            current,
+            tracks,
+        ))
     }
 
     fn apply_ba(

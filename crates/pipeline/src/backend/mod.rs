@@ -41,6 +41,8 @@ pub(crate) struct Backend {
     keyframe_keypoints: usize,
     /// What the keyframes that left the window left on those in it.
     pub prior: Option<marginalisation::WindowPrior>,
+    /// The windowed adjustment in flight (`ba.background`).
+    pending_ba: Option<ba::PendingBa>,
 }
 
 impl Backend {
@@ -54,6 +56,7 @@ impl Backend {
             keyframes_since_ba: 0,
             keyframe_keypoints: 0,
             prior: None,
+            pending_ba: None,
         }
     }
 

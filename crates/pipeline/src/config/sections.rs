@@ -334,6 +334,11 @@ pub struct BaConfig {
     /// Marginalise the keyframes that leave the window into a prior on the others (they are
     /// otherwise forgotten).
     pub marginalise: bool,
+    /// Run the keyframe's adjustment on a thread of its own while the next frames are
+    /// tracked against the map as it was, and apply it at the next keyframe (or at
+    /// `finish`): a fixed point in the frame sequence, so the output does not depend on
+    /// thread timing.
+    pub background: bool,
 }
 
 impl Default for BaConfig {
@@ -347,6 +352,7 @@ impl Default for BaConfig {
             huber: 3.0,
             outlier_threshold: 3.0,
             marginalise: true,
+            background: false,
         }
     }
 }
