@@ -56,19 +56,7 @@ pub fn has_font() -> bool {
 /// camera's y points down, so y needs twice the spread of another axis to be shown (a
 /// vehicle's path is then seen from above, in x and z).
 fn plane_axes(points: &[Point3<f64>]) -> (usize, usize) {
-    let spread = |k: usize| {
-        let (lo, hi) = points
-            .iter()
-            .filter(|p| is_finite(p))
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-                (a.min(p[k]), b.max(p[k]))
-            });
-        if hi >= lo {
-            hi - lo
-        } else {
-            0.0
-        }
-    };
+    let spread = |k: usize| extent(points, k).map_or(0.0, |(lo, hi)| hi - lo);
     let weight = |k: usize| if k == 1 { 0.5 } else { 1.0 };
     let mut axes = [0usize, 2, 1];
     axes.sort_by(|&a, &b| (weight(b) * spread(b)).total_cmp(&(weight(a) * spread(a))));
@@ -80,6 +68,17 @@ fn plane_axes(points: &[Point3<f64>]) -> (usize, usize) {
 /// non-finite ones (which would break the axes' ranges and the line rasteriser).
 fn is_finite(p: &Point3<f64>) -> bool {
     p.iter().all(|v| v.is_finite())
+}
+
+/// The smallest and largest finite coordinate `k` of `points`; `None` without a finite point.
+fn extent(points: &[Point3<f64>], k: usize) -> Option<(f64, f64)> {
+    let (lo, hi) = points
+        .iter()
+        .filter(|p| is_finite(p))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p[k]), hi.max(p[k]))
+        });
+    (hi >= lo).then_some((lo, hi))
 }
 
 /// The top-down trajectory (estimate aligned to the reference), equal axes.
@@ -114,30 +113,15 @@ fn draw_trajectories(
     {
         let root = BitMapBackend::with_buffer(&mut canvas, (w, h)).into_drawing_area();
         root.fill(&WHITE)?;
-        let all: Vec<Point3<f64>> = lines
-            .iter()
-            .flat_map(|l| l.2.iter().copied())
-            .filter(is_finite)
-            .collect();
+        let all: Vec<Point3<f64>> = lines.iter().flat_map(|l| l.2.iter().copied()).collect();
         let first = lines
             .iter()
             .map(|l| l.2)
             .find(|p| !p.is_empty())
             .unwrap_or(&[]);
         let (a, b) = plane_axes(first);
-        let range = |k: usize| {
-            let (lo, hi) = all
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-                    (lo.min(p[k]), hi.max(p[k]))
-                });
-            // Nothing finite to draw: any range will do.
-            if hi >= lo {
-                (lo, hi)
-            } else {
-                (0.0, 1.0)
-            }
-        };
+        // Nothing finite to draw: any range will do.
+        let range = |k: usize| extent(&all, k).unwrap_or((0.0, 1.0));
         let ((x0, x1), (y0, y1)) = (range(a), range(b));
         // Equal axes: widen the narrower range to the plot's aspect ratio.
         let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));

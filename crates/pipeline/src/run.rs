@@ -161,9 +161,10 @@ pub fn run_dataset_from(
     // The adjustment still in the background, if any, is the last frame's work.
     let t = std::time::Instant::now();
     vo.finish();
+    let waited = t.elapsed();
     if let Some(last) = frames.last_mut() {
-        last.times.ba += t.elapsed();
-        last.times.total += t.elapsed();
+        last.times.ba += waited;
+        last.times.total += waited;
     }
     let range = range.start..range.start + frames.len();
     let stamps = dataset.timestamps();

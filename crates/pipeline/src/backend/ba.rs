@@ -30,12 +30,12 @@ pub(crate) struct BaJob {
     pub tracks: Vec<u64>,
 }
 
-/// A windowed adjustment running on its own thread, and how to apply its result.
+/// A windowed adjustment running on its own thread, and how to apply its result: the job
+/// without its problem, which the thread holds and hands back.
 #[derive(Debug)]
 pub(crate) struct PendingBa {
     worker: std::thread::JoinHandle<(BundleProblem, Result<BaSummary, OptimError>)>,
-    keys: Vec<u32>,
-    tracks: Vec<u64>,
+    job: BaJob,
     frames: Vec<usize>,
     fixed: usize,
 }
@@ -163,8 +163,7 @@ impl Backend {
             });
             self.pending_ba = Some(PendingBa {
                 worker,
-                keys: job.keys,
-                tracks: job.tracks,
+                job,
                 frames,
                 fixed: cfg.fixed,
             });
@@ -186,21 +185,17 @@ impl Backend {
         current: usize,
         tracks: &Tracks,
     ) -> Result<TrackChanges, OptimError> {
-        let Some(pending) = self.pending_ba.take() else {
+        let Some(mut pending) = self.pending_ba.take() else {
             return Ok(TrackChanges::default());
         };
-        let (problem, summary) = match pending.worker.join() {
+        let summary;
+        (pending.job.problem, summary) = match pending.worker.join() {
             Ok(done) => done,
             // A panic in the adjustment is a bug: raise it here, where it would have been.
             Err(panic) => std::panic::resume_unwind(panic),
         };
-        let job = BaJob {
-            problem,
-            keys: pending.keys,
-            tracks: pending.tracks,
-        };
         Ok(self.apply_ba(
-            &job,
+            &pending.job,
             &pending.frames,
             pending.fixed,
             &summary?,
