@@ -231,10 +231,21 @@ pub fn detect_grid_into(
     for c in &mut ws.candidates[..cells] {
         c.clear();
     }
-    let floor = (params.min_global_quality * resp.max).max(f32::MIN_POSITIVE);
+    let mask = mask.map(|m| m.as_raw().as_slice());
+    // The strongest response where corners may be: what the mask hides (a robot's arm, a
+    // high-contrast logo) must not raise the floor for the rest of the image.
+    let max = match mask {
+        None => resp.max,
+        Some(m) => resp
+            .data
+            .iter()
+            .zip(m)
+            .filter(|(_, &m)| m != 0)
+            .fold(0.0f32, |a, (&v, _)| a.max(v)),
+    };
+    let floor = (params.min_global_quality * max).max(f32::MIN_POSITIVE);
     let b = resp.border.max(1);
     if w > 2 * b && h > 2 * b {
-        let mask = mask.map(|m| m.as_raw().as_slice());
         for y in b..h - b {
             let cy = (y * rows / h).min(rows - 1);
             for x in b..w - b {

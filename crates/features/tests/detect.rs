@@ -225,3 +225,31 @@ fn clahe_clamps_a_grid_finer_than_the_image() {
     let img = GrayImage::from_fn(40, 30, |x, y| image::Luma([(x * 5 + y * 3) as u8]));
     assert_eq!(clahe(&img, 100_000, 100_000, 2.0), clahe(&img, 40, 30, 2.0));
 }
+
+#[test]
+fn what_the_mask_hides_does_not_change_the_corners_elsewhere() {
+    // A weakly textured frame (a quarter of its contrast) and, under the mask on the left, a
+    // high-contrast checkerboard whose corners respond far more strongly than any of its own.
+    let frame = sim_frame();
+    let faint = GrayImage::from_fn(320, 240, |x, y| {
+        image::Luma([96 + frame.get_pixel(x, y)[0] / 4])
+    });
+    let mut busy = faint.clone();
+    for y in 60..180 {
+        for x in 20..120 {
+            let dark = ((x / 10) + (y / 10)) % 2 == 0;
+            busy.put_pixel(x, y, image::Luma([if dark { 5 } else { 250 }]));
+        }
+    }
+    let mask = GrayImage::from_fn(320, 240, |x, _| {
+        image::Luma([if x < 160 { 0 } else { 255 }])
+    });
+    let params = GridParams {
+        min_global_quality: 0.05,
+        ..GridParams::default()
+    };
+    let a = detect_grid(&faint, Some(&mask), &[], &params).unwrap();
+    let b = detect_grid(&busy, Some(&mask), &[], &params).unwrap();
+    assert!(!a.is_empty());
+    assert_eq!(a, b);
+}
