@@ -127,7 +127,14 @@ impl Scratch {
 /// Bilinear samples of `win x win` pixels of `plane` starting at the window's top-left
 /// corner (x, y); all samples share one subpixel fraction. Borders are replicated.
 #[inline]
-fn sample_window(level: &Level, plane: &[f32], x: f32, y: f32, win: usize, out: &mut [f32]) {
+pub(crate) fn sample_window(
+    level: &Level,
+    plane: &[f32],
+    x: f32,
+    y: f32,
+    win: usize,
+    out: &mut [f32],
+) {
     let (xf, yf) = (x.floor(), y.floor());
     let (ax, ay) = (x - xf, y - yf);
     // Windows reach at most PAD − 2 pixels into the replicated border; farther ones are

@@ -5,6 +5,7 @@
 //!
 //! Coordinates are pixels with the centre of the top-left pixel at (0, 0).
 
+pub mod affine;
 mod klt;
 mod pyramid;
 
