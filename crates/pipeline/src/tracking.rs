@@ -6,9 +6,10 @@ use std::time::Instant;
 
 use crate::backend::thin_keypoints;
 use crate::bootstrap::Bootstrap;
+use crate::config::Realign;
 use crate::context::Step;
 use crate::frame::{FrameResult, FrameStatus, Stage};
-use crate::frontend::Prediction;
+use crate::frontend::{Prediction, Realignment, CANDIDATE};
 use crate::state::Event;
 
 /// Applies the adjustment in flight, if any, to the frames up to `current`.
@@ -85,6 +86,25 @@ pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
             }
         }
         waited = t.elapsed();
+        if config.tracking.realign != Realign::Off {
+            // Tracks drift frame to frame; their keyframe observations are taken against the
+            // patch each was born with. A keypoint moves only toward its landmark's
+            // projection: the map arbitrates where the template and the track disagree.
+            let camera_from_world = step.backend.poses[index].inverse();
+            let backend = &*step.backend;
+            let closer = |r: &Realignment| {
+                if r.landmark == CANDIDATE {
+                    return true;
+                }
+                backend
+                    .project(&camera_from_world, r.landmark)
+                    .is_none_or(|p| {
+                        let distance = |q: [f32; 2]| (q[0] - p[0]).hypot(q[1] - p[1]);
+                        distance(r.new) <= distance(r.old)
+                    })
+            };
+            step.frontend.realign(&closer);
+        }
         let (promoted, changes) = step.backend.promote(
             index,
             step.frontend.tracks(),

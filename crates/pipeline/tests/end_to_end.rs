@@ -8,6 +8,7 @@ use image::GrayImage;
 use monocle_eval::{absolute_trajectory_error, Alignment, TrajectoryError};
 use monocle_io::dataset::{open_dataset, Dataset};
 use monocle_io::trajectory::tum_string;
+use monocle_pipeline::config::Realign;
 use monocle_pipeline::{
     run_dataset, FrameStatus, PipelineConfig, PipelineError, RunOutput, VisualOdometry,
 };
@@ -164,6 +165,31 @@ fn a_background_adjustment_is_deterministic_and_accurate() {
 }
 
 #[test]
+fn tracks_re_aligned_to_their_birth_patches_are_deterministic_and_drift_less() {
+    let ds = sim(Motion::Sideways, 100);
+    // The default re-aligns candidates.
+    let mut config = PipelineConfig::default();
+    assert_eq!(config.tracking.realign, Realign::Candidates);
+    let a = run_dataset(ds.clone(), 0..usize::MAX, &config, |_, _, _| {}).unwrap();
+    let b = run_dataset(ds.clone(), 0..usize::MAX, &config, |_, _, _| {}).unwrap();
+    assert_eq!(tum_string(&a.trajectory), tum_string(&b.trajectory));
+    config.tracking.realign = Realign::Off;
+    let plain = run_dataset(ds.clone(), 0..usize::MAX, &config, |_, _, _| {}).unwrap();
+    let gt = ds.ground_truth().unwrap();
+    let ate = |r: &RunOutput| {
+        absolute_trajectory_error(&r.poses(), gt, Alignment::Sim3)
+            .unwrap()
+            .translation
+            .rmse
+    };
+    let (with, without) = (ate(&a), ate(&plain));
+    eprintln!("re-aligned tracks: ATE {with:.4} (frame to frame only: {without:.4})");
+    assert_eq!(a.reinitialisations, 0);
+    // 0.0026 against 0.0046 when measured.
+    assert!(with <= 0.85 * without, "{with} vs {without}");
+}
+
+#[test]
 fn a_frame_of_the_wrong_size_is_an_error_not_a_panic() {
     let ds = sim(Motion::Forward, 2);
     let mut vo = VisualOdometry::new(ds.camera().clone(), PipelineConfig::default()).unwrap();
@@ -192,9 +218,9 @@ fn an_invalid_config_is_refused() {
 
 /// The bars of the real sequences, metres: what the default config measures (seed 0) plus
 /// 20 %; `docs/pipeline.md` has the figures.
-const PARKING_BAR: f64 = 0.159;
-const KITTI06_BAR: f64 = 0.028;
-const KITTI00_BAR: f64 = 1.47;
+const PARKING_BAR: f64 = 0.177;
+const KITTI06_BAR: f64 = 0.0202;
+const KITTI00_BAR: f64 = 1.243;
 const VAMR_EX2_BAR: f64 = 0.00198;
 
 fn data_dir() -> Option<PathBuf> {

@@ -100,9 +100,11 @@ fn a_moving_object_under_the_mask_starts_no_track_and_leaves_the_trajectory_alon
             .rmse
     };
     let (a, b) = (ate(&clean), ate(&busy));
-    // The object changes only what the coarse pyramid levels see near the mask's edge.
+    // The object changes only what the coarse pyramid levels see near the mask's edge
+    // (0.01730 against 0.01728 m when measured; 27 % apart while the detector's quality
+    // floor still took the strongest response under the mask).
     assert!(
-        (a - b).abs() <= 0.1 * a.max(1e-3),
+        (a - b).abs() <= 0.01 * a.max(1e-3),
         "ATE {a} without the object, {b} with it"
     );
     // Without the mask the object is tracked: it is the mask that keeps it out.

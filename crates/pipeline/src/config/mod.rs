@@ -10,7 +10,7 @@ mod validate;
 
 pub use sections::{
     BaConfig, BootstrapConfig, Equalize, FeatureConfig, KeyframeConfig, LocalisationConfig,
-    MappingConfig, TrackingConfig,
+    MappingConfig, Realign, TrackingConfig,
 };
 
 /// Every tunable of the pipeline.

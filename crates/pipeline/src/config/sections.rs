@@ -18,6 +18,18 @@ pub enum Equalize {
     Clahe,
 }
 
+/// Which tracks are re-aligned at keyframes against the patch they were born with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Realign {
+    /// None: frame-to-frame KLT only.
+    Off,
+    /// Candidates, whose observations their landmarks are triangulated from.
+    Candidates,
+    /// Candidates and keypoints; a keypoint moves only toward its landmark's projection.
+    All,
+}
+
 /// Image preparation and corner detection (grid-localised Harris): the frontend's detector.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -79,6 +91,20 @@ pub struct TrackingConfig {
     /// Pyramid levels of the forward–backward check's backward pass (0 = all; it starts at
     /// the original point, so one level suffices for a good track).
     pub backward_levels: u32,
+    /// Re-align tracks at each keyframe against the template patch each had when it was born
+    /// (an affine warp, intensities normalised), so that their frame-to-frame errors do not
+    /// add up along them: `off`, `candidates` or `all` (docs/pipeline.md compares them).
+    pub realign: Realign,
+    /// A re-alignment that lands farther than this (pixels) from the frame-to-frame position
+    /// is not applied: the track takes a new template where it is.
+    pub realign_max_shift: f32,
+    /// Nor is one whose normalised cross-correlation with the template is below this.
+    pub realign_min_correlation: f32,
+    /// The re-alignment has converged when its update moves the window's centre and corners
+    /// by less than this, pixels (0.1: of 0.01, 0.03, 0.1 and 0.3 the most accurate on the
+    /// KITTI clips; a stricter one leaves a third of the tracks unconverged, and they take
+    /// new templates).
+    pub realign_epsilon: f32,
 }
 
 impl Default for TrackingConfig {
@@ -90,6 +116,10 @@ impl Default for TrackingConfig {
             epsilon: 0.03,
             max_forward_backward: 0.5,
             backward_levels: 1,
+            realign: Realign::Candidates,
+            realign_max_shift: 1.0,
+            realign_min_correlation: 0.8,
+            realign_epsilon: 0.1,
         }
     }
 }

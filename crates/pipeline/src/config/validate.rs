@@ -52,6 +52,12 @@ fn tracking(config: &PipelineConfig) -> Result<(), ConfigError> {
     let t = &config.tracking;
     // Stricter than the tracker: a zero threshold would never stop early.
     positive("tracking.epsilon", t.epsilon as f64)?;
+    positive("tracking.realign_max_shift", t.realign_max_shift as f64)?;
+    positive("tracking.realign_epsilon", t.realign_epsilon as f64)?;
+    fraction(
+        "tracking.realign_min_correlation",
+        t.realign_min_correlation as f64,
+    )?;
     match t.klt().validate() {
         Ok(()) => Ok(()),
         Err(TrackError::InvalidParameter { parameter, message }) => {

@@ -11,11 +11,13 @@ use image::GrayImage;
 use monocle_camera::Camera;
 use monocle_features::detect::{Corner, DetectError, DetectWorkspace};
 use monocle_features::{GridParams, Response, ResponseParams};
-use monocle_tracking::{KltParams, Pyramid, Track, TrackError, TrackStatus};
+use monocle_tracking::affine::{self, AffineParams, AffineScratch, Alignment};
+use monocle_tracking::{KltParams, Level, Pyramid, Track, TrackError, TrackStatus};
+use rayon::prelude::*;
 
 pub(crate) use tracks::{TrackChanges, Tracks, CANDIDATE};
 
-use crate::config::{Equalize, FeatureConfig, PipelineConfig};
+use crate::config::{Equalize, FeatureConfig, PipelineConfig, Realign};
 use crate::support::{bearing, pixel};
 
 /// Where KLT starts each track in the new frame.
@@ -54,6 +56,8 @@ pub(crate) struct Frontend {
     previous: Pyramid,
     current: Pyramid,
     tracks: Tracks,
+    realign: RealignSettings,
+    alignments: Vec<Option<Alignment>>,
     next_id: u64,
     // Per-frame scratch, reused.
     detect_ws: DetectWorkspace,
@@ -88,7 +92,25 @@ impl Frontend {
             levels: config.tracking.levels as usize,
             previous: Pyramid::default(),
             current: Pyramid::default(),
-            tracks: Tracks::default(),
+            tracks: Tracks {
+                patch_len: if config.tracking.realign != Realign::Off {
+                    affine::patch_len(config.tracking.window)
+                } else {
+                    0
+                },
+                ..Tracks::default()
+            },
+            realign: RealignSettings {
+                scope: config.tracking.realign,
+                params: AffineParams {
+                    window: config.tracking.window,
+                    epsilon: config.tracking.realign_epsilon,
+                    ..AffineParams::default()
+                },
+                max_shift: config.tracking.realign_max_shift,
+                min_correlation: config.tracking.realign_min_correlation,
+            },
+            alignments: Vec::new(),
             next_id: 0,
             detect_ws: DetectWorkspace::default(),
             corners: Vec::new(),
@@ -186,6 +208,69 @@ impl Frontend {
         Ok(t.len())
     }
 
+    /// Re-aligns the tracks `tracking.realign` covers against their template patches (at a
+    /// keyframe): the aligned pixel replaces the frame-to-frame one when it is near it,
+    /// matches the template well, and `closer` accepts the move (the step lets a keypoint
+    /// move only toward its landmark's projection); otherwise the track takes a new template
+    /// where it is. Returns how many moved.
+    pub fn realign(&mut self, closer: &dyn Fn(&Realignment) -> bool) -> usize {
+        if self.tracks.patch_len == 0 {
+            return 0;
+        }
+        let Some(level) = self.current.levels().first() else {
+            return 0;
+        };
+        let settings = &self.realign;
+        let t = &self.tracks;
+        let n = t.patch_len;
+        (0..t.len())
+            .into_par_iter()
+            .with_min_len(32)
+            .map_init(AffineScratch::default, |s, i| {
+                if !t.has_patch[i] || !settings.covers(t.landmark[i]) {
+                    return None;
+                }
+                let patch = &t.patches[i * n..(i + 1) * n];
+                affine::align_affine(level, patch, t.px[i], t.warp[i], &settings.params, s)
+            })
+            .collect_into_vec(&mut self.alignments);
+        let t = &mut self.tracks;
+        let mut moved = 0;
+        for (i, a) in self.alignments.iter().enumerate() {
+            if !settings.covers(t.landmark[i]) {
+                continue;
+            }
+            let old = t.px[i];
+            let accepted = a.filter(|a| {
+                let shift = (a.centre[0] - old[0]).hypot(a.centre[1] - old[1]);
+                a.converged
+                    && a.correlation >= settings.min_correlation
+                    && shift <= settings.max_shift
+                    && plausible(&a.warp)
+                    && usable(self.mask.as_ref(), a.centre)
+                    && closer(&Realignment {
+                        landmark: t.landmark[i],
+                        old,
+                        new: a.centre,
+                    })
+            });
+            let Some((a, b)) =
+                accepted.and_then(|a| bearing(&self.camera, &pixel(a.centre)).map(|b| (a, b)))
+            else {
+                t.has_patch[i] = false;
+                continue;
+            };
+            t.flow[i][0] += a.centre[0] - old[0];
+            t.flow[i][1] += a.centre[1] - old[1];
+            t.px[i] = a.centre;
+            t.bearing[i] = b;
+            t.warp[i] = a.warp;
+            moved += 1;
+        }
+        take_patches(level, t, settings);
+        moved
+    }
+
     /// Which of the tracks before the last [`Self::track`] survived it, in their old order.
     pub fn kept(&self) -> &[bool] {
         &self.kept
@@ -229,6 +314,9 @@ impl Frontend {
                 added += 1;
             }
         }
+        if let Some(level) = self.current.levels().first() {
+            take_patches(level, &mut self.tracks, &self.realign);
+        }
         Ok(added)
     }
 
@@ -252,5 +340,60 @@ impl Frontend {
     /// Drops every track.
     pub fn clear(&mut self) {
         self.tracks.clear();
+    }
+}
+
+/// A track's re-aligned observation, as [`Frontend::realign`] proposes it.
+pub(crate) struct Realignment {
+    /// The track's landmark, or [`CANDIDATE`].
+    pub landmark: u32,
+    /// The frame-to-frame pixel.
+    pub old: [f32; 2],
+    /// The re-aligned pixel.
+    pub new: [f32; 2],
+}
+
+/// How tracks are re-aligned against their templates.
+#[derive(Debug, Clone)]
+struct RealignSettings {
+    scope: Realign,
+    params: AffineParams,
+    max_shift: f32,
+    min_correlation: f32,
+}
+
+/// A warp that keeps the patch recognisable: neither flipped nor more than 3x shrunk or
+/// grown in area.
+fn plausible(m: &[f32; 4]) -> bool {
+    let det = m[0] * m[3] - m[1] * m[2];
+    (1.0 / 3.0..=3.0).contains(&det) && m.iter().all(|v| v.abs() <= 3.0)
+}
+
+impl RealignSettings {
+    /// Whether tracks of `landmark` (or candidates) are re-aligned.
+    fn covers(&self, landmark: u32) -> bool {
+        match self.scope {
+            Realign::Off => false,
+            Realign::Candidates => landmark == CANDIDATE,
+            Realign::All => true,
+        }
+    }
+}
+
+/// Gives every track re-aligned under `settings` that has no template one from `level` (the
+/// frame it is in now), with the identity warp; a track whose patch would leave the image
+/// stays without.
+fn take_patches(level: &Level, tracks: &mut Tracks, settings: &RealignSettings) {
+    if tracks.patch_len == 0 {
+        return;
+    }
+    for i in 0..tracks.len() {
+        if !tracks.has_patch[i] && settings.covers(tracks.landmark[i]) {
+            let px = tracks.px[i];
+            let window = settings.params.window;
+            let ok = affine::sample_patch(level, px, window, tracks.patch_mut(i));
+            tracks.has_patch[i] = ok;
+            tracks.warp[i] = affine::IDENTITY;
+        }
     }
 }

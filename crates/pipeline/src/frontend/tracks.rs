@@ -6,6 +6,23 @@ use nalgebra::Vector3;
 
 use crate::support::retain_by;
 
+/// Keeps the `stride`-long chunks of `v` where `keep`, in order.
+fn retain_chunks(v: &mut Vec<f32>, stride: usize, keep: &[bool]) {
+    if stride == 0 {
+        return;
+    }
+    let mut w = 0;
+    for (i, &k) in keep.iter().enumerate() {
+        if k {
+            if w != i {
+                v.copy_within(i * stride..(i + 1) * stride, w * stride);
+            }
+            w += 1;
+        }
+    }
+    v.truncate(w * stride);
+}
+
 /// Marks a track without a landmark: a candidate.
 pub(crate) const CANDIDATE: u32 = u32::MAX;
 
@@ -31,6 +48,15 @@ pub(crate) struct Tracks {
     pub age: Vec<u32>,
     /// Displacement over the last frame, pixels (the guess of the next).
     pub flow: Vec<[f32; 2]>,
+    /// Whether the track holds a template patch (in [`Self::patches`]) to be re-aligned
+    /// against.
+    pub has_patch: Vec<bool>,
+    /// The affine warp of the template onto the current pixel (row-major 2x2).
+    pub warp: Vec<[f32; 4]>,
+    /// Template patches, `patch_len` values per track (none when `patch_len` is 0).
+    pub patches: Vec<f32>,
+    /// Values per template patch; 0 keeps none.
+    pub patch_len: usize,
 }
 
 /// What the backend asks of the track store after consuming a frame's observations: landmarks
@@ -68,6 +94,9 @@ impl Tracks {
         self.first_bearing.clear();
         self.age.clear();
         self.flow.clear();
+        self.has_patch.clear();
+        self.warp.clear();
+        self.patches.clear();
     }
 
     /// Keeps the tracks where `keep` is true, in order.
@@ -82,6 +111,15 @@ impl Tracks {
         retain_by(&mut self.first_bearing, keep);
         retain_by(&mut self.age, keep);
         retain_by(&mut self.flow, keep);
+        retain_by(&mut self.has_patch, keep);
+        retain_by(&mut self.warp, keep);
+        retain_chunks(&mut self.patches, self.patch_len, keep);
+    }
+
+    /// The template patch of track `i`.
+    pub fn patch_mut(&mut self, i: usize) -> &mut [f32] {
+        let n = self.patch_len;
+        &mut self.patches[i * n..(i + 1) * n]
     }
 
     /// Applies the backend's changes: landmarks first (slots refer to the store before any
@@ -106,6 +144,10 @@ impl Tracks {
         self.first_bearing.push(bearing);
         self.age.push(0);
         self.flow.push([0.0, 0.0]);
+        self.has_patch.push(false);
+        self.warp.push(monocle_tracking::affine::IDENTITY);
+        self.patches
+            .resize(self.patches.len() + self.patch_len, 0.0);
     }
 
     pub fn count_landmarks(&self) -> usize {
