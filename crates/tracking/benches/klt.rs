@@ -1,5 +1,6 @@
 //! Pyramid and KLT on two real KITTI frames (`$MONOCLE_DATA/kitti06_first51/images/00000{0,1}.png`),
-//! 1500 points, 21x21 window, 4 levels. The points are written to
+//! 1500 points, 21x21 window, 4 levels; and the affine re-alignment of the tracked points
+//! against their templates in the first frame. The points are written to
 //! `target/bench-data/tracking/points.csv` so that `scripts/bench_opencv_tracking.py` times
 //! OpenCV on the same frames and points in the same run.
 
@@ -8,6 +9,7 @@ use std::path::PathBuf;
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use monocle_features::{detect_strongest, ResponseParams};
+use monocle_tracking::affine::{self, AffineParams, AffineScratch};
 use monocle_tracking::{track_into, KltParams, Pyramid, TrackStatus};
 
 fn frame(i: usize) -> (PathBuf, image::GrayImage) {
@@ -74,6 +76,48 @@ fn benches(c: &mut Criterion) {
     });
     c.bench_function("klt_fb_1500_kitti", |bch| {
         bch.iter(|| track_into(&pa, &pb, &points, None, &fb, &mut out).unwrap())
+    });
+
+    // The affine re-alignment the pipeline runs at keyframes: each point's template from
+    // frame 0, aligned in frame 1 from where KLT put it (one thread; compare with
+    // klt_1500_kitti, which uses every core).
+    track_into(&pa, &pb, &points, None, &no_fb, &mut out).unwrap();
+    // The pipeline's convergence threshold (tracking.realign_epsilon).
+    let params = AffineParams {
+        epsilon: 0.1,
+        ..AffineParams::default()
+    };
+    let (l0, l1) = (&pa.levels()[0], &pb.levels()[0]);
+    let mut patches = Vec::new();
+    let mut starts = Vec::new();
+    let mut patch = vec![0.0; affine::patch_len(params.window)];
+    for (p, t) in points.iter().zip(&out) {
+        if t.status == TrackStatus::Tracked
+            && affine::sample_patch(l0, *p, params.window, &mut patch)
+        {
+            patches.extend_from_slice(&patch);
+            starts.push(t.position);
+        }
+    }
+    let n = patch.len();
+    let mut scratch = AffineScratch::default();
+    let align_all = |scratch: &mut AffineScratch| {
+        patches
+            .chunks_exact(n)
+            .zip(&starts)
+            .filter_map(|(patch, start)| {
+                affine::align_affine(l1, patch, *start, affine::IDENTITY, &params, scratch)
+            })
+            .filter(|a| a.converged)
+            .count()
+    };
+    eprintln!(
+        "affine: {} of {} templates converged",
+        align_all(&mut scratch),
+        starts.len()
+    );
+    c.bench_function("affine_realign_kitti_1_thread", |bch| {
+        bch.iter(|| black_box(align_all(&mut scratch)))
     });
 }
 
