@@ -20,16 +20,34 @@ fn run(ds: Arc<dyn Dataset>) -> (RunOutput, TrajectoryError) {
 
 /// [`run`] with a choice of alignment (a camera that only rotates has no scale to align).
 fn run_aligned(ds: Arc<dyn Dataset>, align: Alignment) -> (RunOutput, TrajectoryError) {
-    let out = run_dataset(
-        ds.clone(),
-        0..usize::MAX,
-        &PipelineConfig::default(),
-        |_, _, _| {},
-    )
-    .unwrap();
+    run_configured(ds, &PipelineConfig::default(), align)
+}
+
+/// A run of `config` over every frame of `ds`, and its error against the ground truth.
+fn run_configured(
+    ds: Arc<dyn Dataset>,
+    config: &PipelineConfig,
+    align: Alignment,
+) -> (RunOutput, TrajectoryError) {
+    let out = run_dataset(ds.clone(), 0..usize::MAX, config, |_, _, _| {}).unwrap();
     let gt = ds.ground_truth().expect("ground truth");
     let ate = absolute_trajectory_error(&out.poses(), gt, align).unwrap();
     (out, ate)
+}
+
+/// No re-initialisation, and the ATE within 0.3 % of the path's length.
+fn assert_drive_accurate(what: &str, ds: &dyn Dataset, out: &RunOutput, ate: &TrajectoryError) {
+    let length = path_length(ds);
+    eprintln!(
+        "{what}: ATE {:.4} over {length:.2} ({} re-inits)",
+        ate.translation.rmse, out.reinitialisations
+    );
+    assert_eq!(out.reinitialisations, 0);
+    assert!(
+        ate.translation.rmse <= 0.003 * length,
+        "ATE {}",
+        ate.translation.rmse
+    );
 }
 
 fn sim(motion: Motion, frames: usize) -> Arc<dyn Dataset> {
@@ -145,23 +163,11 @@ fn a_background_adjustment_is_deterministic_and_accurate() {
     let ds = sim(Motion::Forward, 100);
     let mut config = PipelineConfig::default();
     config.ba.background = true;
-    let a = run_dataset(ds.clone(), 0..usize::MAX, &config, |_, _, _| {}).unwrap();
-    let b = run_dataset(ds.clone(), 0..usize::MAX, &config, |_, _, _| {}).unwrap();
+    let (a, ate) = run_configured(ds.clone(), &config, Alignment::Sim3);
+    let (b, _) = run_configured(ds.clone(), &config, Alignment::Sim3);
     assert_eq!(tum_string(&a.trajectory), tum_string(&b.trajectory));
     assert_eq!(a.landmarks, b.landmarks);
-    let ate =
-        absolute_trajectory_error(&a.poses(), ds.ground_truth().unwrap(), Alignment::Sim3).unwrap();
-    let length = path_length(&*ds);
-    eprintln!(
-        "background BA: ATE {:.4} over {length:.2} ({} re-inits)",
-        ate.translation.rmse, a.reinitialisations
-    );
-    assert_eq!(a.reinitialisations, 0);
-    assert!(
-        ate.translation.rmse <= 0.003 * length,
-        "ATE {}",
-        ate.translation.rmse
-    );
+    assert_drive_accurate("background BA", &*ds, &a, &ate);
 }
 
 #[test]
@@ -170,19 +176,12 @@ fn tracks_re_aligned_to_their_birth_patches_are_deterministic_and_drift_less() {
     // The default re-aligns candidates.
     let mut config = PipelineConfig::default();
     assert_eq!(config.tracking.realign, Realign::Candidates);
-    let a = run_dataset(ds.clone(), 0..usize::MAX, &config, |_, _, _| {}).unwrap();
-    let b = run_dataset(ds.clone(), 0..usize::MAX, &config, |_, _, _| {}).unwrap();
+    let (a, with) = run_configured(ds.clone(), &config, Alignment::Sim3);
+    let (b, _) = run_configured(ds.clone(), &config, Alignment::Sim3);
     assert_eq!(tum_string(&a.trajectory), tum_string(&b.trajectory));
     config.tracking.realign = Realign::Off;
-    let plain = run_dataset(ds.clone(), 0..usize::MAX, &config, |_, _, _| {}).unwrap();
-    let gt = ds.ground_truth().unwrap();
-    let ate = |r: &RunOutput| {
-        absolute_trajectory_error(&r.poses(), gt, Alignment::Sim3)
-            .unwrap()
-            .translation
-            .rmse
-    };
-    let (with, without) = (ate(&a), ate(&plain));
+    let (_, without) = run_configured(ds.clone(), &config, Alignment::Sim3);
+    let (with, without) = (with.translation.rmse, without.translation.rmse);
     eprintln!("re-aligned tracks: ATE {with:.4} (frame to frame only: {without:.4})");
     assert_eq!(a.reinitialisations, 0);
     // 0.0026 against 0.0046 when measured.
@@ -282,15 +281,8 @@ fn a_fisheye_camera_is_tracked() {
         })
         .unwrap(),
     );
-    let length = path_length(&*ds);
-    let (out, ate) = run(ds);
-    eprintln!("fisheye: ATE {:.4} over {length:.2}", ate.translation.rmse);
-    assert_eq!(out.reinitialisations, 0);
-    assert!(
-        ate.translation.rmse <= 0.003 * length,
-        "ATE {}",
-        ate.translation.rmse
-    );
+    let (out, ate) = run(ds.clone());
+    assert_drive_accurate("fisheye", &*ds, &out, &ate);
 }
 
 /// A blackout (six blank frames) loses tracking; the pipeline re-initialises by itself,
