@@ -11,6 +11,8 @@
 //! The warp maps a window offset `u` (pixels from the template's centre) to `c + M u` in the
 //! target image; `M` is stored row-major as `[m00, m01, m10, m11]`.
 
+use nalgebra::{Matrix6, Vector6};
+
 use crate::klt::sample_window;
 use crate::pyramid::{Level, PAD};
 
@@ -149,7 +151,18 @@ pub fn align_affine(
         }
         steepest.push(sd);
     }
-    let chol = cholesky(h.map(|row| row.map(f64::from)), 1e-6 * n as f64)?;
+    // H from its upper triangle; a pivot (the square of a factor's diagonal entry) below
+    // 1e-6 per pixel means the template does not fix the six parameters.
+    let h = Matrix6::from_fn(|i, j| f64::from(h[i.min(j)][i.max(j)]));
+    let chol = h.cholesky()?;
+    if chol
+        .l_dirty()
+        .diagonal()
+        .iter()
+        .any(|d| !(d * d > 1e-6 * n as f64))
+    {
+        return None;
+    }
 
     let (mut c, mut m) = (centre, warp);
     target.clear();
@@ -173,7 +186,7 @@ pub fn align_affine(
             }
         }
         correlation = 1.0 - 0.5 * sq / n as f32;
-        let d = chol.solve(b.map(f64::from));
+        let d = chol.solve(&Vector6::from(b.map(f64::from)));
         // The increment's warp, offsets scaled back: W_Δ(u) = c_Δ + M_Δ u.
         let (dcx, dcy) = (d[0] as f32, d[1] as f32);
         let md = [
@@ -260,47 +273,4 @@ fn mean_std(w: &[f32]) -> (f32, f32) {
     let mean = w.iter().sum::<f32>() / n;
     let var = w.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / n;
     (mean, var.sqrt())
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-/// The Cholesky factor of a symmetric 6x6 matrix given by its upper triangle.
-struct Cholesky([[f64; 6]; 6]);
-
-/// `None` when a pivot falls below `min_pivot` (the template does not fix the six parameters).
-fn cholesky(a: [[f64; 6]; 6], min_pivot: f64) -> Option<Cholesky> {
-    let mut l = [[0f64; 6]; 6];
-    for i in 0..6 {
-        for j in 0..=i {
-            let s = a[j][i] - dot(&l[i][..j], &l[j][..j]);
-            if i == j {
-                if !(s > min_pivot) {
-                    return None;
-                }
-                l[i][i] = s.sqrt();
-            } else {
-                l[i][j] = s / l[j][j];
-            }
-        }
-    }
-    Some(Cholesky(l))
-}
-
-impl Cholesky {
-    fn solve(&self, b: [f64; 6]) -> [f64; 6] {
-        // L y = b, then Lᵀ x = y.
-        let l = &self.0;
-        let mut y = [0f64; 6];
-        for i in 0..6 {
-            y[i] = (b[i] - dot(&l[i][..i], &y[..i])) / l[i][i];
-        }
-        let mut x = [0f64; 6];
-        for i in (0..6).rev() {
-            let below: f64 = (i + 1..6).map(|k| l[k][i] * x[k]).sum();
-            x[i] = (y[i] - below) / l[i][i];
-        }
-        x
-    }
 }
