@@ -16,12 +16,15 @@ pub(crate) fn damp<const D: usize>(m: &SMatrix<f64, D, D>, lambda: f64) -> SMatr
 pub(crate) type Step = (Vec<Vector6<f64>>, Vec<Vector3<f64>>);
 
 /// Solves the damped system by the Schur complement; returns the camera and point steps.
+/// `wv` is scratch: one `W_k V_j⁻¹` per observation, each formed once and used in every
+/// block its point contributes to.
 pub(crate) fn schur_step(
     p: &BundleProblem,
     s: &Structure,
     n: &Normal,
     lambda: f64,
     solver: LinearSolver,
+    wv: &mut Vec<Matrix6x3>,
 ) -> Option<Step> {
     let nf = s.num_free;
     let fixed_point = |j: usize| p.fixed_points.get(j).copied().unwrap_or(false);
@@ -38,17 +41,19 @@ pub(crate) fn schur_step(
             rhs[a] -= n.gc[i];
         }
     }
+    wv.resize(n.wk.len(), Matrix6x3::zeros());
     for (j, vinv_j) in vinv.iter().enumerate() {
         if fixed_point(j) {
             continue;
         }
         for &k in s.observations_of(j) {
+            wv[k] = n.wk[k] * vinv_j;
             if let Some(a) = s.free[p.observations[k].camera] {
-                rhs[a] += n.wk[k] * vinv_j * n.gp[j];
+                rhs[a] += wv[k] * n.gp[j];
             }
         }
         for &(k1, k2, block) in &s.contrib[s.contrib_start[j]..s.contrib_start[j + 1]] {
-            blocks[block as usize] -= n.wk[k1 as usize] * vinv_j * n.wk[k2 as usize].transpose();
+            blocks[block as usize] -= wv[k1 as usize] * n.wk[k2 as usize].transpose();
         }
     }
     if let Some(prior) = &p.prior {

@@ -38,6 +38,7 @@ pub fn bundle_adjust_cameras<P: CameraModel + Sync>(
         gp: vec![Vector3::zeros(); problem.points.len()],
         wk: vec![Matrix6x3::zeros(); problem.observations.len()],
     };
+    let mut wv = Vec::new();
     let mut current = initial_cost;
     let mut lambda = options.initial_lambda;
     let (mut iterations, mut accepted) = (0, 0);
@@ -47,8 +48,14 @@ pub fn bundle_adjust_cameras<P: CameraModel + Sync>(
         accumulate(problem, &structure, &lin, &mut normal);
         let mut stepped = false;
         for _ in 0..options.max_step_attempts {
-            let Some((dc, dp)) = schur_step(problem, &structure, &normal, lambda, options.solver)
-            else {
+            let Some((dc, dp)) = schur_step(
+                problem,
+                &structure,
+                &normal,
+                lambda,
+                options.solver,
+                &mut wv,
+            ) else {
                 lambda *= options.lambda_increase_singular;
                 continue;
             };

@@ -89,7 +89,7 @@ fn the_schur_step_equals_the_dense_step() {
     };
     accumulate(&p, &s, &lin, &mut n);
     let lambda = 1e-3;
-    let (dc, dp) = schur_step(&p, &s, &n, lambda, LinearSolver::Dense).unwrap();
+    let (dc, dp) = schur_step(&p, &s, &n, lambda, LinearSolver::Dense, &mut Vec::new()).unwrap();
     // The full damped system over [free cameras | points].
     let (nc, np) = (s.num_free, p.points.len());
     let dim = 6 * nc + 3 * np;
