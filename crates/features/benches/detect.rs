@@ -42,6 +42,10 @@ fn benches(c: &mut Criterion) {
             black_box(out.len())
         })
     });
+    // The pipeline's equalisation: 8x8 tiles, clip limit 2 (features.clahe_*).
+    c.bench_function("clahe_8x8_kitti", |b| {
+        b.iter(|| black_box(monocle_features::equalize::clahe(&img, 8, 8, 2.0)))
+    });
 }
 
 criterion_group! {

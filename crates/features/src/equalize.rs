@@ -45,54 +45,85 @@ pub fn clahe(img: &GrayImage, tiles_x: u32, tiles_y: u32, clip_limit: f32) -> Gr
         (tiles_x as usize).clamp(1, w),
         (tiles_y as usize).clamp(1, h),
     );
+    blend(img, &tile_luts(img, tx, ty, clip_limit), tx, ty)
+}
+
+/// The mapping of every tile: its clipped histogram's cumulative distribution.
+fn tile_luts(img: &GrayImage, tx: usize, ty: usize, clip_limit: f32) -> Vec<[u8; 256]> {
+    let (w, h) = (img.width() as usize, img.height() as usize);
     let src = img.as_raw();
     let mut luts = vec![[0u8; 256]; tx * ty];
-    for j in 0..ty {
-        for i in 0..tx {
-            let (x0, x1) = (i * w / tx, ((i + 1) * w / tx).max(i * w / tx + 1).min(w));
-            let (y0, y1) = (j * h / ty, ((j + 1) * h / ty).max(j * h / ty + 1).min(h));
-            let mut hist = [0u32; 256];
-            for y in y0..y1 {
-                for &v in &src[y * w + x0..y * w + x1] {
-                    hist[v as usize] += 1;
-                }
-            }
-            let n = ((x1 - x0) * (y1 - y0)) as f32;
-            let limit = (clip_limit.max(1.0) * n / 256.0).ceil() as u32;
-            let mut excess = 0u32;
-            for b in hist.iter_mut() {
-                if *b > limit {
-                    excess += *b - limit;
-                    *b = limit;
-                }
-            }
-            let (add, rest) = (excess / 256, (excess % 256) as usize);
-            for (k, b) in hist.iter_mut().enumerate() {
-                *b += add + u32::from(k < rest);
-            }
-            // Without the min-shift: a clipped tile should not stretch to the full range.
-            let mut acc = 0u64;
-            let lut = &mut luts[j * tx + i];
-            for (k, &b) in hist.iter().enumerate() {
-                acc += b as u64;
-                lut[k] = ((acc as f64 / n as f64) * 255.0).round().min(255.0) as u8;
+    // One mapping per tile, each from its own pixels: the tiles in parallel.
+    luts.par_iter_mut().enumerate().for_each(|(t, lut)| {
+        let (i, j) = (t % tx, t / tx);
+        let (x0, x1) = (i * w / tx, ((i + 1) * w / tx).max(i * w / tx + 1).min(w));
+        let (y0, y1) = (j * h / ty, ((j + 1) * h / ty).max(j * h / ty + 1).min(h));
+        let mut hist = [0u32; 256];
+        for y in y0..y1 {
+            for &v in &src[y * w + x0..y * w + x1] {
+                hist[v as usize] += 1;
             }
         }
-    }
+        let n = ((x1 - x0) * (y1 - y0)) as f32;
+        let limit = (clip_limit.max(1.0) * n / 256.0).ceil() as u32;
+        let mut excess = 0u32;
+        for b in hist.iter_mut() {
+            if *b > limit {
+                excess += *b - limit;
+                *b = limit;
+            }
+        }
+        let (add, rest) = (excess / 256, (excess % 256) as usize);
+        for (k, b) in hist.iter_mut().enumerate() {
+            *b += add + u32::from(k < rest);
+        }
+        // Without the min-shift: a clipped tile should not stretch to the full range.
+        let mut acc = 0u64;
+        for (k, &b) in hist.iter().enumerate() {
+            acc += b as u64;
+            lut[k] = ((acc as f64 / n as f64) * 255.0).round().min(255.0) as u8;
+        }
+    });
+    luts
+}
+
+/// CLAHE's blend of the tile mappings, pixel by pixel.
+fn blend(img: &GrayImage, luts: &[[u8; 256]], tx: usize, ty: usize) -> GrayImage {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let src = img.as_raw();
     // The column blends are the same for every row: computed once.
     let columns: Vec<(usize, usize, f32)> = (0..w).map(|x| tile_blend(x, w, tx)).collect();
+    let weights: Vec<f32> = columns.iter().map(|c| c.2).collect();
+    // Runs of columns between the same two tiles: `(first column, end, i0, i1)`.
+    let mut runs: Vec<(usize, usize, usize, usize)> = Vec::new();
+    for (x, &(i0, i1, _)) in columns.iter().enumerate() {
+        match runs.last_mut() {
+            Some(r) if (r.2, r.3) == (i0, i1) => r.1 = x + 1,
+            _ => runs.push((x, x + 1, i0, i1)),
+        }
+    }
     let mut out = GrayImage::new(w as u32, h as u32);
     let dst: &mut [u8] = &mut out;
     dst.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         let (j0, j1, ay) = tile_blend(y, h, ty);
         let (top_luts, bottom_luts) =
             (&luts[j0 * tx..(j0 + 1) * tx], &luts[j1 * tx..(j1 + 1) * tx]);
-        for (x, (d, &(i0, i1, ax))) in row.iter_mut().zip(&columns).enumerate() {
-            let v = src[y * w + x] as usize;
-            let top = top_luts[i0][v] as f32 * (1.0 - ax) + top_luts[i1][v] as f32 * ax;
-            let bottom = bottom_luts[i0][v] as f32 * (1.0 - ax) + bottom_luts[i1][v] as f32 * ax;
-            // Non-negative: adding ½ and truncating rounds (cheaper than `round`).
-            *d = (top * (1.0 - ay) + bottom * ay + 0.5) as u8;
+        let src_row = &src[y * w..(y + 1) * w];
+        for &(x0, x1, i0, i1) in &runs {
+            let (t0, t1, b0, b1) = (
+                &top_luts[i0],
+                &top_luts[i1],
+                &bottom_luts[i0],
+                &bottom_luts[i1],
+            );
+            let pixels = row[x0..x1].iter_mut().zip(&src_row[x0..x1]);
+            for ((d, &v), &ax) in pixels.zip(&weights[x0..x1]) {
+                let v = v as usize;
+                let top = t0[v] as f32 * (1.0 - ax) + t1[v] as f32 * ax;
+                let bottom = b0[v] as f32 * (1.0 - ax) + b1[v] as f32 * ax;
+                // Non-negative: adding ½ and truncating rounds (cheaper than `round`).
+                *d = (top * (1.0 - ay) + bottom * ay + 0.5) as u8;
+            }
         }
     });
     out
@@ -112,4 +143,48 @@ fn tile_blend(pos: usize, len: usize, tiles: usize) -> (usize, usize, f32) {
         0.0
     };
     (i0, i1, a)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The blend computed pixel by pixel from [`tile_blend`] of its column and row, as a
+    /// reference for [`blend`]'s runs of columns between the same two tiles.
+    fn blend_reference(img: &GrayImage, luts: &[[u8; 256]], tx: usize, ty: usize) -> GrayImage {
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        GrayImage::from_fn(w as u32, h as u32, |x, y| {
+            let (i0, i1, ax) = tile_blend(x as usize, w, tx);
+            let (j0, j1, ay) = tile_blend(y as usize, h, ty);
+            let v = img.get_pixel(x, y)[0] as usize;
+            let at = |i: usize, j: usize| luts[j * tx + i][v] as f32;
+            let top = at(i0, j0) * (1.0 - ax) + at(i1, j0) * ax;
+            let bottom = at(i0, j1) * (1.0 - ax) + at(i1, j1) * ax;
+            image::Luma([(top * (1.0 - ay) + bottom * ay + 0.5) as u8])
+        })
+    }
+
+    #[test]
+    fn the_runs_of_columns_blend_every_pixel_as_its_own_tiles_say() {
+        for (w, h, tx, ty) in [
+            (97, 61, 8, 8),
+            (64, 48, 8, 8),
+            (13, 7, 13, 3),
+            (200, 9, 5, 2),
+        ] {
+            let img = GrayImage::from_fn(w, h, |x, y| {
+                image::Luma([(((x * 37 + y * 11) % 251) ^ ((x * y) % 7)) as u8])
+            });
+            let luts = tile_luts(&img, tx, ty, 2.0);
+            assert_eq!(
+                blend(&img, &luts, tx, ty),
+                blend_reference(&img, &luts, tx, ty),
+                "{w}x{h}, {tx}x{ty} tiles"
+            );
+            assert_eq!(
+                clahe(&img, tx as u32, ty as u32, 2.0),
+                blend(&img, &luts, tx, ty)
+            );
+        }
+    }
 }
