@@ -8,7 +8,6 @@
 //! their keyframe's correction, and no landmark is born in between (mapping happens on
 //! keyframes, after the result is applied).
 
-use std::collections::HashMap;
 
 use monocle_geometry::{CameraFromWorld, Pose, World};
 use monocle_optim::{
@@ -59,27 +58,32 @@ pub(crate) fn build_problem<'a>(
     fixed_cameras: Vec<bool>,
     point_of: impl Fn(u64) -> Option<(u32, Point3<f64>)>,
 ) -> Option<BaJob> {
+    // Keys are landmark indices: dense, so counts and local indices live in vectors.
     let mut seen = Vec::new();
-    let mut count: HashMap<u32, usize> = HashMap::new();
+    let mut count: Vec<u32> = Vec::new();
     let mut order: Vec<(u32, Point3<f64>)> = Vec::new();
     for (c, r) in records.enumerate() {
         for &(id, px) in &r.observations {
             if let Some((key, position)) = point_of(id) {
-                let n = count.entry(key).or_insert(0);
-                if *n == 0 {
+                let k = key as usize;
+                if k >= count.len() {
+                    count.resize(k + 1, 0);
+                }
+                if count[k] == 0 {
                     order.push((key, position));
                 }
-                *n += 1;
+                count[k] += 1;
                 seen.push((c, key, id, px));
             }
         }
     }
-    let mut local: HashMap<u32, usize> = HashMap::new();
+    const NOT_ADJUSTED: usize = usize::MAX;
+    let mut local = vec![NOT_ADJUSTED; count.len()];
     let mut points = Vec::new();
     let mut keys = Vec::new();
     for &(key, position) in &order {
-        if count[&key] >= 2 {
-            local.insert(key, points.len());
+        if count[key as usize] >= 2 {
+            local[key as usize] = points.len();
             points.push(position);
             keys.push(key);
         }
@@ -90,7 +94,8 @@ pub(crate) fn build_problem<'a>(
     let mut observations = Vec::with_capacity(seen.len());
     let mut tracks = Vec::with_capacity(seen.len());
     for (c, key, id, px) in seen {
-        if let Some(&p) = local.get(&key) {
+        let p = local[key as usize];
+        if p != NOT_ADJUSTED {
             observations.push(Observation {
                 camera: c,
                 point: p,

@@ -1,7 +1,7 @@
 //! Landmarks X (world points, each born from one track) and the window of recent frames with
 //! every observation they made, for triangulation from many views and windowed BA.
 
-use std::collections::{HashMap, VecDeque};
+use std::collections::VecDeque;
 
 use nalgebra::{Point2, Point3};
 
@@ -20,7 +20,9 @@ pub struct MapPoint {
 #[derive(Debug, Default, Clone)]
 pub(crate) struct Map {
     pub points: Vec<MapPoint>,
-    by_track: HashMap<u64, u32>,
+    /// Landmark of each track id: looked up for every observation of every adjustment, so
+    /// with a fast hash (ids are not attacker-chosen keys).
+    by_track: rustc_hash::FxHashMap<u64, u32>,
     /// Marginalised out of the window: no longer adjusted.
     frozen: Vec<bool>,
 }
