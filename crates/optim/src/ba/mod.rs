@@ -6,7 +6,6 @@
 //! `[U W; Wᵀ V] [δc; δp] = −[g_c; g_p]` reduce to `(U − W V⁻¹ Wᵀ) δc = −g_c + W V⁻¹ g_p`
 //! (Triggs et al. 2000, §6.1), and `δp = V⁻¹ (−g_p − Wᵀ δc)`.
 
-use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
 use faer::linalg::solvers::Solve;

@@ -88,7 +88,8 @@ impl Structure {
 
     /// The block pattern, once per problem.
     pub(crate) fn build_pattern(&mut self, p: &BundleProblem) {
-        let mut index: BTreeMap<(usize, usize), usize> = BTreeMap::new();
+        // Looked up for every pair of every point's observations: a fast hash.
+        let mut index: rustc_hash::FxHashMap<(usize, usize), usize> = Default::default();
         for a in 0..self.num_free {
             index.insert((a, a), a);
             self.pairs.push((a, a));

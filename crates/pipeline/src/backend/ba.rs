@@ -8,7 +8,6 @@
 //! their keyframe's correction, and no landmark is born in between (mapping happens on
 //! keyframes, after the result is applied).
 
-
 use monocle_geometry::{CameraFromWorld, Pose, World};
 use monocle_optim::{
     bundle_adjust, BaOptions, BaSummary, BundleProblem, Observation, OptimError, RobustLoss,
