@@ -50,7 +50,8 @@ pub(crate) fn ba_options(cfg: &BaConfig, outlier_threshold: f64) -> BaOptions {
 
 /// The problem over `records` seen from `cameras` (one per record), with the points that
 /// `point_of` knows (track id → key and position) seen at least twice, in first-seen order;
-/// observations in record order. `None` when no point qualifies.
+/// observations in record order. Keys are dense indices (landmarks, a bootstrap's corners):
+/// the bookkeeping is sized by the largest. `None` when no point qualifies.
 pub(crate) fn build_problem<'a>(
     records: impl Iterator<Item = &'a FrameRecord>,
     cameras: Vec<CameraFromWorld>,
