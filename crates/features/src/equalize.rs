@@ -91,12 +91,13 @@ fn tile_luts(img: &GrayImage, tx: usize, ty: usize, clip_limit: f32) -> Vec<[u8;
 fn blend(img: &GrayImage, luts: &[[u8; 256]], tx: usize, ty: usize) -> GrayImage {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let src = img.as_raw();
-    // The column blends are the same for every row: computed once.
-    let columns: Vec<(usize, usize, f32)> = (0..w).map(|x| tile_blend(x, w, tx)).collect();
-    let weights: Vec<f32> = columns.iter().map(|c| c.2).collect();
-    // Runs of columns between the same two tiles: `(first column, end, i0, i1)`.
+    // The column blends are the same for every row: computed once, as each column's weight
+    // and runs of columns between the same two tiles, `(first column, end, i0, i1)`.
+    let mut weights = Vec::with_capacity(w);
     let mut runs: Vec<(usize, usize, usize, usize)> = Vec::new();
-    for (x, &(i0, i1, _)) in columns.iter().enumerate() {
+    for x in 0..w {
+        let (i0, i1, ax) = tile_blend(x, w, tx);
+        weights.push(ax);
         match runs.last_mut() {
             Some(r) if (r.2, r.3) == (i0, i1) => r.1 = x + 1,
             _ => runs.push((x, x + 1, i0, i1)),
