@@ -222,7 +222,6 @@ impl Frontend {
         };
         let settings = &self.realign;
         let t = &self.tracks;
-        let n = t.patch_len;
         (0..t.len())
             .into_par_iter()
             .with_min_len(32)
@@ -230,8 +229,7 @@ impl Frontend {
                 if !t.has_patch[i] || !settings.covers(t.landmark[i]) {
                     return None;
                 }
-                let patch = &t.patches[i * n..(i + 1) * n];
-                affine::align_affine(level, patch, t.px[i], t.warp[i], &settings.params, s)
+                affine::align_affine(level, t.patch(i), t.px[i], t.warp[i], &settings.params, s)
             })
             .collect_into_vec(&mut self.alignments);
         let t = &mut self.tracks;

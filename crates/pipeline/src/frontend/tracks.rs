@@ -117,6 +117,12 @@ impl Tracks {
     }
 
     /// The template patch of track `i`.
+    pub fn patch(&self, i: usize) -> &[f32] {
+        let n = self.patch_len;
+        &self.patches[i * n..(i + 1) * n]
+    }
+
+    /// The template patch of track `i`, to fill.
     pub fn patch_mut(&mut self, i: usize) -> &mut [f32] {
         let n = self.patch_len;
         &mut self.patches[i * n..(i + 1) * n]
