@@ -168,10 +168,12 @@ pub fn calibrate(
         .iter()
         .map(|v| homography(&plane, v))
         .collect::<Result<Vec<_>, _>>()?;
-    let init = zhang_intrinsics(&hs, size)?;
+    // A distorted lens's raw corners need not admit Zhang's pinhole solution (boards that
+    // fill a fisheye's view); the starts of their own (below) may still.
+    let zhang = zhang_intrinsics(&hs, size).map(|z| z.intrinsics);
     let slices: Vec<&[Point2<f64>]> = views.iter().map(|v| v.as_slice()).collect();
     // Robust first pass: a few bad corners do not pull the camera.
-    let first = first_pass(options, size, &init.intrinsics, &hs, &points, &slices)?;
+    let first = first_pass(options, size, zhang, &hs, &points, &slices)?;
     let mut median = first.view_rms.clone();
     median.sort_by(f64::total_cmp);
     let median = median[median.len() / 2];
@@ -246,11 +248,12 @@ pub fn calibrate(
 /// `fisheye::calibrate` does, the corners are also mapped to a pinhole's with a guessed
 /// equidistant focal length (r ↦ f tan(r / f) about the image centre), and Zhang's solution of
 /// those starts the refinement. Of the starts (Zhang's own, except for a fisheye, and the
-/// guesses 0.4 to 1.3 times the half diagonal), the one that refines to the best fit is kept.
+/// guesses 0.4 to 1.3 times the half diagonal), the one that refines to the best fit is kept;
+/// when none does, Zhang's own failure on the raw corners is the error.
 fn first_pass(
     options: &CalibOptions,
     size: (u32, u32),
-    zhang: &Intrinsics,
+    zhang: Result<Intrinsics, CalibError>,
     hs: &[nalgebra::Matrix3<f64>],
     points: &[nalgebra::Point3<f64>],
     views: &[&[Point2<f64>]],
@@ -278,7 +281,7 @@ fn first_pass(
         Ok(params)
     };
     if model == CameraModelKind::Pinhole {
-        return robust(start(zhang, hs)?);
+        return robust(start(&zhang?, hs)?);
     }
     let (w, h) = (f64::from(size.0), f64::from(size.1));
     let centre = Point2::new((w - 1.0) / 2.0, (h - 1.0) / 2.0);
@@ -294,7 +297,11 @@ fn first_pass(
     };
     // A lens with strong barrel distortion can also lead a pinhole start astray.
     if model != CameraModelKind::Fisheye {
-        if let Ok(params) = start(zhang, hs) {
+        if let Ok(params) = zhang
+            .as_ref()
+            .map_err(Clone::clone)
+            .and_then(|k| start(k, hs))
+        {
             keep(params);
         }
     }
@@ -332,7 +339,11 @@ fn first_pass(
             keep(params);
         }
     }
-    best.ok_or_else(|| {
-        CalibError::Degenerate("no starting camera could be refined to fit the views".into())
-    })
+    match (best, zhang) {
+        (Some(best), _) => Ok(best),
+        (None, Err(e)) => Err(e),
+        (None, Ok(_)) => Err(CalibError::Degenerate(
+            "no starting camera could be refined to fit the views".into(),
+        )),
+    }
 }

@@ -90,31 +90,34 @@ fn assert_close(what: &str, got: &Camera, truth: &Camera, tol: f64) {
     }
 }
 
+/// The true corners of every view, moved by noise of 0.3 px standard deviation per axis
+/// (uniform of that spread), drawn from `seed`.
+fn noisy_corners(views: &BoardViews, seed: u64) -> Vec<Vec<Point2<f64>>> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let s = 0.3 * 3f64.sqrt();
+    (0..views.len())
+        .map(|v| {
+            views
+                .true_corners(v)
+                .iter()
+                .map(|p| Point2::new(p.x + rng.random_range(-s..s), p.y + rng.random_range(-s..s)))
+                .collect()
+        })
+        .collect()
+}
+
 #[test]
 fn exact_corners_recover_every_model_and_noise_stays_within_its_uncertainty() {
     let (board, spec) = board();
     for (kind, truth) in cameras() {
         let views = BoardViews::new(truth.clone(), spec, 20, 7).unwrap();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let noisy: Vec<Vec<Point2<f64>>> = (0..views.len())
-            .map(|v| {
-                views
-                    .true_corners(v)
-                    .iter()
-                    .map(|p| {
-                        // 0.3 px standard deviation per axis (uniform of that spread).
-                        let s = 0.3 * 3f64.sqrt();
-                        Point2::new(p.x + rng.random_range(-s..s), p.y + rng.random_range(-s..s))
-                    })
-                    .collect()
-            })
-            .collect();
+        let noisy = noisy_corners(&views, 3);
         let options = CalibOptions {
             model: kind,
             ..CalibOptions::default()
         };
         let cal = calibrate(&board, (640, 480), &noisy, &options).unwrap();
-        // 0.3 px on 20 views of 54 corners leaves fx, cx uncertain by about 1.5 px (0.3 %)
+        // 0.3 px on 20 views of 54 corners leaves fx, cx uncertain by up to about 0.9 px (0.18 %)
         // under strong distortion: the estimate stays within 5 of its standard deviations.
         let (a, b) = (cal.camera.intrinsics(), truth.intrinsics());
         for (i, (x, y)) in [(a.fx, b.fx), (a.fy, b.fy), (a.cx, b.cx), (a.cy, b.cy)]
@@ -137,6 +140,31 @@ fn exact_corners_recover_every_model_and_noise_stays_within_its_uncertainty() {
             (0..views.len()).map(|v| views.true_corners(v)).collect();
         let cal = calibrate(&board, (640, 480), &exact, &options).unwrap();
         assert_close(&format!("{kind:?} exact"), &cal.camera, &truth, 1e-7);
+    }
+}
+
+/// The bar: 0.1 % of the focal length at 0.3 px of corner noise. The estimate's
+/// standard deviation is the views' Cramér–Rao bound and falls as one over the root of their
+/// number: 0.09–0.12 % at 40 views, 0.04–0.05 % at 200, which is what a calibration clip
+/// subsampled by `--every` gives.
+#[test]
+fn two_hundred_noisy_views_recover_every_model_to_a_thousandth_of_the_focal_length() {
+    let (board, spec) = board();
+    for (kind, truth) in cameras() {
+        let views = BoardViews::new(truth.clone(), spec, 200, 7).unwrap();
+        let options = CalibOptions {
+            model: kind,
+            ..CalibOptions::default()
+        };
+        let cal = calibrate(&board, (640, 480), &noisy_corners(&views, 3), &options).unwrap();
+        eprintln!(
+            "{kind:?}: std {:?} of fx {}; {:?} vs {:?}",
+            &cal.std[..4],
+            truth.intrinsics().fx,
+            cal.camera.intrinsics(),
+            truth.intrinsics()
+        );
+        assert_close(&format!("{kind:?} 200 views"), &cal.camera, &truth, 1e-3);
     }
 }
 

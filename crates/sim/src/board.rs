@@ -52,15 +52,14 @@ impl BoardSpec {
         110.0
     }
 
-    /// The outline of the printed sheet (margin included), in the board frame.
-    fn outline(&self) -> [Point3<f64>; 4] {
+    /// The outline of the squares (the outer corners of the outer squares), in the board frame.
+    fn squares_outline(&self) -> [Point3<f64>; 4] {
         let s = self.square;
-        let (x0, y0) = (-2.0 * s, -2.0 * s);
-        let (x1, y1) = ((self.cols as f64 + 1.0) * s, (self.rows as f64 + 1.0) * s);
+        let (x1, y1) = (self.cols as f64 * s, self.rows as f64 * s);
         [
-            Point3::new(x0, y0, 0.0),
-            Point3::new(x1, y0, 0.0),
-            Point3::new(x0, y1, 0.0),
+            Point3::new(-s, -s, 0.0),
+            Point3::new(x1, -s, 0.0),
+            Point3::new(-s, y1, 0.0),
             Point3::new(x1, y1, 0.0),
         ]
     }
@@ -92,8 +91,11 @@ pub struct BoardViews {
 impl BoardViews {
     /// `count` views drawn from `seed`: the board tilted up to 35° about its axes and turned up
     /// to 25° in its plane, spread over the image (the view's target cycles over a 3x3 grid of
-    /// image regions), the sheet 50-80 % of the image wide before tilt and distortion (less when
-    /// it would not fit), the whole sheet inside the image.
+    /// image regions), the sheet 80-120 % of the image wide before tilt and distortion (less
+    /// when it would not fit), every square inside the image (the sheet's white margin may be
+    /// cut). Boards that fill the image reach its corners, where the distortion separates
+    /// from the focal length and the principal point: they halve the calibration's
+    /// uncertainty against boards of half the image's width.
     pub fn new(
         camera: Camera,
         board: BoardSpec,
@@ -119,7 +121,7 @@ impl BoardViews {
                     w * (0.5 + spread * (gx - 1.0) + rng.random_range(-0.05..0.05)),
                     h * (0.5 + spread * (gy - 1.0) + rng.random_range(-0.05..0.05)),
                 );
-                let fraction = rng.random_range(0.5..0.8) * if attempt < 100 { 1.0 } else { 0.7 };
+                let fraction = rng.random_range(0.8..1.2) * if attempt < 100 { 1.0 } else { 0.7 };
                 let distance = k.fx * sheet_width / (fraction * w);
                 let tilt = Vector3::new(
                     rng.random_range(-0.6..0.6),
@@ -131,7 +133,7 @@ impl BoardViews {
                     continue;
                 };
                 let t = bearing.into_inner() * distance - r * centre;
-                let inside = board.outline().iter().all(|p| {
+                let inside = board.squares_outline().iter().all(|p| {
                     let pc = r * p + t;
                     pc.z > 0.05
                         && camera.project(&pc).is_some_and(|q| {
