@@ -107,6 +107,14 @@ pub enum TrackError {
 
 const MAX_WINDOW: usize = 51;
 
+/// The result for a point that is not a finite position.
+const INVALID: Track = Track {
+    position: [f32::NAN; 2],
+    status: TrackStatus::Invalid,
+    error: f32::INFINITY,
+    forward_backward: f32::INFINITY,
+};
+
 /// Per-thread buffers: template values and gradients of one window.
 struct Scratch {
     t: Vec<f32>,
@@ -407,8 +415,22 @@ pub fn track(
     Ok(out)
 }
 
+/// The indices of `points` in the order of their rows (`y`, ties in input order; non-finite
+/// rows last), into `order`. Work over image windows in this order reads each image row
+/// from cache for every window that shares it.
+fn raster_order(points: &[[f32; 2]], order: &mut Vec<u32>) {
+    order.clear();
+    order.extend(0..points.len() as u32);
+    order.sort_by(|&a, &b| points[a as usize][1].total_cmp(&points[b as usize][1]));
+}
+
 /// [`track`] into `out` (cleared first). Runs across threads for more than 64 points; the
 /// result does not depend on the thread count.
+///
+/// The points are tracked in the order of their rows, and the results returned in the input
+/// order: consecutive windows then share image rows, which stay in cache, where the input
+/// order (a track list's birth order, a detector's strength order) reads every window's rows
+/// from memory. Each point's result does not depend on that order.
 pub fn track_into(
     prev: &Pyramid,
     next: &Pyramid,
@@ -431,9 +453,7 @@ pub fn track_into(
         if !(p[0].is_finite() && p[1].is_finite()) {
             return Track {
                 position: *p,
-                status: TrackStatus::Invalid,
-                error: f32::INFINITY,
-                forward_backward: f32::INFINITY,
+                ..INVALID
             };
         }
         let guess = guesses.map_or(*p, |g| {
@@ -471,14 +491,20 @@ pub fn track_into(
     };
     out.clear();
     if points.len() > 64 {
-        points
+        let mut order = Vec::new();
+        raster_order(points, &mut order);
+        let mut raster = Vec::with_capacity(points.len());
+        order
             .par_iter()
-            .enumerate()
             .map_init(
                 || (Scratch::new(n), vec![0.0f32; n]),
-                |scratch, item| one(item, scratch),
+                |scratch, &i| one((i as usize, &points[i as usize]), scratch),
             )
-            .collect_into_vec(out);
+            .collect_into_vec(&mut raster);
+        out.resize(points.len(), INVALID);
+        for (&i, t) in order.iter().zip(&raster) {
+            out[i as usize] = *t;
+        }
     } else {
         let mut scratch = (Scratch::new(n), vec![0.0f32; n]);
         out.extend(

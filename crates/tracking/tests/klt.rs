@@ -254,6 +254,49 @@ fn recovers_shifts_and_similarity_warps_of_real_frames() {
     assert_accurate("kitti similarity", &e, frac);
 }
 
+/// Points are tracked in the order of their rows, not of the input: each point's result is
+/// bit for bit the same in any order, and comes back at its own index.
+#[test]
+fn every_point_gets_its_own_result_in_any_input_order() {
+    let img = sim_frame();
+    let next = warp(&img, |x, y| (x - 1.3, y + 0.7));
+    let (a, b) = (Pyramid::new(&img, 3), Pyramid::new(&next, 3));
+    let mut pts = corners(&img, 2.0);
+    pts.insert(pts.len() / 2, [f32::NAN, 5.0]);
+    assert!(pts.len() > 64, "{} points: the parallel path", pts.len());
+    let params = KltParams::default();
+    let forward = track(&a, &b, &pts, None, &params).unwrap();
+    let reversed: Vec<[f32; 2]> = pts.iter().rev().copied().collect();
+    let backward = track(&a, &b, &reversed, None, &params).unwrap();
+    for (i, t) in forward.iter().enumerate() {
+        let u = &backward[pts.len() - 1 - i];
+        assert_eq!(t.status, u.status, "point {i}");
+        if t.status == TrackStatus::Invalid {
+            assert!(pts[i][0].is_nan());
+            continue;
+        }
+        assert_eq!(
+            t.position.map(f32::to_bits),
+            u.position.map(f32::to_bits),
+            "point {i}"
+        );
+        assert_eq!(t.error.to_bits(), u.error.to_bits(), "point {i}");
+        // One at a time (the serial path) gives the same bits too.
+        let alone = track(&a, &b, &pts[i..=i], None, &params).unwrap();
+        assert_eq!(
+            alone[0].position.map(f32::to_bits),
+            t.position.map(f32::to_bits)
+        );
+    }
+    assert!(
+        forward
+            .iter()
+            .filter(|t| t.status == TrackStatus::Tracked)
+            .count()
+            > 50
+    );
+}
+
 #[test]
 fn the_forward_backward_check_rejects_occluded_points() {
     let img = sim_frame();
