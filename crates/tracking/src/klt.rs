@@ -120,6 +120,8 @@ struct Scratch {
     t: Vec<f32>,
     gx: Vec<f32>,
     gy: Vec<f32>,
+    /// `J − T` of the current iteration.
+    e: Vec<f32>,
 }
 
 impl Scratch {
@@ -128,6 +130,7 @@ impl Scratch {
             t: vec![0.0; n],
             gx: vec![0.0; n],
             gy: vec![0.0; n],
+            e: vec![0.0; n],
         }
     }
 }
@@ -179,53 +182,42 @@ const LANES: usize = 8;
 /// `(Σ gx², Σ gx gy, Σ gy²)`.
 #[inline]
 fn structure_tensor(gx: &[f32], gy: &[f32]) -> (f32, f32, f32) {
-    let (mut a, mut b, mut c) = ([0f32; LANES], [0f32; LANES], [0f32; LANES]);
-    let (cx, cy) = (gx.chunks_exact(LANES), gy.chunks_exact(LANES));
-    let (rx, ry) = (cx.remainder(), cy.remainder());
-    for (x, y) in cx.zip(cy) {
-        for l in 0..LANES {
-            a[l] += x[l] * x[l];
-            b[l] += x[l] * y[l];
-            c[l] += y[l] * y[l];
-        }
-    }
-    let (mut a, mut b, mut c) = (
-        a.iter().sum::<f32>(),
-        b.iter().sum::<f32>(),
-        c.iter().sum::<f32>(),
-    );
-    for (x, y) in rx.iter().zip(ry) {
-        a += x * x;
-        b += x * y;
-        c += y * y;
-    }
-    (a, b, c)
+    (dot(gx, gx), dot(gx, gy), dot(gy, gy))
 }
 
-/// `b = Σ (J − T) ∇T`.
+/// The `LANES`-wide blocks of `v` as arrays (the remainder left out): fixed-size rows that
+/// the compiler loads as whole vectors.
 #[inline]
-fn steepest_descent(j: &[f32], t: &[f32], gx: &[f32], gy: &[f32]) -> (f32, f32) {
-    let (mut sx, mut sy) = ([0f32; LANES], [0f32; LANES]);
-    let chunks = j
-        .chunks_exact(LANES)
-        .zip(t.chunks_exact(LANES))
-        .zip(gx.chunks_exact(LANES))
-        .zip(gy.chunks_exact(LANES));
-    for (((j, t), x), y) in chunks {
+fn lanes(v: &[f32]) -> impl Iterator<Item = &[f32; LANES]> {
+    v.chunks_exact(LANES)
+        .filter_map(|c| <&[f32; LANES]>::try_from(c).ok())
+}
+
+/// `Σ a b` in `LANES` partial sums (then the remainder), the order every reduction here uses.
+#[inline]
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut s = [0f32; LANES];
+    for (x, y) in lanes(a).zip(lanes(b)) {
         for l in 0..LANES {
-            let e = j[l] - t[l];
-            sx[l] += e * x[l];
-            sy[l] += e * y[l];
+            s[l] += x[l] * y[l];
         }
     }
-    let (mut bx, mut by) = (sx.iter().sum::<f32>(), sy.iter().sum::<f32>());
-    let tail = j.len() - j.len() % LANES;
-    for k in tail..j.len() {
-        let e = j[k] - t[k];
-        bx += e * gx[k];
-        by += e * gy[k];
+    let tail = a.len() - a.len() % LANES;
+    let mut total = s.iter().sum::<f32>();
+    for (x, y) in a[tail..].iter().zip(&b[tail..]) {
+        total += x * y;
     }
-    (bx, by)
+    total
+}
+
+/// `b = Σ (J − T) ∇T`, with `J − T` formed in `e` first: two plain dot products vectorise
+/// over the lanes, where one loop over both sums paired each lane's two terms instead.
+#[inline]
+fn steepest_descent(j: &[f32], t: &[f32], gx: &[f32], gy: &[f32], e: &mut [f32]) -> (f32, f32) {
+    for ((e, j), t) in e.iter_mut().zip(j).zip(t) {
+        *e = j - t;
+    }
+    (dot(e, gx), dot(e, gy))
 }
 
 /// Tracks one point from `prev` to `next` starting from `guess`; returns the position in
@@ -288,7 +280,13 @@ fn track_one(
                 );
             }
             sample_window(ln, &ln.image, px + d[0], py + d[1], win, &mut target[..n]);
-            let (bx, by) = steepest_descent(&target[..n], &s.t[..n], &s.gx[..n], &s.gy[..n]);
+            let (bx, by) = steepest_descent(
+                &target[..n],
+                &s.t[..n],
+                &s.gx[..n],
+                &s.gy[..n],
+                &mut s.e[..n],
+            );
             // δ = H⁻¹ b with H = [a b; b c].
             let (dx, dy) = ((c * bx - b * by) * inv, (a * by - b * bx) * inv);
             d[0] -= dx;
