@@ -12,6 +12,20 @@ pub(crate) fn damp<const D: usize>(m: &SMatrix<f64, D, D>, lambda: f64) -> SMatr
     d
 }
 
+/// `m −= a bᵀ`, column by column (`(a bᵀ)_c = Σ_k a_k b_ck`, the sum in `k`'s order, as
+/// nalgebra's product forms it): no transposed copy of `b`, and each column's six rows in
+/// one vector loop.
+#[inline]
+fn sub_a_bt(m: &mut Matrix6<f64>, a: &Matrix6x3, b: &Matrix6x3) {
+    let (a, b) = (a.as_slice(), b.as_slice());
+    for (c, col) in m.as_mut_slice().chunks_exact_mut(6).enumerate() {
+        let (b0, b1, b2) = (b[c], b[6 + c], b[12 + c]);
+        for r in 0..6 {
+            col[r] -= a[r] * b0 + a[6 + r] * b1 + a[12 + r] * b2;
+        }
+    }
+}
+
 /// Camera steps (free cameras, in order) and point steps.
 pub(crate) type Step = (Vec<Vector6<f64>>, Vec<Vector3<f64>>);
 
@@ -53,7 +67,11 @@ pub(crate) fn schur_step(
             }
         }
         for &(k1, k2, block) in &s.contrib[s.contrib_start[j]..s.contrib_start[j + 1]] {
-            blocks[block as usize] -= wv[k1 as usize] * n.wk[k2 as usize].transpose();
+            sub_a_bt(
+                &mut blocks[block as usize],
+                &wv[k1 as usize],
+                &n.wk[k2 as usize],
+            );
         }
     }
     if let Some(prior) = &p.prior {
