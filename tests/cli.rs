@@ -543,3 +543,84 @@ fn run_keeps_nanosecond_timestamps_exactly() {
         .collect();
     assert_eq!(written, stamps);
 }
+
+/// `run --bench` times OpenCV's front end through Python before and after the run and prints
+/// the pipeline's median over the fastest timing; without a Python that imports OpenCV it
+/// says why, and the run still succeeds. A stand-in Python checks the frames it is handed.
+#[cfg(unix)]
+#[test]
+fn bench_prints_the_ratio_to_opencv_or_why_it_cannot() {
+    use std::os::unix::fs::PermissionsExt;
+    let seq = tempfile::tempdir().unwrap();
+    let rendered = monocle(&[
+        "render",
+        "--motion",
+        "sideways",
+        "--frames",
+        "4",
+        "--width",
+        "96",
+        "--height",
+        "72",
+        seq.path().to_str().unwrap(),
+    ]);
+    assert!(rendered.status.success(), "{}", text(&rendered).1);
+    let dir = tempfile::tempdir().unwrap();
+    let fake = dir.path().join("python");
+    // `python - FRAMES W H N`: the median only if FRAMES holds N frames of W x H bytes.
+    std::fs::write(
+        &fake,
+        "#!/bin/sh\n\
+         if [ \"$1\" = \"-c\" ]; then echo 4.99-stand-in; exit 0; fi\n\
+         cat > /dev/null\n\
+         [ \"$(wc -c < \"$2\")\" -eq $(($3 * $4 * $5)) ] && [ \"$3x$4x$5\" = 96x72x4 ] && echo median_ms 0.5\n",
+    )
+    .unwrap();
+    std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let run = |python: &std::path::Path, out: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_monocle"))
+            .env("MONOCLE_PYTHON", python)
+            .args(["run", seq.path().to_str().unwrap(), "--bench", "--out"])
+            .arg(dir.path().join(out))
+            .output()
+            .unwrap()
+    };
+    let out = run(&fake, "with");
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    let median: f64 = line(&stdout, "bench: pipeline ")
+        .strip_prefix("bench: pipeline ")
+        .and_then(|l| l.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap();
+    let ratio = line(&stdout, "bench: pipeline median / OpenCV");
+    assert!(
+        ratio.contains("OpenCV 4.99-stand-in front end = "),
+        "{ratio}"
+    );
+    assert!(
+        ratio.contains(
+            "0.50 ms/frame median, the fastest of 4 timings around the run: 0.50, 0.50, 0.50, 0.50"
+        ),
+        "{ratio}"
+    );
+    let printed: f64 = ratio
+        .split(" = ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap();
+    assert!(
+        (printed - median / 0.5).abs() <= 0.01,
+        "{printed} vs {median} / 0.5"
+    );
+
+    let out = run(std::path::Path::new("/nonexistent/python"), "without");
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    line(&stdout, "bench: pipeline ");
+    assert!(
+        line(&stdout, "bench: OpenCV's front end not timed: ").contains("/nonexistent/python"),
+        "{stdout}"
+    );
+}

@@ -8,6 +8,7 @@ mod fusion;
 mod info;
 mod interrupt;
 mod odometry;
+mod opencv_bench;
 mod output;
 mod plots;
 mod render;

@@ -14,6 +14,7 @@ use monocle_io::{atomic, ply, trajectory};
 use monocle_pipeline::WorldFromCamera;
 
 use crate::fusion::OdometryInput;
+use crate::opencv_bench::{OpencvFrontend, TIMINGS_EACH_SIDE};
 use monocle_pipeline::{
     run_dataset_from, AccuracyStats, FrameSource, PipelineConfig, RunOutput, RunStats, TimeStats,
 };
@@ -173,6 +174,14 @@ pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Err
         FrameSource::Prefetch
     };
     let label = args.dataset.display().to_string();
+    // The same-run reference of `--bench`: OpenCV's front end, timed on each side of the run.
+    let mut opencv = args.bench.then(|| {
+        let mut cv = OpencvFrontend::prepare(&*ds, range.clone())?;
+        for _ in 0..TIMINGS_EACH_SIDE {
+            cv.time()?;
+        }
+        Ok::<_, String>(cv)
+    });
     let mut viz = args
         .viz
         .as_deref()
@@ -199,6 +208,18 @@ pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Err
     }
     if args.bench {
         println!("{}", bench_line(&*ds, &output, &config)?);
+        let timed = opencv.as_mut().map(|cv| {
+            let cv = cv.as_mut().map_err(|e| e.clone())?;
+            for _ in 0..TIMINGS_EACH_SIDE {
+                cv.time()?;
+            }
+            Ok::<_, String>(cv.line(output.stage(|t| t.total).median_ms))
+        });
+        match timed {
+            Some(Ok(line)) => println!("{line}"),
+            Some(Err(why)) => println!("bench: OpenCV's front end not timed: {why}"),
+            None => {}
+        }
     }
     Ok(())
 }
