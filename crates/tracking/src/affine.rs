@@ -170,8 +170,8 @@ pub fn align_affine(
     let mut converged = false;
     let mut correlation = -1.0;
     for _ in 0..params.max_iterations.max(1) {
-        sample_warped(level, c, m, win, target)?;
-        let (tm, ts) = mean_std(target);
+        let sum = sample_warped(level, c, m, win, target)?;
+        let (tm, ts) = mean_std_of_sum(target, sum);
         if ts < 1e-3 {
             return None;
         }
@@ -229,15 +229,16 @@ pub fn align_affine(
     })
 }
 
-/// Bilinear samples of the window warped by `(c, m)`; `None` when a corner of it leaves the
-/// image.
+/// Bilinear samples of the window warped by `(c, m)`, and their sum (added in order, as
+/// `Iterator::sum` adds them: the serial sum overlaps the sampling instead of following it);
+/// `None` when a corner of the window leaves the image.
 fn sample_warped(
     level: &Level,
     c: [f32; 2],
     m: [f32; 4],
     win: usize,
     out: &mut [f32],
-) -> Option<()> {
+) -> Option<f32> {
     let r = (win / 2) as f32;
     let (w, h) = (level.width as f32 - 1.0, level.height as f32 - 1.0);
     for (sx, sy) in [(-r, -r), (r, -r), (-r, r), (r, r)] {
@@ -249,6 +250,7 @@ fn sample_warped(
     }
     let img = &level.image;
     let s = level.stride;
+    let mut sum = -0.0f32;
     for (j, row) in out.chunks_exact_mut(win).enumerate() {
         let uy = j as f32 - r;
         let (mut x, mut y) = (c[0] - m[0] * r + m[1] * uy, c[1] - m[2] * r + m[3] * uy);
@@ -261,16 +263,22 @@ fn sample_warped(
             let top = img[i] + ax * (img[i + 1] - img[i]);
             let bottom = img[i + s] + ax * (img[i + s + 1] - img[i + s]);
             *o = top + ay * (bottom - top);
+            sum += *o;
             x += m[0];
             y += m[2];
         }
     }
-    Some(())
+    Some(sum)
 }
 
 fn mean_std(w: &[f32]) -> (f32, f32) {
+    mean_std_of_sum(w, w.iter().sum::<f32>())
+}
+
+/// Mean and standard deviation of `w`, whose sum is `sum`.
+fn mean_std_of_sum(w: &[f32], sum: f32) -> (f32, f32) {
     let n = w.len() as f32;
-    let mean = w.iter().sum::<f32>() / n;
+    let mean = sum / n;
     let var = w.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / n;
     (mean, var.sqrt())
 }
