@@ -17,7 +17,8 @@ mod loss;
 pub mod synthetic;
 
 pub use ba::{
-    bundle_adjust, bundle_adjust_cameras, marginalise, motion_only, BaOptions, BaSummary,
-    BundleProblem, LinearSolver, Observation, OptimError, PosePrior,
+    bundle_adjust, bundle_adjust_cameras, bundle_adjust_cameras_in, bundle_adjust_in, marginalise,
+    motion_only, BaOptions, BaSummary, BaWorkspace, BundleProblem, LinearSolver, Observation,
+    OptimError, PosePrior,
 };
 pub use loss::RobustLoss;

@@ -35,7 +35,10 @@ pub use prior::PosePrior;
 pub(crate) use problem::*;
 pub use problem::{BaOptions, BaSummary, BundleProblem, LinearSolver, Observation, OptimError};
 pub(crate) use schur::*;
-pub use solve::{bundle_adjust, bundle_adjust_cameras, motion_only};
+pub use solve::{
+    bundle_adjust, bundle_adjust_cameras, bundle_adjust_cameras_in, bundle_adjust_in, motion_only,
+    BaWorkspace,
+};
 pub(crate) use structure::*;
 
 #[cfg(test)]

@@ -14,13 +14,14 @@ pub(crate) fn projector_of<P: CameraModel>(projectors: &[P], i: usize) -> &P {
     }
 }
 
+/// `terms` is scratch for the per-observation terms (summed in order).
 pub(crate) fn cost<P: CameraModel + Sync>(
     p: &BundleProblem,
     projectors: &[P],
     loss: &RobustLoss,
+    terms: &mut Vec<(f64, f64, usize)>,
 ) -> (f64, f64, usize) {
-    let per: Vec<(f64, f64, usize)> = p
-        .observations
+    p.observations
         .par_iter()
         .with_min_len(256)
         .map(|ob| {
@@ -35,8 +36,8 @@ pub(crate) fn cost<P: CameraModel + Sync>(
                 None => (loss.evaluate(1e6).0, 0.0, 0),
             }
         })
-        .collect();
-    let (c, sq, n) = per
+        .collect_into_vec(terms);
+    let (c, sq, n) = terms
         .iter()
         .fold((0.0, 0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
     let prior = p.prior.as_ref().map_or(0.0, |prior| prior.cost(&p.cameras));
@@ -78,6 +79,7 @@ pub(crate) fn linearise<P: CameraModel + Sync>(
 }
 
 /// The accumulated (undamped) normal equations.
+#[derive(Debug, Default)]
 pub(crate) struct Normal {
     pub(crate) u: Vec<Matrix6<f64>>,
     pub(crate) gc: Vec<Vector6<f64>>,

@@ -19,6 +19,44 @@ pub fn bundle_adjust_cameras<P: CameraModel + Sync>(
     projectors: &[P],
     options: &BaOptions,
 ) -> Result<BaSummary, OptimError> {
+    bundle_adjust_cameras_in(problem, projectors, options, &mut BaWorkspace::default())
+}
+
+/// The buffers of an adjustment, kept for the next one: a window's per-observation
+/// linearisation and normal-equation blocks take tens of megabytes, which fresh allocations
+/// pay for in page faults at every call. Every entry is written before it is read, so a
+/// workspace carries nothing from one problem to the next but its capacity.
+#[derive(Debug, Default)]
+pub struct BaWorkspace {
+    lin: Vec<Linearised>,
+    normal: Normal,
+    wv: Vec<Matrix6x3>,
+    cost_terms: Vec<(f64, f64, usize)>,
+}
+
+/// Sizes `v` to `len` without clearing it: what it held is overwritten before it is read.
+fn size_to<T: Clone>(v: &mut Vec<T>, len: usize, fill: T) {
+    v.truncate(len);
+    v.resize(len, fill);
+}
+
+/// [`bundle_adjust`] with the buffers of `workspace` (the same result).
+pub fn bundle_adjust_in<P: CameraModel + Sync>(
+    problem: &mut BundleProblem,
+    projector: &P,
+    options: &BaOptions,
+    workspace: &mut BaWorkspace,
+) -> Result<BaSummary, OptimError> {
+    bundle_adjust_cameras_in(problem, std::slice::from_ref(projector), options, workspace)
+}
+
+/// [`bundle_adjust_cameras`] with the buffers of `workspace` (the same result).
+pub fn bundle_adjust_cameras_in<P: CameraModel + Sync>(
+    problem: &mut BundleProblem,
+    projectors: &[P],
+    options: &BaOptions,
+    workspace: &mut BaWorkspace,
+) -> Result<BaSummary, OptimError> {
     if projectors.len() != 1 && projectors.len() != problem.cameras.len() {
         return Err(OptimError::InvalidProblem(format!(
             "{} projectors for {} cameras",
@@ -29,39 +67,43 @@ pub fn bundle_adjust_cameras<P: CameraModel + Sync>(
     validate(problem, options)?;
     let start = Instant::now();
     let structure = Structure::new(problem);
-    let (initial_cost, initial_sq, initial_n) = cost(problem, projectors, &options.loss);
-    let mut lin = vec![Linearised::default(); problem.observations.len()];
-    let mut normal = Normal {
-        u: vec![Matrix6::zeros(); problem.cameras.len()],
-        gc: vec![Vector6::zeros(); problem.cameras.len()],
-        v: vec![Matrix3::zeros(); problem.points.len()],
-        gp: vec![Vector3::zeros(); problem.points.len()],
-        wk: vec![Matrix6x3::zeros(); problem.observations.len()],
-    };
-    let mut wv = Vec::new();
+    let BaWorkspace {
+        lin,
+        normal,
+        wv,
+        cost_terms,
+    } = workspace;
+    let (initial_cost, initial_sq, initial_n) =
+        cost(problem, projectors, &options.loss, cost_terms);
+    let (cameras, points, observations) = (
+        problem.cameras.len(),
+        problem.points.len(),
+        problem.observations.len(),
+    );
+    size_to(lin, observations, Linearised::default());
+    size_to(&mut normal.u, cameras, Matrix6::zeros());
+    size_to(&mut normal.gc, cameras, Vector6::zeros());
+    size_to(&mut normal.v, points, Matrix3::zeros());
+    size_to(&mut normal.gp, points, Vector3::zeros());
+    size_to(&mut normal.wk, observations, Matrix6x3::zeros());
     let mut current = initial_cost;
     let mut lambda = options.initial_lambda;
     let (mut iterations, mut accepted) = (0, 0);
     while iterations < options.max_iterations && !problem.observations.is_empty() {
         iterations += 1;
-        linearise(problem, projectors, &options.loss, &mut lin);
-        accumulate(problem, &structure, &lin, &mut normal);
+        linearise(problem, projectors, &options.loss, lin);
+        accumulate(problem, &structure, lin, normal);
         let mut stepped = false;
         for _ in 0..options.max_step_attempts {
-            let Some((dc, dp)) = schur_step(
-                problem,
-                &structure,
-                &normal,
-                lambda,
-                options.solver,
-                &mut wv,
-            ) else {
+            let Some((dc, dp)) =
+                schur_step(problem, &structure, normal, lambda, options.solver, wv)
+            else {
                 lambda *= options.lambda_increase_singular;
                 continue;
             };
             let backup = (problem.cameras.clone(), problem.points.clone());
             apply(problem, &structure, &dc, &dp);
-            let (c, _, _) = cost(problem, projectors, &options.loss);
+            let (c, _, _) = cost(problem, projectors, &options.loss, cost_terms);
             if c < current {
                 let decrease = (current - c) / current.max(1e-300);
                 current = c;

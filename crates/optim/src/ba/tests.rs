@@ -362,3 +362,39 @@ fn a_bad_prior_is_an_error_not_a_panic() {
     assert!(bundle_adjust(&mut p, &K, &BaOptions::default()).is_err());
     assert!(marginalise(&p, &K, &RobustLoss::Squared, 9, &[]).is_err());
 }
+
+/// A workspace kept from one adjustment to the next (a larger problem, then a smaller one,
+/// then the first again) gives every problem the bits a fresh adjustment gives it.
+#[test]
+fn a_reused_workspace_changes_no_bit_of_any_adjustment() {
+    let problems: Vec<BundleProblem> = [(1, 12, 400), (2, 6, 150), (1, 12, 400)]
+        .iter()
+        .map(|&(seed, cams, points)| {
+            let (mut p, _, _) = crate::synthetic::window_with_tracks(seed, cams, points, 0.5, 5);
+            perturb(&mut p, seed + 10);
+            p
+        })
+        .collect();
+    let options = BaOptions {
+        loss: RobustLoss::Huber(1.0),
+        max_iterations: 6,
+        ..BaOptions::default()
+    };
+    let mut workspace = BaWorkspace::default();
+    for start in &problems {
+        let (mut fresh, mut reused) = (start.clone(), start.clone());
+        let a = bundle_adjust(&mut fresh, &K, &options).unwrap();
+        let b = bundle_adjust_in(&mut reused, &K, &options, &mut workspace).unwrap();
+        assert_eq!(a.final_cost.to_bits(), b.final_cost.to_bits());
+        assert_eq!(a.outliers, b.outliers);
+        for (x, y) in fresh.points.iter().zip(&reused.points) {
+            assert_eq!(x.coords.map(f64::to_bits), y.coords.map(f64::to_bits));
+        }
+        for (x, y) in fresh.cameras.iter().zip(&reused.cameras) {
+            assert_eq!(
+                x.translation().map(f64::to_bits),
+                y.translation().map(f64::to_bits)
+            );
+        }
+    }
+}

@@ -10,7 +10,8 @@
 
 use monocle_geometry::{CameraFromWorld, Pose, World};
 use monocle_optim::{
-    bundle_adjust, BaOptions, BaSummary, BundleProblem, Observation, OptimError, RobustLoss,
+    bundle_adjust, bundle_adjust_in, BaOptions, BaSummary, BundleProblem, Observation, OptimError,
+    RobustLoss,
 };
 use nalgebra::Point3;
 
@@ -174,7 +175,12 @@ impl Backend {
             });
             return Ok(TrackChanges::default());
         }
-        let summary = bundle_adjust(&mut job.problem, &self.camera, &options)?;
+        let summary = bundle_adjust_in(
+            &mut job.problem,
+            &self.camera,
+            &options,
+            &mut self.ba_workspace,
+        )?;
         Ok(self.apply_ba(&job, &frames, cfg.fixed, &summary, current, tracks))
     }
 

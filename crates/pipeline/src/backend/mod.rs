@@ -46,6 +46,8 @@ pub(crate) struct Backend {
     pending_ba: Option<ba::PendingBa>,
     /// Self-calibration of the radial k1 (`ba.self_calibrate`).
     self_calibration: Option<self_calibration::SelfCalibration>,
+    /// The windowed adjustment's buffers, kept from one keyframe to the next.
+    ba_workspace: monocle_optim::BaWorkspace,
 }
 
 impl Backend {
@@ -61,6 +63,7 @@ impl Backend {
             prior: None,
             pending_ba: None,
             self_calibration: self_calibration::SelfCalibration::for_camera(camera, &config.ba),
+            ba_workspace: Default::default(),
         }
     }
 
