@@ -95,7 +95,13 @@ fn rendered_sequences_read_back() {
 
 /// A small valid dataset to corrupt.
 fn small_dataset() -> tempfile::TempDir {
+    sideways_frames(64, 48)
+}
+
+/// Four rendered frames of sideways motion, `width` x `height`.
+fn sideways_frames(width: u32, height: u32) -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
+    let (width, height) = (width.to_string(), height.to_string());
     let out = monocle(&[
         "render",
         "--motion",
@@ -103,9 +109,9 @@ fn small_dataset() -> tempfile::TempDir {
         "--frames",
         "4",
         "--width",
-        "64",
+        &width,
         "--height",
-        "48",
+        &height,
         dir.path().to_str().unwrap(),
     ]);
     assert!(out.status.success(), "{}", text(&out).1);
@@ -551,20 +557,8 @@ fn run_keeps_nanosecond_timestamps_exactly() {
 #[test]
 fn bench_prints_the_ratio_to_opencv_or_why_it_cannot() {
     use std::os::unix::fs::PermissionsExt;
-    let seq = tempfile::tempdir().unwrap();
-    let rendered = monocle(&[
-        "render",
-        "--motion",
-        "sideways",
-        "--frames",
-        "4",
-        "--width",
-        "96",
-        "--height",
-        "72",
-        seq.path().to_str().unwrap(),
-    ]);
-    assert!(rendered.status.success(), "{}", text(&rendered).1);
+    // The smallest frames the pipeline tracks are 64x64.
+    let seq = sideways_frames(96, 72);
     let dir = tempfile::tempdir().unwrap();
     let fake = dir.path().join("python");
     // `python - FRAMES W H N`: the median only if FRAMES holds N frames of W x H bytes.
@@ -610,8 +604,10 @@ fn bench_prints_the_ratio_to_opencv_or_why_it_cannot() {
         .and_then(|r| r.split(' ').next())
         .and_then(|v| v.parse().ok())
         .unwrap();
+    // Both figures are printed to two decimals: the median's rounding moves the quotient by
+    // up to 0.01, the ratio's own by 0.005.
     assert!(
-        (printed - median / 0.5).abs() <= 0.01,
+        (printed - median / 0.5).abs() <= 0.016,
         "{printed} vs {median} / 0.5"
     );
 
