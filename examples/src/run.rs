@@ -53,7 +53,10 @@ pub struct RunArgs {
     pub seed: Option<u64>,
     /// Benchmark: decode every frame first (so the times cover the pipeline alone), and also
     /// time a baseline on the same frames in the same run (building each frame's image
-    /// pyramid, the least any KLT-based VO does per frame); prints both and their ratio.
+    /// pyramid, the least any KLT-based VO does per frame); prints both and their ratio. When
+    /// Python imports OpenCV (`MONOCLE_PYTHON`, else `python3`), OpenCV's bare front end is
+    /// timed on the same frames twice before and twice after the run, and the ratio to the
+    /// fastest is printed too.
     #[arg(long)]
     pub bench: bool,
     /// Write the VAMR screencast view of every N-th frame into this folder (and run.mp4 when
