@@ -413,8 +413,8 @@ pub fn track(
     Ok(out)
 }
 
-/// The indices of `points` in the order of their rows (`y`, ties in input order; non-finite
-/// rows last), into `order`. Work over image windows in this order reads each image row
+/// The indices of `points` in the order of their rows (`y` by `f32::total_cmp`, ties in input
+/// order), into `order`. Work over image windows in this order reads each image row
 /// from cache for every window that shares it.
 fn raster_order(points: &[[f32; 2]], order: &mut Vec<u32>) {
     order.clear();
