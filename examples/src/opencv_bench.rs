@@ -13,7 +13,7 @@ use monocle_io::dataset::Dataset;
 const SCRIPT: &str = include_str!("../../scripts/bench_opencv_frontend.py");
 
 /// Timings of OpenCV's front end on each side of the run.
-pub const TIMINGS_EACH_SIDE: usize = 2;
+const TIMINGS_EACH_SIDE: usize = 2;
 
 /// The frames written for Python, and the timings so far.
 pub struct OpencvFrontend {
@@ -75,8 +75,13 @@ impl OpencvFrontend {
         })
     }
 
+    /// The timings of one side of the run: [`TIMINGS_EACH_SIDE`] of [`Self::time_once`].
+    pub fn time_side(&mut self) -> Result<(), String> {
+        (0..TIMINGS_EACH_SIDE).try_for_each(|_| self.time_once())
+    }
+
     /// One timing over all the frames (its median per frame pair).
-    pub fn time(&mut self) -> Result<(), String> {
+    fn time_once(&mut self) -> Result<(), String> {
         let mut child = Command::new(&self.python)
             .arg("-")
             .arg(self.frames.path())

@@ -14,7 +14,7 @@ use monocle_io::{atomic, ply, trajectory};
 use monocle_pipeline::WorldFromCamera;
 
 use crate::fusion::OdometryInput;
-use crate::opencv_bench::{OpencvFrontend, TIMINGS_EACH_SIDE};
+use crate::opencv_bench::OpencvFrontend;
 use monocle_pipeline::{
     run_dataset_from, AccuracyStats, FrameSource, PipelineConfig, RunOutput, RunStats, TimeStats,
 };
@@ -180,9 +180,7 @@ pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Err
     // The same-run reference of `--bench`: OpenCV's front end, timed on each side of the run.
     let mut opencv = args.bench.then(|| {
         let mut cv = OpencvFrontend::prepare(&*ds, range.clone())?;
-        for _ in 0..TIMINGS_EACH_SIDE {
-            cv.time()?;
-        }
+        cv.time_side()?;
         Ok::<_, String>(cv)
     });
     let mut viz = args
@@ -213,9 +211,7 @@ pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Err
         println!("{}", bench_line(&*ds, &output, &config)?);
         let timed = opencv.as_mut().map(|cv| {
             let cv = cv.as_mut().map_err(|e| e.clone())?;
-            for _ in 0..TIMINGS_EACH_SIDE {
-                cv.time()?;
-            }
+            cv.time_side()?;
             Ok::<_, String>(cv.line(output.stage(|t| t.total).median_ms))
         });
         match timed {
