@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 
 use monocle_eval::{absolute_trajectory_error, Alignment};
 use monocle_fusion::{
-    camera_poses_of_vehicle, fuse, Fused, FusionConfig, OdometryKind, OdometryLog, StepSource,
-    VisualFrame,
+    camera_poses_of_vehicle, fuse, Fused, FusionConfig, GapBridge, OdometryGap, OdometryKind,
+    OdometryLog, StepSource, VisualFrame,
 };
 use monocle_io::dataset::Dataset;
 use monocle_pipeline::{FrameStatus, RunOutput, WorldFromCamera};
@@ -45,6 +45,8 @@ pub struct FusionRun {
     pub fused: Fused,
     /// Dead reckoning on the odometry alone, where the log has poses and covers the frame.
     pub dead_reckoning: Option<Vec<Option<WorldFromCamera>>>,
+    /// The gaps of the log between the frames, bridged by its relative pose across each.
+    pub gaps: Vec<OdometryGap>,
     /// The log and config it used.
     pub input: OdometryInput,
 }
@@ -87,23 +89,31 @@ pub fn fuse_run(ds: &dyn Dataset, output: &RunOutput, input: &OdometryInput) -> 
     let poses = output.poses();
     let times = crate::odometry::frame_times(ds)[output.range.clone()].to_vec();
     let steps = input.log.steps(&times, input.config.max_gap)?;
+    let gaps = input.log.gaps(&times, input.config.max_gap);
     let frames = visual_frames(output, &poses);
-    let fused = fuse(&poses, &frames, &steps, &input.config)?;
+    let fused = fuse(&poses, &frames, &steps, &gaps, &input.config)?;
     let dead_reckoning = input
         .log
         .poses_at(&times)
         .map(|v| camera_poses_of_vehicle(&v, &input.config));
     let covered = steps.iter().filter(|s| s.is_some()).count();
     if covered < steps.len() {
+        let bridged = fused
+            .gaps
+            .iter()
+            .filter(|g| matches!(g, GapBridge::Applied(_)))
+            .count();
         tracing::warn!(
-            "{}: the odometry covers {covered} of {} frame steps; the rest coast on vision",
+            "{}: the odometry covers {covered} of {} frame steps; the rest coast on vision ({bridged} of {} gaps bridged by the log's relative pose across them)",
             input.path.display(),
-            steps.len()
+            steps.len(),
+            gaps.len()
         );
     }
     Ok(FusionRun {
         fused,
         dead_reckoning,
+        gaps,
         input: input.clone(),
     })
 }
@@ -136,6 +146,15 @@ impl FusionRun {
             "final_log_scale_sigma": last.map(|s| s.1),
             "steps": { "fused": count(StepSource::Fused), "vision_only": count(StepSource::Vision),
                        "odometry_only": count(StepSource::Odometry), "held": count(StepSource::Held) },
+            "gaps": self.gaps.iter().zip(&self.fused.gaps).map(|(g, b)| {
+                let (bridged, chi2) = match b {
+                    GapBridge::Applied(c) => ("applied", Some(*c)),
+                    GapBridge::Rejected(c) => ("rejected", Some(*c)),
+                    GapBridge::Unavailable => ("unavailable", None),
+                };
+                serde_json::json!({ "from_frame": g.from + output.range.start, "to_frame": g.to + output.range.start,
+                                    "bridge": bridged, "chi2": chi2 })
+            }).collect::<Vec<_>>(),
             "config": &self.input.config,
         });
         if let Some(gt) = gt {

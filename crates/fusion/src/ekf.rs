@@ -10,15 +10,25 @@
 //! what observes λ; through the covariance built by the prediction it corrects the step's
 //! position too.
 
-use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector2};
+use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector2, Vector3};
 
-use crate::planar::{rot2, rot2_derivative, wrap_angle};
+use crate::planar::{rot2, rot2_derivative, wrap_angle, Planar};
 use crate::{FusionConfig, OdometryStep};
 
 type Vector4 = SVector<f64, 4>;
 type Matrix4 = SMatrix<f64, 4, 4>;
 type Vector7 = SVector<f64, 7>;
 type Matrix7 = SMatrix<f64, 7, 7>;
+type Matrix4x3 = SMatrix<f64, 4, 3>;
+
+/// The gate on a gap's relative pose: its squared Mahalanobis distance from the prediction, a
+/// chi-square with 3 degrees of freedom, beyond 30 (a tail probability of about 10⁻⁶) is not
+/// used. Not the usual 99.9 % quantile (16.3): the filter's noise is white per step, so over
+/// the hundreds of steps of a long gap it understates the VO's errors, which are correlated
+/// in time, and a relative pose a few sigma off is still information (parking's 30 % gap
+/// scores 16 with simulated odometry). What the gate is for gives hundreds or thousands: an
+/// odometry that restarted from its origin, a log of another drive.
+const GAP_GATE_CHI2_3DOF: f64 = 30.0;
 
 /// The visual odometry over one frame step, in the vehicle frame at its start.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,6 +62,38 @@ pub struct ScaleEkf {
     scale_ready: bool,
     /// Distances driven by odometry and by vision since the scale was last unknown.
     init_sums: (f64, f64),
+    /// The pose at the start of an odometry gap, while the gap is bridged.
+    gap: Option<GapClone>,
+}
+
+/// The vehicle's pose at the start of an odometry gap, kept in the state (stochastic cloning
+/// over many steps) so that the odometry's relative pose across the gap can update the state
+/// when the log resumes, with the covariance the odometry's per-step noise would have summed
+/// to over the steps the filter predicted through the gap.
+#[derive(Debug, Clone)]
+struct GapClone {
+    /// `[px, py, θ]` at the gap's start.
+    pose: Vector3<f64>,
+    /// Its covariance.
+    pose_cov: Matrix3<f64>,
+    /// `Cov(x, pose)`: carried through each prediction as `F · cross`.
+    cross: Matrix4x3,
+    /// The covariance of the odometry's error since the gap's start, `[r, φ, b]`: its relative
+    /// position `r` and heading `φ` (in the frame of the pose at the start), and the heading
+    /// drift per metre `b`, one constant over the gap (unequal wheels), accumulated step by
+    /// step.
+    odometry_cov: Matrix4,
+}
+
+/// What became of a gap's bridging.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GapBridge {
+    /// The relative pose updated the state; its squared Mahalanobis distance.
+    Applied(f64),
+    /// Farther from the prediction than the gate (an odometry reset, a jump): not used.
+    Rejected(f64),
+    /// No gap was open, or a step inside it had no visual increment or a new scale.
+    Unavailable,
 }
 
 impl ScaleEkf {
@@ -64,6 +106,7 @@ impl ScaleEkf {
             lever,
             scale_ready: false,
             init_sums: (0.0, 0.0),
+            gap: None,
         }
     }
 
@@ -99,6 +142,9 @@ impl ScaleEkf {
         }
         self.p[(3, 3)] = var;
         self.scale_ready = true;
+        if let Some(gap) = self.gap.as_mut() {
+            gap.cross.row_mut(3).fill(0.0);
+        }
     }
 
     /// Forgets the scale: the VO re-initialised with a new one. Until `init_distance` more is
@@ -106,6 +152,77 @@ impl ScaleEkf {
     pub fn reset_scale(&mut self) {
         self.scale_ready = false;
         self.init_sums = (0.0, 0.0);
+        self.gap = None;
+    }
+
+    /// Starts bridging an odometry gap at the current frame: clones the pose, so that
+    /// [`Self::close_gap`] can apply the odometry's relative pose across the gap. Only while
+    /// the scale is known (the steps through the gap are then predicted by vision).
+    pub fn open_gap(&mut self, config: &FusionConfig) {
+        let drift = config.yaw_drift_deg_per_m.to_radians();
+        self.gap = self.scale_ready.then(|| GapClone {
+            pose: self.x.fixed_rows::<3>(0).into_owned(),
+            pose_cov: self.p.fixed_view::<3, 3>(0, 0).into_owned(),
+            cross: self.p.fixed_view::<4, 3>(0, 0).into_owned(),
+            odometry_cov: Matrix4::from_diagonal(&Vector4::new(0.0, 0.0, 0.0, drift * drift)),
+        });
+    }
+
+    /// Ends the gap opened by [`Self::open_gap`] with the odometry's `motion` across it (the
+    /// vehicle's pose now in its pose at the gap's start): an EKF update of the state and the
+    /// clone with that relative pose, `h = [R(−θ_c)(p − p_c), θ − θ_c]`, whose covariance is
+    /// the odometry's noise integrated over the gap's predicted steps: the distance noise and
+    /// the heading random walk of each step, and the heading drift as one rate over the whole
+    /// gap (its per-step share, added independently, would shrink with the square root of the
+    /// steps). Gated at the chi-square tail of 10⁻⁶ ([`GAP_GATE_CHI2_3DOF`]).
+    pub fn close_gap(&mut self, motion: &Planar) -> GapBridge {
+        let Some(gap) = self.gap.take() else {
+            return GapBridge::Unavailable;
+        };
+        let mut xa = Vector7::zeros();
+        xa.fixed_rows_mut::<4>(0).copy_from(&self.x);
+        xa.fixed_rows_mut::<3>(4).copy_from(&gap.pose);
+        let mut pa = Matrix7::zeros();
+        pa.fixed_view_mut::<4, 4>(0, 0).copy_from(&self.p);
+        pa.fixed_view_mut::<4, 3>(0, 4).copy_from(&gap.cross);
+        pa.fixed_view_mut::<3, 4>(4, 0)
+            .copy_from(&gap.cross.transpose());
+        pa.fixed_view_mut::<3, 3>(4, 4).copy_from(&gap.pose_cov);
+
+        let theta_c = gap.pose[2];
+        let dp = Vector2::new(self.x[0] - gap.pose[0], self.x[1] - gap.pose[1]);
+        let back = rot2(-theta_c);
+        let predicted = back * dp;
+        // ∂(R(−θ_c) dp)/∂θ_c = −rot2'(−θ_c) dp.
+        let d_theta_c = -rot2_derivative(-theta_c) * dp;
+        let mut h = SMatrix::<f64, 3, 7>::zeros();
+        h.fixed_view_mut::<2, 2>(0, 0).copy_from(&back);
+        h.fixed_view_mut::<2, 2>(0, 4).copy_from(&(-back));
+        h.fixed_view_mut::<2, 1>(0, 6).copy_from(&d_theta_c);
+        h[(2, 2)] = 1.0;
+        h[(2, 6)] = -1.0;
+        let innovation = Vector3::new(
+            motion.translation.x - predicted.x,
+            motion.translation.y - predicted.y,
+            wrap_angle(motion.yaw - (self.x[2] - theta_c)),
+        );
+        let r = gap.odometry_cov.fixed_view::<3, 3>(0, 0).into_owned();
+        let s = h * pa * h.transpose() + r;
+        let Some(s_inv) = s.try_inverse() else {
+            return GapBridge::Unavailable;
+        };
+        let chi2 = (innovation.transpose() * s_inv * innovation)[0];
+        if !(chi2 <= GAP_GATE_CHI2_3DOF) {
+            return GapBridge::Rejected(chi2);
+        }
+        let k = pa * h.transpose() * s_inv;
+        xa += k * innovation;
+        let i_kh = Matrix7::identity() - k * h;
+        let joseph = i_kh * pa * i_kh.transpose() + k * r * k.transpose();
+        self.x = xa.fixed_rows::<4>(0).into_owned();
+        let p = joseph.fixed_view::<4, 4>(0, 0).into_owned();
+        self.p = (p + p.transpose()) * 0.5;
+        GapBridge::Applied(chi2)
     }
 
     /// Advances over one frame step.
@@ -143,10 +260,15 @@ impl ScaleEkf {
                 }
             }
             (v, Some(o)) => {
+                self.gap = None;
                 self.dead_reckon(&o, v.map(|v| v.yaw), config);
                 StepSource::Odometry
             }
-            _ => StepSource::Held,
+            _ => {
+                // A step the filter cannot predict: a gap across it cannot be bridged.
+                self.gap = None;
+                StepSource::Held
+            }
         }
     }
 
@@ -193,6 +315,17 @@ impl ScaleEkf {
         xa[1] = p_new.y;
         xa[2] = new_theta;
         pa = f * pa * f.transpose() + q;
+        if let Some(gap) = self.gap.as_mut() {
+            if o.is_none() {
+                let f4 = f.fixed_view::<4, 4>(0, 0).into_owned();
+                gap.cross = f4 * gap.cross;
+                let vehicle_step = Vector2::new(p_new.x - self.x[0], p_new.y - self.x[1]);
+                gap.accumulate(vehicle_step, theta, v.yaw, config);
+            } else {
+                // Odometry inside an open gap: the gap was not one.
+                self.gap = None;
+            }
+        }
 
         if let Some(o) = o {
             update_with_odometry(&mut xa, &mut pa, o, config);
@@ -235,6 +368,42 @@ impl ScaleEkf {
         }
         let p = f * self.p * f.transpose() + q;
         self.p = (p + p.transpose()) * 0.5;
+    }
+}
+
+impl GapClone {
+    /// Adds one predicted step (the vehicle's displacement `step` in the world, from heading
+    /// `theta`, turning by `yaw`) to the odometry's error covariance: the odometry integrates
+    /// `r' = r + d u(ψ)`, `φ' = φ + Δθ` with `ψ = φ + Δθ/2` (as its log does), and its heading
+    /// change errs by `n + b |d|` (random walk `n`, drift rate `b`), so over `[r, φ, b]`
+    /// `Σ' = F Σ Fᵀ + G diag(σ_d², σ_n²) Gᵀ` with
+    /// `F = [[I, d u⊥(ψ), d|d|/2 u⊥(ψ)], [0, 1, |d|], [0, 0, 1]]` and
+    /// `G = [[u(ψ), d/2 u⊥(ψ)], [0, 1], [0, 0]]`.
+    fn accumulate(&mut self, step: Vector2<f64>, theta: f64, yaw: f64, config: &FusionConfig) {
+        let heading = theta + 0.5 * yaw;
+        let along_w = Vector2::new(heading.cos(), heading.sin());
+        let d = step.norm().copysign(along_w.dot(&step));
+        let sigma_d = config.distance_noise * d.abs() + config.distance_floor;
+        let sigma_n = config.yaw_noise_deg.to_radians();
+        let psi = heading - self.pose[2];
+        let (along, across) = (
+            Vector2::new(psi.cos(), psi.sin()),
+            Vector2::new(-psi.sin(), psi.cos()),
+        );
+        let mut f = Matrix4::identity();
+        f.fixed_view_mut::<2, 1>(0, 2).copy_from(&(d * across));
+        // The drift grows with the distance driven, either way.
+        f.fixed_view_mut::<2, 1>(0, 3)
+            .copy_from(&(0.5 * d * d.abs() * across));
+        f[(2, 3)] = d.abs();
+        let mut g = SMatrix::<f64, 4, 2>::zeros();
+        g.fixed_view_mut::<2, 1>(0, 0).copy_from(&along);
+        g.fixed_view_mut::<2, 1>(0, 1)
+            .copy_from(&(0.5 * d * across));
+        g[(2, 1)] = 1.0;
+        let q = Matrix2::new(sigma_d * sigma_d, 0.0, 0.0, sigma_n * sigma_n);
+        let cov = f * self.odometry_cov * f.transpose() + g * q * g.transpose();
+        self.odometry_cov = (cov + cov.transpose()) * 0.5;
     }
 }
 

@@ -3,9 +3,9 @@
 use monocle_geometry::WorldFromCamera;
 use nalgebra::{Matrix4, Rotation3, Vector2, Vector3, Vector4};
 
-use crate::ekf::{ScaleEkf, StepSource, VisualStep};
+use crate::ekf::{GapBridge, ScaleEkf, StepSource, VisualStep};
 use crate::planar::{rot2, wrap_angle, yaw_of, Planar};
-use crate::{FusionConfig, FusionError, OdometryStep};
+use crate::{FusionConfig, FusionError, OdometryGap, OdometryStep};
 
 /// What the VO says of a frame, as far as fusion is concerned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -28,6 +28,8 @@ pub struct Fused {
     pub scale: Vec<Option<(f64, f64)>>,
     /// Per frame step, what drove it.
     pub sources: Vec<StepSource>,
+    /// Per odometry gap given, what its relative pose did in the final pass.
+    pub gaps: Vec<GapBridge>,
     /// The filter's final state `[px, py, θ, λ]` (the vehicle in the world of its first pose)
     /// and covariance; `None` without frames.
     pub state: Option<(Vector4<f64>, Matrix4<f64>)>,
@@ -88,13 +90,16 @@ struct Pass {
     heights: Vec<f64>,
     log_scale: Vec<Option<(f64, f64)>>,
     sources: Vec<StepSource>,
+    gaps: Vec<GapBridge>,
     last: Option<(Vector4<f64>, Matrix4<f64>)>,
 }
 
 /// Runs the filter over `steps` from the origin; `pinned[i]`, when given, fixes the
-/// log-scale (and its variance) used for step `i`.
+/// log-scale (and its variance) used for step `i`. Each gap `(from, to, motion)` (frame
+/// indices of this pass, `from < to`) is bridged by the relative pose `motion`.
 fn run_pass(
     steps: &[StepInput],
+    gaps: &[(usize, usize, Planar)],
     lever: Vector2<f64>,
     z0: f64,
     pinned: Option<&[Option<(f64, f64)>]>,
@@ -107,6 +112,7 @@ fn run_pass(
         heights: vec![z],
         log_scale: vec![None],
         sources: Vec::with_capacity(steps.len()),
+        gaps: vec![GapBridge::Unavailable; gaps.len()],
         last: None,
     };
     for (i, step) in steps.iter().enumerate() {
@@ -115,6 +121,10 @@ fn run_pass(
         }
         if let Some(Some((lambda, var))) = pinned.map(|p| p[i]) {
             ekf.pin_log_scale(lambda, var);
+        }
+        // Step i runs from frame i to frame i + 1.
+        if gaps.iter().any(|g| g.0 == i) {
+            ekf.open_gap(config);
         }
         let scale_before = ekf.scale();
         let source = ekf.step(step.visual, step.odometry, config);
@@ -126,6 +136,9 @@ fn run_pass(
         if let Some((s, _)) = scale_before.or(ekf.scale()) {
             z += s * pending_dz;
             pending_dz = 0.0;
+        }
+        if let Some(g) = gaps.iter().position(|g| g.1 == i + 1) {
+            pass.gaps[g] = ekf.close_gap(&gaps[g].2);
         }
         pass.sources.push(source);
         pass.states.push(ekf.state());
@@ -148,7 +161,10 @@ fn combine(a: Option<(f64, f64)>, b: Option<(f64, f64)>) -> Option<(f64, f64)> {
 }
 
 /// Fuses the VO's camera poses (world = first camera, visual units) with the odometry of each
-/// frame step (`odometry[k]` is the step `k → k+1`, `None` in a gap).
+/// frame step (`odometry[k]` is the step `k → k+1`, `None` in a gap), and with the relative
+/// pose across each of `gaps` (a pose log's [`crate::OdometryLog::gaps`]; none for a speed
+/// log): through a gap the filter coasts on vision, and when the log resumes the odometry's
+/// motion over the whole gap updates the state against the pose cloned at its start.
 ///
 /// The trajectory is fused offline, in three passes: the filter forward, the filter backward
 /// over the reversed steps, and the filter forward again with each step's scale fixed to the
@@ -159,6 +175,7 @@ pub fn fuse(
     visual: &[WorldFromCamera],
     frames: &[VisualFrame],
     odometry: &[Option<OdometryStep>],
+    gaps: &[OdometryGap],
     config: &FusionConfig,
 ) -> Result<Fused, FusionError> {
     config.validate()?;
@@ -176,11 +193,18 @@ pub fn fuse(
     {
         return Err(FusionError::Mismatch("a visual pose is not finite".into()));
     }
+    if let Some(g) = gaps.iter().find(|g| !(g.from < g.to && g.to < n)) {
+        return Err(FusionError::Mismatch(format!(
+            "an odometry gap from frame {} to frame {} (of {n} frames)",
+            g.from, g.to
+        )));
+    }
     if n == 0 {
         return Ok(Fused {
             poses: Vec::new(),
             scale: Vec::new(),
             sources: Vec::new(),
+            gaps: Vec::new(),
             state: None,
         });
     }
@@ -230,14 +254,27 @@ pub fn fuse(
             }
         })
         .collect();
-    let ahead = run_pass(&forward, lever, t_vc.z, None, config);
-    let behind = run_pass(&backward, lever, 0.0, None, config);
+    let gaps_forward: Vec<(usize, usize, Planar)> =
+        gaps.iter().map(|g| (g.from, g.to, g.motion)).collect();
+    let gaps_backward: Vec<(usize, usize, Planar)> = gaps
+        .iter()
+        .map(|g| (n - 1 - g.to, n - 1 - g.from, g.motion.inverse()))
+        .collect();
+    let ahead = run_pass(&forward, &gaps_forward, lever, t_vc.z, None, config);
+    let behind = run_pass(&backward, &gaps_backward, lever, 0.0, None, config);
     let smoothed: Vec<Option<(f64, f64)>> = (0..n)
         .map(|k| combine(ahead.log_scale[k], behind.log_scale[n - 1 - k]))
         .collect();
     // Step k-1 → k uses the scale smoothed at frame k.
     let pinned: Vec<Option<(f64, f64)>> = (1..n).map(|k| smoothed[k]).collect();
-    let pass = run_pass(&forward, lever, t_vc.z, Some(&pinned), config);
+    let pass = run_pass(
+        &forward,
+        &gaps_forward,
+        lever,
+        t_vc.z,
+        Some(&pinned),
+        config,
+    );
 
     let poses = (0..n)
         .map(|k| {
@@ -257,6 +294,7 @@ pub fn fuse(
         poses,
         scale,
         sources: pass.sources,
+        gaps: pass.gaps,
         state: pass.last,
     })
 }

@@ -20,8 +20,8 @@ pub mod planar;
 pub mod simulate;
 
 pub use config::FusionConfig;
-pub use ekf::StepSource;
+pub use ekf::{GapBridge, StepSource};
 pub use error::FusionError;
 pub use fuse::{camera_poses_of_vehicle, fuse, Fused, VisualFrame};
-pub use odometry::{OdometryKind, OdometryLog, OdometryStep};
+pub use odometry::{OdometryGap, OdometryKind, OdometryLog, OdometryStep};
 pub use planar::Planar;

@@ -23,6 +23,19 @@ pub struct OdometryStep {
     pub yaw: Option<f64>,
 }
 
+/// The odometry across a gap in a pose log: the frame steps `from → … → to` are not covered,
+/// but both frames are inside the log, and the integrated pose relates them (the wheels kept
+/// counting while the log was silent).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OdometryGap {
+    /// The last frame before the gap.
+    pub from: usize,
+    /// The first frame after it.
+    pub to: usize,
+    /// The vehicle's pose at `to` in its pose at `from`.
+    pub motion: Planar,
+}
+
 /// An odometry log, sorted by time, with headings unwrapped.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OdometryLog {
@@ -250,6 +263,44 @@ impl OdometryLog {
         }
         Ok(steps)
     }
+
+    /// The gaps of a pose log between the frames (maximal runs of frame steps that
+    /// [`Self::steps`] leaves uncovered, with both ends inside the log), each with the relative
+    /// pose across it. Empty for a speed log: a speed says nothing of the distance across a
+    /// gap.
+    pub fn gaps(&self, frame_times: &[f64], max_gap: Option<f64>) -> Vec<OdometryGap> {
+        if self.kind != OdometryKind::Pose {
+            return Vec::new();
+        }
+        let gap = self.gap_threshold(max_gap);
+        let inside = |t: f64| self.covers(t, t, f64::INFINITY);
+        let pose = |t: f64| {
+            let [x, y, yaw] = self.at(t);
+            Planar::new(x, y, yaw)
+        };
+        let mut out = Vec::new();
+        let mut k = 0;
+        while k + 1 < frame_times.len() {
+            if self.covers(frame_times[k], frame_times[k + 1], gap) {
+                k += 1;
+                continue;
+            }
+            let from = k;
+            while k + 1 < frame_times.len() && !self.covers(frame_times[k], frame_times[k + 1], gap)
+            {
+                k += 1;
+            }
+            let (a, b) = (frame_times[from], frame_times[k]);
+            if k > from && inside(a) && inside(b) {
+                out.push(OdometryGap {
+                    from,
+                    to: k,
+                    motion: pose(a).local(&pose(b)),
+                });
+            }
+        }
+        out
+    }
 }
 
 #[cfg(test)]
@@ -303,6 +354,20 @@ mod tests {
         let steps = log.steps(&times, None).unwrap();
         assert!(steps[5].is_some() && steps[25].is_some());
         assert!(steps[9].is_none() && steps[15].is_none());
+        // The integrated pose relates frame 9, the last before the gap, to frame 20.
+        let gaps = log.gaps(&times, None);
+        assert_eq!(gaps.len(), 1, "{gaps:?}");
+        assert_eq!((gaps[0].from, gaps[0].to), (9, 20));
+        assert!((gaps[0].motion.translation - nalgebra::Vector2::new(11.0, 0.0)).norm() < 1e-12);
+        // Past the log's end is no gap: nothing relates the frames there.
+        let longer: Vec<f64> = (0..40).map(f64::from).collect();
+        assert_eq!(log.gaps(&longer, None).len(), 1);
+        // A speed log says nothing across a gap.
+        let speeds =
+            OdometryLog::parse("s.csv", "timestamp,speed\n0,1\n1,1\n2,1\n9,1\n10,1\n").unwrap();
+        let times: Vec<f64> = (0..11).map(f64::from).collect();
+        assert!(speeds.steps(&times, None).unwrap()[5].is_none());
+        assert!(speeds.gaps(&times, None).is_empty());
     }
 
     #[test]

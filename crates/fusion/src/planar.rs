@@ -49,6 +49,14 @@ impl Planar {
         }
     }
 
+    /// The inverse pose: this pose's world origin in its own frame.
+    pub fn inverse(&self) -> Planar {
+        Planar {
+            translation: -(rot2(-self.yaw) * self.translation),
+            yaw: wrap_angle(-self.yaw),
+        }
+    }
+
     /// `other` expressed in this pose's frame: `self⁻¹ ∘ other`.
     pub fn local(&self, other: &Planar) -> Planar {
         Planar {
@@ -69,6 +77,11 @@ mod tests {
         let (t, h) = (0.7, 1e-6);
         let fd = (rot2(t + h) - rot2(t - h)) / (2.0 * h);
         assert!((fd - rot2_derivative(t)).abs().max() < 1e-9);
+        let (a, b) = (Planar::new(1.0, -2.0, 0.4), Planar::new(-0.5, 3.0, 2.9));
+        let back = b.local(&a);
+        let inv = a.local(&b).inverse();
+        assert!((back.translation - inv.translation).norm() < 1e-12);
+        assert!((back.yaw - inv.yaw).abs() < 1e-12);
         let r = Rotation3::from_euler_angles(0.0, 0.0, 1.2);
         assert!((yaw_of(&r) - 1.2).abs() < 1e-12);
     }

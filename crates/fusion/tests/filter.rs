@@ -75,7 +75,7 @@ fn noise_free_increments_give_the_metric_trajectory() {
     let odometry = steps_of(&vehicle_poses(&truth, &config));
     let visual = scaled(&truth, 0.3);
     let frames = vec![VisualFrame::Posed; truth.len()];
-    let out = fuse(&visual, &frames, &odometry, &config).unwrap();
+    let out = fuse(&visual, &frames, &odometry, &[], &config).unwrap();
     let e = max_error(&out.poses, &truth, &[0..2]);
     assert!(e < 1e-9, "{e}");
     let (s, _) = out.scale.last().unwrap().unwrap();
@@ -135,7 +135,7 @@ fn the_filter_is_consistent() {
             visual.push(WorldFromCamera::from_parts(r, t));
         }
         let frames = vec![VisualFrame::Posed; truth.len()];
-        let out = fuse(&visual, &frames, &odometry, &config).unwrap();
+        let out = fuse(&visual, &frames, &odometry, &[], &config).unwrap();
         let ekf_final = out.state.unwrap();
         let v = vehicle.last().unwrap();
         let e = nalgebra::Vector4::new(
@@ -176,7 +176,7 @@ fn gaps_reinitialisations_and_biased_odometry_degrade_gracefully() {
     for s in odometry.iter_mut().take(200).skip(110) {
         *s = None;
     }
-    let out = fuse(&visual, &frames, &odometry, &config).unwrap();
+    let out = fuse(&visual, &frames, &odometry, &[], &config).unwrap();
     let e = max_error(&out.poses, &truth, &[0..2]);
     assert!(e < 1e-9, "{e}");
     assert!(out.sources[150] == StepSource::Vision);
@@ -191,7 +191,7 @@ fn gaps_reinitialisations_and_biased_odometry_degrade_gracefully() {
     }
     frames[150] = VisualFrame::NewScale;
     let odometry = steps_of(&vehicle);
-    let out = fuse(&two_scales, &frames, &odometry, &config).unwrap();
+    let out = fuse(&two_scales, &frames, &odometry, &[], &config).unwrap();
     // The step into the new map has no visual increment: it is driven on odometry, which is
     // planar, so that one step's climb (under 1 cm here) is all that is lost.
     let e = max_error(&out.poses, &truth, &[0..2, 150..152]);
@@ -210,7 +210,7 @@ fn gaps_reinitialisations_and_biased_odometry_degrade_gracefully() {
         })
         .collect();
     let frames = vec![VisualFrame::Posed; truth.len()];
-    let out = fuse(&visual, &frames, &biased, &config).unwrap();
+    let out = fuse(&visual, &frames, &biased, &[], &config).unwrap();
     let last =
         out.poses.last().unwrap().translation().norm() / truth.last().unwrap().translation().norm();
     assert!((last - 1.05).abs() < 0.005, "{last}");
@@ -220,10 +220,10 @@ fn gaps_reinitialisations_and_biased_odometry_degrade_gracefully() {
 fn logs_and_frames_that_do_not_fit_are_errors() {
     let truth = drive(10, 0.5);
     let frames = vec![VisualFrame::Posed; 10];
-    let e = fuse(&truth, &frames, &[], &FusionConfig::default()).unwrap_err();
+    let e = fuse(&truth, &frames, &[], &[], &FusionConfig::default()).unwrap_err();
     assert!(e.to_string().contains("odometry steps"), "{e}");
     let log = OdometryLog::parse("o.csv", "timestamp,x,y,yaw\n0,0,0,0\n9,4.5,0,0\n").unwrap();
     let times: Vec<f64> = (0..10).map(f64::from).collect();
     let steps = log.steps(&times, None).unwrap();
-    assert!(fuse(&truth, &frames, &steps, &FusionConfig::default()).is_ok());
+    assert!(fuse(&truth, &frames, &steps, &[], &FusionConfig::default()).is_ok());
 }
