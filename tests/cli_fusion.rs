@@ -124,24 +124,31 @@ fn a_rendered_drive_with_odometry_is_metric() {
 #[test]
 fn parking_with_simulated_odometry_is_metric() {
     let mounting = repo().join("configs/odometry/parking.toml");
-    // The outage and the 5 %-long odometry are checked on KITTI only: the same properties,
-    // and parking's 599 frames make the longest runs of the CI (its outage figure, 2.5x the
-    // no-outage error, is in docs/fusion.md).
-    real_sequence_with_simulated_odometry_is_metric("parking", Some(&mounting), false);
+    // The 5 %-long odometry is checked on KITTI only: parking's 599 frames make the longest
+    // runs of the CI.
+    real_sequence_with_simulated_odometry_is_metric("parking", Some(&mounting), true, false);
 }
 
-/// The first 200 frames of KITTI 00 with simulated wheel odometry.
+/// The first 200 frames of KITTI 00 with simulated wheel odometry, the camera mounted as on
+/// the KITTI car (configs/odometry/kitti.toml).
 #[test]
 fn kitti00_with_simulated_odometry_is_metric() {
-    real_sequence_with_simulated_odometry_is_metric("kitti00_first200", None, true);
+    let mounting = repo().join("configs/odometry/kitti.toml");
+    real_sequence_with_simulated_odometry_is_metric(
+        "kitti00_first200",
+        Some(&mounting),
+        true,
+        true,
+    );
 }
 
-/// The fused trajectory of `name` is metric and, with `variants`, stays so through a 30 %
-/// outage and with odometry 5 % long.
+/// The fused trajectory of `name` is metric and stays so through a 30 % outage (with
+/// `outage`) and with odometry 5 % long (with `long`).
 fn real_sequence_with_simulated_odometry_is_metric(
     name: &str,
     config: Option<&Path>,
-    variants: bool,
+    outage: bool,
+    long: bool,
 ) {
     let Some(data) = data_dir() else {
         eprintln!("skipped: no MONOCLE_DATA");
@@ -163,30 +170,13 @@ fn real_sequence_with_simulated_odometry_is_metric(
     assert!(o.status.success(), "{}", text(&o).1);
     let base = run(&seq, &log, config, &dir.path().join(format!("{name}_base")));
     assert_metric(name, &base);
-    if !variants {
+    if outage {
+        outage_stays_metric(name, &seq, &log, config, &base, dir.path());
+    }
+    if !long {
         return;
     }
-    // An outage of 30 % in the middle: the run completes and stays metric, within twice the
-    // no-outage error or within the VO's own Sim(3) error.
-    let gap_log = dir.path().join(format!("{name}_gap.csv"));
-    variant(&log, &gap_log, true);
-    let gap = run(
-        &seq,
-        &gap_log,
-        config,
-        &dir.path().join(format!("{name}_gap")),
-    );
-    let (g, b, v) = (
-        f(&gap, "fused_ate_se3"),
-        f(&base, "fused_ate_se3"),
-        f(&base, "vision_ate_sim3"),
-    );
-    eprintln!("{name}: with a 30 % outage, fused SE(3) {g:.4} m (no outage {b:.4} m)");
-    assert!(g <= (2.0 * b).max(v), "{name}: {gap}");
-    assert!(
-        (f(&gap, "fused_sim3_scale") - 1.0).abs() <= 0.03,
-        "{name}: {gap}"
-    );
+    let v = f(&base, "vision_ate_sim3");
     // Odometry 5 % long: the output is 5 % long, and no worse in shape.
     let bias_log = dir.path().join(format!("{name}_bias.csv"));
     variant(&log, &bias_log, false);
@@ -258,4 +248,32 @@ fn bad_odometry_is_a_clear_error() {
         missing.to_str().unwrap(),
     ]);
     assert!(!o.status.success() && text(&o).1.contains("none.csv"));
+}
+
+/// An outage of 30 % in the middle of the log: the run completes and stays metric, within
+/// twice the no-outage error, and the log's relative pose across the gap was used.
+fn outage_stays_metric(
+    name: &str,
+    seq: &Path,
+    log: &Path,
+    config: Option<&Path>,
+    base: &serde_json::Value,
+    dir: &Path,
+) {
+    let gap_log = dir.join(format!("{name}_gap.csv"));
+    variant(log, &gap_log, true);
+    let out = dir.join(format!("{name}_gap"));
+    let gap = run(seq, &gap_log, config, &out);
+    let (g, b) = (f(&gap, "fused_ate_se3"), f(base, "fused_ate_se3"));
+    eprintln!("{name}: with a 30 % outage, fused SE(3) {g:.4} m (no outage {b:.4} m)");
+    assert!(g <= 2.0 * b, "{name}: {gap}");
+    assert!(
+        (f(&gap, "fused_sim3_scale") - 1.0).abs() <= 0.03,
+        "{name}: {gap}"
+    );
+    let stats: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("stats.json")).unwrap()).unwrap();
+    let gaps = stats["fusion"]["gaps"].as_array().unwrap();
+    assert_eq!(gaps.len(), 1, "{name}: {gaps:?}");
+    assert_eq!(gaps[0]["bridge"], "applied", "{name}: {gaps:?}");
 }
