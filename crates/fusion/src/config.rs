@@ -20,6 +20,11 @@ pub struct FusionConfig {
     pub mounting_rpy_deg: [f64; 3],
     /// The camera's position in the vehicle frame (metres).
     pub mounting_translation: [f64; 3],
+    /// Standard deviation of that position in the ground plane (metres): how well the lever
+    /// arm from the vehicle origin (the rear axle, the point that moves along its heading) to
+    /// the camera is known. It matters only across odometry gaps, where a lever error `δl`
+    /// puts the relative position off by `(R(Δθ) − I) δl` after a turn of `Δθ`.
+    pub mounting_sigma: f64,
     /// Standard deviation of the odometry's distance per frame step, as a fraction of the step
     /// (wheel slip, tyre radius error).
     pub distance_noise: f64,
@@ -50,6 +55,7 @@ impl Default for FusionConfig {
         Self {
             mounting_rpy_deg: [0.0; 3],
             mounting_translation: [0.0; 3],
+            mounting_sigma: 0.5,
             distance_noise: 0.02,
             distance_floor: 0.002,
             yaw_noise_deg: 0.2,
@@ -89,6 +95,12 @@ impl FusionConfig {
             if !(v.is_finite() && v > 0.0 && v < 1e3) {
                 return bad(key, format!("must be positive and finite, got {v}"));
             }
+        }
+        if !(self.mounting_sigma.is_finite() && self.mounting_sigma >= 0.0) {
+            return bad(
+                "mounting_sigma",
+                format!("must be finite and ≥ 0, got {}", self.mounting_sigma),
+            );
         }
         if !(self.init_distance.is_finite() && self.init_distance > 0.0) {
             return bad(
@@ -154,5 +166,14 @@ mod tests {
             ..FusionConfig::default()
         };
         assert!(c.validate().unwrap_err().to_string().contains("max_gap"));
+        let c = FusionConfig {
+            mounting_sigma: -0.1,
+            ..FusionConfig::default()
+        };
+        assert!(c
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("mounting_sigma"));
     }
 }

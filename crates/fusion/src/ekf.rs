@@ -26,7 +26,7 @@ type Matrix4x3 = SMatrix<f64, 4, 3>;
 /// used. Not the usual 99.9 % quantile (16.3): the filter's noise is white per step, so over
 /// the hundreds of steps of a long gap it understates the VO's errors, which are correlated
 /// in time, and a relative pose a few sigma off is still information (parking's 30 % gap
-/// scores 16 with simulated odometry). What the gate is for gives hundreds or thousands: an
+/// scores up to 14 with simulated odometry). What the gate is for gives hundreds or thousands: an
 /// odometry that restarted from its origin, a log of another drive.
 const GAP_GATE_CHI2_3DOF: f64 = 30.0;
 
@@ -174,8 +174,9 @@ impl ScaleEkf {
     /// the odometry's noise integrated over the gap's predicted steps: the distance noise and
     /// the heading random walk of each step, and the heading drift as one rate over the whole
     /// gap (its per-step share, added independently, would shrink with the square root of the
-    /// steps). Gated at the chi-square tail of 10⁻⁶ ([`GAP_GATE_CHI2_3DOF`]).
-    pub fn close_gap(&mut self, motion: &Planar) -> GapBridge {
+    /// steps), plus what the mounting's uncertainty (`mounting_sigma`) does over the gap's
+    /// turn. Gated at the chi-square tail of 10⁻⁶ ([`GAP_GATE_CHI2_3DOF`]).
+    pub fn close_gap(&mut self, motion: &Planar, config: &FusionConfig) -> GapBridge {
         let Some(gap) = self.gap.take() else {
             return GapBridge::Unavailable;
         };
@@ -206,7 +207,13 @@ impl ScaleEkf {
             motion.translation.y - predicted.y,
             wrap_angle(motion.yaw - (self.x[2] - theta_c)),
         );
-        let r = gap.odometry_cov.fixed_view::<3, 3>(0, 0).into_owned();
+        let mut r = gap.odometry_cov.fixed_view::<3, 3>(0, 0).into_owned();
+        // The lever arm known to σ_l: the odometry's point and the filter's differ by a lever
+        // error δl, which moves the relative position by (R(Δθ) − I) δl.
+        let turn = rot2(motion.yaw) - Matrix2::identity();
+        let lever = turn * turn.transpose() * (config.mounting_sigma * config.mounting_sigma);
+        let block = r.fixed_view::<2, 2>(0, 0) + lever;
+        r.fixed_view_mut::<2, 2>(0, 0).copy_from(&block);
         let s = h * pa * h.transpose() + r;
         let Some(s_inv) = s.try_inverse() else {
             return GapBridge::Unavailable;

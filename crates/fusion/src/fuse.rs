@@ -138,7 +138,7 @@ fn run_pass(
             pending_dz = 0.0;
         }
         if let Some(g) = gaps.iter().position(|g| g.1 == i + 1) {
-            pass.gaps[g] = ekf.close_gap(&gaps[g].2);
+            pass.gaps[g] = ekf.close_gap(&gaps[g].2, config);
         }
         pass.sources.push(source);
         pass.states.push(ekf.state());

@@ -24,10 +24,15 @@ fn gauss(rng: &mut impl Rng) -> f64 {
 
 /// A vehicle driving 0.5 m per frame along an S-curve.
 fn drive() -> Vec<Planar> {
+    drive_turning(|k| 0.02 * (k as f64 * 0.05).sin())
+}
+
+/// A vehicle driving 0.5 m per frame, turning by `turn(k)` at step `k`.
+fn drive_turning(turn: impl Fn(usize) -> f64) -> Vec<Planar> {
     let mut pose = Planar::new(0.0, 0.0, 0.0);
     let mut out = vec![pose];
     for k in 1..FRAMES {
-        let turn = 0.02 * (k as f64 * 0.05).sin();
+        let turn = turn(k);
         let heading = pose.yaw + 0.5 * turn;
         pose.translation += 0.5 * Vector2::new(heading.cos(), heading.sin());
         pose.yaw += turn;
@@ -88,7 +93,7 @@ fn run(
         ekf.step(Some(visual), odometry, config);
         if k + 1 == GAP.1 {
             if let Some(motion) = bridge {
-                fate = ekf.close_gap(&motion);
+                fate = ekf.close_gap(&motion, config);
             }
         }
     }
@@ -105,8 +110,9 @@ fn the_bridge_covariance_is_what_the_odometry_noise_sums_to() {
         vision_translation_noise: 1e-6,
         vision_rotation_noise_deg: 1e-6,
         scale_walk: 1e-9,
-        // `wheels` has no encoder quantisation.
+        // `wheels` has no encoder quantisation, and its vehicle is where the filter puts it.
         distance_floor: 1e-9,
+        mounting_sigma: 0.0,
         ..FusionConfig::default()
     };
     let truth = drive();
@@ -192,4 +198,39 @@ fn a_jump_across_the_gap_is_rejected() {
         "{fate:?}"
     );
     assert_eq!(after, coasting);
+}
+
+/// The odometry's point 1 m behind the point the filter takes for the vehicle (a camera ahead
+/// of the rear axle, mounted as if at it), through a 90° turn inside the gap: the relative
+/// position across the gap is then off by `(R(90°) − I)` times the lever, 1.4 m. Declaring the
+/// mounting uncertain (`mounting_sigma` 1 m) lets that count for less, and the position after
+/// the gap is nearer the truth than when the mounting is taken as exact.
+#[test]
+fn an_uncertain_mounting_weakens_the_relative_position_after_a_turn() {
+    let quarter = std::f64::consts::FRAC_PI_2 / 40.0;
+    let truth = drive_turning(|k| {
+        if (130..170).contains(&k) {
+            quarter
+        } else {
+            0.0
+        }
+    });
+    let behind = |p: &Planar| Planar {
+        translation: p.translation - Vector2::new(p.yaw.cos(), p.yaw.sin()),
+        yaw: p.yaw,
+    };
+    let (a, b) = (behind(&truth[GAP.0]), behind(&truth[GAP.1]));
+    let motion = a.local(&b);
+    let error = |sigma: f64| {
+        let config = FusionConfig {
+            mounting_sigma: sigma,
+            ..FusionConfig::default()
+        };
+        let (x, fate) = run(&truth, &truth, 0.0, Some(motion), &config);
+        assert!(matches!(fate, GapBridge::Applied(_)), "{fate:?}");
+        (Vector2::new(x[0], x[1]) - truth.last().unwrap().translation).norm()
+    };
+    let (exact, uncertain) = (error(0.0), error(1.0));
+    eprintln!("position error {exact} m with the mounting taken as exact, {uncertain} m uncertain");
+    assert!(uncertain < 0.5 * exact, "{uncertain} against {exact}");
 }
