@@ -90,8 +90,55 @@ pub struct AffineScratch {
 
 /// Aligns `patch` (from [`sample_patch`]) to `level`, starting from the warp `(centre, warp)`.
 /// `None` when the template has too little texture to fix six parameters, or when the warped
-/// window leaves the image or degenerates.
+/// window leaves the image or degenerates. Compiled for the widest SIMD the CPU has, with the
+/// same bits at every width (as [`crate::klt`]'s tracking).
 pub fn align_affine(
+    level: &Level,
+    patch: &[f32],
+    centre: [f32; 2],
+    warp: [f32; 4],
+    params: &AffineParams,
+    scratch: &mut AffineScratch,
+) -> Option<Alignment> {
+    pulp::Arch::new().dispatch(AlignAffine {
+        level,
+        patch,
+        centre,
+        warp,
+        params,
+        scratch,
+    })
+}
+
+/// [`align_affine`]'s arguments, for pulp to inline its body into a function compiled for the
+/// CPU's SIMD.
+struct AlignAffine<'a> {
+    level: &'a Level,
+    patch: &'a [f32],
+    centre: [f32; 2],
+    warp: [f32; 4],
+    params: &'a AffineParams,
+    scratch: &'a mut AffineScratch,
+}
+
+impl pulp::WithSimd for AlignAffine<'_> {
+    type Output = Option<Alignment>;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
+        align_affine_body(
+            self.level,
+            self.patch,
+            self.centre,
+            self.warp,
+            self.params,
+            self.scratch,
+        )
+    }
+}
+
+#[inline(always)]
+fn align_affine_body(
     level: &Level,
     patch: &[f32],
     centre: [f32; 2],
@@ -232,6 +279,7 @@ pub fn align_affine(
 /// Bilinear samples of the window warped by `(c, m)`, and their sum (added in order, as
 /// `Iterator::sum` adds them: the serial sum overlaps the sampling instead of following it);
 /// `None` when a corner of the window leaves the image.
+#[inline(always)]
 fn sample_warped(
     level: &Level,
     c: [f32; 2],
@@ -271,11 +319,13 @@ fn sample_warped(
     Some(sum)
 }
 
+#[inline(always)]
 fn mean_std(w: &[f32]) -> (f32, f32) {
     mean_std_of_sum(w, w.iter().sum::<f32>())
 }
 
 /// Mean and standard deviation of `w`, whose sum is `sum`.
+#[inline(always)]
 fn mean_std_of_sum(w: &[f32], sum: f32) -> (f32, f32) {
     let n = w.len() as f32;
     let mean = sum / n;

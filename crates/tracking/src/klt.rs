@@ -137,7 +137,7 @@ impl Scratch {
 
 /// Bilinear samples of `win x win` pixels of `plane` starting at the window's top-left
 /// corner (x, y); all samples share one subpixel fraction. Borders are replicated.
-#[inline]
+#[inline(always)]
 pub(crate) fn sample_window(
     level: &Level,
     plane: &[f32],
@@ -180,7 +180,7 @@ pub(crate) fn sample_window(
 const LANES: usize = 8;
 
 /// `(Σ gx², Σ gx gy, Σ gy²)`.
-#[inline]
+#[inline(always)]
 fn structure_tensor(gx: &[f32], gy: &[f32]) -> (f32, f32, f32) {
     (dot(gx, gx), dot(gx, gy), dot(gy, gy))
 }
@@ -194,7 +194,7 @@ fn lanes(v: &[f32]) -> impl Iterator<Item = &[f32; LANES]> {
 }
 
 /// `Σ a b` in `LANES` partial sums (then the remainder), the order every reduction here uses.
-#[inline]
+#[inline(always)]
 fn dot(a: &[f32], b: &[f32]) -> f32 {
     let mut s = [0f32; LANES];
     for (x, y) in lanes(a).zip(lanes(b)) {
@@ -212,7 +212,7 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
 
 /// `b = Σ (J − T) ∇T`, with `J − T` formed in `e` first: two plain dot products vectorise
 /// over the lanes, where one loop over both sums paired each lane's two terms instead.
-#[inline]
+#[inline(always)]
 fn steepest_descent(j: &[f32], t: &[f32], gx: &[f32], gy: &[f32], e: &mut [f32]) -> (f32, f32) {
     for ((e, j), t) in e.iter_mut().zip(j).zip(t) {
         *e = j - t;
@@ -221,8 +221,61 @@ fn steepest_descent(j: &[f32], t: &[f32], gx: &[f32], gy: &[f32], e: &mut [f32])
 }
 
 /// Tracks one point from `prev` to `next` starting from `guess`; returns the position in
-/// `next`, the status and the final mean absolute error.
+/// `next`, the status and the final mean absolute error. Compiled for the widest SIMD the CPU
+/// has (pulp's run-time dispatch: [`TrackOne`]); every width gives the same bits, since the
+/// sums' order is fixed by their lanes, not by the vector width.
 fn track_one(
+    prev: &Pyramid,
+    next: &Pyramid,
+    p: [f32; 2],
+    guess: [f32; 2],
+    params: &KltParams,
+    s: &mut Scratch,
+    target: &mut [f32],
+) -> ([f32; 2], TrackStatus, f32) {
+    pulp::Arch::new().dispatch(TrackOne {
+        prev,
+        next,
+        p,
+        guess,
+        params,
+        s,
+        target,
+    })
+}
+
+/// [`track_one`]'s arguments, for pulp to run its body inside a function compiled for the
+/// CPU's SIMD: the body must be inlined there (a closure stays a call, and its loops stay
+/// at the build's baseline).
+struct TrackOne<'a> {
+    prev: &'a Pyramid,
+    next: &'a Pyramid,
+    p: [f32; 2],
+    guess: [f32; 2],
+    params: &'a KltParams,
+    s: &'a mut Scratch,
+    target: &'a mut [f32],
+}
+
+impl pulp::WithSimd for TrackOne<'_> {
+    type Output = ([f32; 2], TrackStatus, f32);
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
+        track_one_body(
+            self.prev,
+            self.next,
+            self.p,
+            self.guess,
+            self.params,
+            self.s,
+            self.target,
+        )
+    }
+}
+
+#[inline(always)]
+fn track_one_body(
     prev: &Pyramid,
     next: &Pyramid,
     p: [f32; 2],
