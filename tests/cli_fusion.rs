@@ -13,11 +13,16 @@ fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// The `fusion.accuracy` block of a run's `stats.json`.
-fn accuracy(out: &Path) -> serde_json::Value {
+/// The `fusion` block of a run's `stats.json`.
+fn fusion_stats(out: &Path) -> serde_json::Value {
     let stats: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("stats.json")).unwrap()).unwrap();
-    stats["fusion"]["accuracy"].clone()
+    stats["fusion"].clone()
+}
+
+/// The `fusion.accuracy` block of a run's `stats.json`.
+fn accuracy(out: &Path) -> serde_json::Value {
+    fusion_stats(out)["accuracy"].clone()
 }
 
 fn run(dataset: &Path, odometry: &Path, config: Option<&Path>, out: &Path) -> serde_json::Value {
@@ -271,9 +276,8 @@ fn outage_stays_metric(
         (f(&gap, "fused_sim3_scale") - 1.0).abs() <= 0.03,
         "{name}: {gap}"
     );
-    let stats: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("stats.json")).unwrap()).unwrap();
-    let gaps = stats["fusion"]["gaps"].as_array().unwrap();
+    let stats = fusion_stats(&out);
+    let gaps = stats["gaps"].as_array().unwrap();
     assert_eq!(gaps.len(), 1, "{name}: {gaps:?}");
     assert_eq!(gaps[0]["bridge"], "applied", "{name}: {gaps:?}");
 }

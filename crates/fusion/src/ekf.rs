@@ -180,15 +180,7 @@ impl ScaleEkf {
         let Some(gap) = self.gap.take() else {
             return GapBridge::Unavailable;
         };
-        let mut xa = Vector7::zeros();
-        xa.fixed_rows_mut::<4>(0).copy_from(&self.x);
-        xa.fixed_rows_mut::<3>(4).copy_from(&gap.pose);
-        let mut pa = Matrix7::zeros();
-        pa.fixed_view_mut::<4, 4>(0, 0).copy_from(&self.p);
-        pa.fixed_view_mut::<4, 3>(0, 4).copy_from(&gap.cross);
-        pa.fixed_view_mut::<3, 4>(4, 0)
-            .copy_from(&gap.cross.transpose());
-        pa.fixed_view_mut::<3, 3>(4, 4).copy_from(&gap.pose_cov);
+        let (mut xa, pa) = augmented(&self.x, &self.p, &gap.pose, &gap.cross, &gap.pose_cov);
 
         let theta_c = gap.pose[2];
         let dp = Vector2::new(self.x[0] - gap.pose[0], self.x[1] - gap.pose[1]);
@@ -282,18 +274,13 @@ impl ScaleEkf {
     /// Prediction with the visual step (cloning the pose first), then the odometry update.
     fn fuse(&mut self, v: &VisualStep, o: Option<&OdometryStep>, config: &FusionConfig) {
         // The augmented state [x; pose before the step] and its covariance.
-        let mut xa = Vector7::zeros();
-        xa.fixed_rows_mut::<4>(0).copy_from(&self.x);
-        xa.fixed_rows_mut::<3>(4)
-            .copy_from(&self.x.fixed_rows::<3>(0));
-        let mut pa = Matrix7::zeros();
-        pa.fixed_view_mut::<4, 4>(0, 0).copy_from(&self.p);
-        pa.fixed_view_mut::<4, 3>(0, 4)
-            .copy_from(&self.p.fixed_view::<4, 3>(0, 0));
-        pa.fixed_view_mut::<3, 4>(4, 0)
-            .copy_from(&self.p.fixed_view::<3, 4>(0, 0));
-        pa.fixed_view_mut::<3, 3>(4, 4)
-            .copy_from(&self.p.fixed_view::<3, 3>(0, 0));
+        let (mut xa, mut pa) = augmented(
+            &self.x,
+            &self.p,
+            &self.x.fixed_rows::<3>(0).into_owned(),
+            &self.p.fixed_view::<4, 3>(0, 0).into_owned(),
+            &self.p.fixed_view::<3, 3>(0, 0).into_owned(),
+        );
 
         // Prediction: c' = c + e^λ R(θ) δ for the camera, p = c − R(θ) t for the vehicle.
         let (theta, lambda) = (self.x[2], self.x[3]);
@@ -412,6 +399,27 @@ impl GapClone {
         let cov = f * self.odometry_cov * f.transpose() + g * q * g.transpose();
         self.odometry_cov = (cov + cov.transpose()) * 0.5;
     }
+}
+
+/// The state `x` (covariance `p`) augmented with a cloned pose `[px, py, θ]` (covariance
+/// `clone_cov`, `Cov(x, clone) = cross`): `[x; clone]` and its 7x7 covariance.
+fn augmented(
+    x: &Vector4,
+    p: &Matrix4,
+    clone: &Vector3<f64>,
+    cross: &Matrix4x3,
+    clone_cov: &Matrix3<f64>,
+) -> (Vector7, Matrix7) {
+    let mut xa = Vector7::zeros();
+    xa.fixed_rows_mut::<4>(0).copy_from(x);
+    xa.fixed_rows_mut::<3>(4).copy_from(clone);
+    let mut pa = Matrix7::zeros();
+    pa.fixed_view_mut::<4, 4>(0, 0).copy_from(p);
+    pa.fixed_view_mut::<4, 3>(0, 4).copy_from(cross);
+    pa.fixed_view_mut::<3, 4>(4, 0)
+        .copy_from(&cross.transpose());
+    pa.fixed_view_mut::<3, 3>(4, 4).copy_from(clone_cov);
+    (xa, pa)
 }
 
 /// The process noise of the pose `[px, py, θ]` for a step whose position noise is `position`
