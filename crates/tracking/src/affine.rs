@@ -62,7 +62,7 @@ pub fn sample_patch(level: &Level, centre: [f32; 2], window: u32, out: &mut [f32
     if !inside || out.len() != side * side || side > 2 * PAD {
         return false;
     }
-    sample_window(level, &level.image, x, y, side, out);
+    sample_window(level, &level.image, x, y, side, side, out);
     true
 }
 

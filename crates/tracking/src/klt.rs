@@ -135,24 +135,27 @@ impl Scratch {
     }
 }
 
-/// Bilinear samples of `win x win` pixels of `plane` starting at the window's top-left
-/// corner (x, y); all samples share one subpixel fraction. Borders are replicated.
+/// Bilinear samples of `rows` rows of `cols` pixels of `plane` starting at the window's
+/// top-left corner (x, y), row after row into `out`; all samples share one subpixel fraction.
+/// Borders are replicated.
 #[inline(always)]
 pub(crate) fn sample_window(
     level: &Level,
     plane: &[f32],
     x: f32,
     y: f32,
-    win: usize,
+    rows: usize,
+    cols: usize,
     out: &mut [f32],
 ) {
     let (xf, yf) = (x.floor(), y.floor());
     let (ax, ay) = (x - xf, y - yf);
     // Windows reach at most PAD − 2 pixels into the replicated border; farther ones are
     // clamped to its edge (the track is out of bounds by then anyway).
-    let lim =
-        |v: f32, len: usize| v.clamp(-((PAD - 2) as f32), (len + PAD - win - 2) as f32) as isize;
-    let (x0, y0) = (lim(xf, level.width), lim(yf, level.height));
+    let lim = |v: f32, len: usize, side: usize| {
+        v.clamp(-((PAD - 2) as f32), (len + PAD - side - 2) as f32) as isize
+    };
+    let (x0, y0) = (lim(xf, level.width, cols), lim(yf, level.height, rows));
     let s = level.stride;
     let start = level.index(x0, y0);
     let (w00, w10, w01, w11) = (
@@ -161,17 +164,32 @@ pub(crate) fn sample_window(
         (1.0 - ax) * ay,
         ax * ay,
     );
-    for (j, o) in out[..win * win].chunks_exact_mut(win).enumerate() {
-        let r0 = &plane[start + j * s..][..win + 1];
-        let r1 = &plane[start + (j + 1) * s..][..win + 1];
+    for (j, o) in out[..rows * cols].chunks_exact_mut(cols).enumerate() {
+        let r0 = &plane[start + j * s..][..cols + 1];
+        let r1 = &plane[start + (j + 1) * s..][..cols + 1];
         // Shifted slices of equal length: no bounds checks, so the loop vectorises.
-        let rows = r0[..win]
+        let taps = r0[..cols]
             .iter()
             .zip(&r0[1..])
-            .zip(r1[..win].iter().zip(&r1[1..]));
-        for (o, ((a, b), (c, d))) in o.iter_mut().zip(rows) {
+            .zip(r1[..cols].iter().zip(&r1[1..]));
+        for (o, ((a, b), (c, d))) in o.iter_mut().zip(taps) {
             *o = w00 * a + w10 * b + w01 * c + w11 * d;
         }
+    }
+}
+
+/// The row length of a KLT window of side `win` in the scratch buffers: a whole number of
+/// `LANES`, so that every row samples in full vectors. The columns past `win` carry zero
+/// template gradients, so they add exactly nothing to the sums.
+pub(crate) fn padded_row(win: usize) -> usize {
+    win.next_multiple_of(LANES)
+}
+
+/// Zeroes the columns `win..` of each row of `cols` values.
+#[inline(always)]
+fn zero_padding(v: &mut [f32], win: usize, cols: usize) {
+    for row in v.chunks_exact_mut(cols) {
+        row[win..].fill(0.0);
     }
 }
 
@@ -286,7 +304,10 @@ fn track_one_body(
 ) -> ([f32; 2], TrackStatus, f32) {
     let win = params.window as usize;
     let half = (win / 2) as f32;
-    let n = win * win;
+    // Rows padded to whole vectors; `pixels` are the window's own.
+    let cols = padded_row(win);
+    let n = win * cols;
+    let pixels = (win * win) as f32;
     let levels = (params.levels as usize)
         .min(prev.levels().len())
         .min(next.levels().len())
@@ -300,12 +321,14 @@ fn track_one_body(
         let (lp, ln) = (&prev.levels()[l], &next.levels()[l]);
         let f = 1.0 / (1u32 << l) as f32;
         let (px, py) = (p[0] * f - half, p[1] * f - half);
-        sample_window(lp, &lp.image, px, py, win, &mut s.t[..n]);
-        sample_window(lp, &lp.gx, px, py, win, &mut s.gx[..n]);
-        sample_window(lp, &lp.gy, px, py, win, &mut s.gy[..n]);
+        sample_window(lp, &lp.image, px, py, win, cols, &mut s.t[..n]);
+        sample_window(lp, &lp.gx, px, py, win, cols, &mut s.gx[..n]);
+        sample_window(lp, &lp.gy, px, py, win, cols, &mut s.gy[..n]);
+        zero_padding(&mut s.gx[..n], win, cols);
+        zero_padding(&mut s.gy[..n], win, cols);
         let (a, b, c) = structure_tensor(&s.gx[..n], &s.gy[..n]);
         let det = a * c - b * b;
-        let min_eig = 0.5 * ((a + c) - ((a - c) * (a - c) + 4.0 * b * b).sqrt()) / n as f32;
+        let min_eig = 0.5 * ((a + c) - ((a - c) * (a - c) + 4.0 * b * b).sqrt()) / pixels;
         if !(min_eig >= params.min_eigenvalue) || det <= f32::EPSILON {
             return (p, TrackStatus::Textureless, f32::INFINITY);
         }
@@ -332,7 +355,15 @@ fn track_one_body(
                     f32::INFINITY,
                 );
             }
-            sample_window(ln, &ln.image, px + d[0], py + d[1], win, &mut target[..n]);
+            sample_window(
+                ln,
+                &ln.image,
+                px + d[0],
+                py + d[1],
+                win,
+                cols,
+                &mut target[..n],
+            );
             let (bx, by) = steepest_descent(
                 &target[..n],
                 &s.t[..n],
@@ -361,11 +392,12 @@ fn track_one_body(
         if l == 0 {
             // The last iteration's window, sampled less than ε before the final position.
             error = target[..n]
-                .iter()
-                .zip(&s.t[..n])
+                .chunks_exact(cols)
+                .zip(s.t[..n].chunks_exact(cols))
+                .flat_map(|(j, t)| j[..win].iter().zip(&t[..win]))
                 .map(|(j, t)| (j - t).abs())
                 .sum::<f32>()
-                / n as f32;
+                / pixels;
         } else {
             d = [2.0 * d[0], 2.0 * d[1]];
         }
@@ -499,7 +531,7 @@ pub fn track_into(
             });
         }
     }
-    let n = (params.window * params.window) as usize;
+    let n = params.window as usize * padded_row(params.window as usize);
     let one = |(i, p): (usize, &[f32; 2]), (s, target): &mut (Scratch, Vec<f32>)| -> Track {
         if !(p[0].is_finite() && p[1].is_finite()) {
             return Track {

@@ -433,3 +433,35 @@ fn levels_smaller_than_the_window_are_dropped_and_a_window_larger_than_the_image
         Err(TrackError::WindowLargerThanImage { window: 51, .. })
     ));
 }
+
+#[test]
+fn the_error_is_the_mean_over_the_window_alone_at_every_window_size() {
+    // A Gaussian blob centred on the point, and the next frame the same image 10 grey levels
+    // brighter: by symmetry the offset pulls the window nowhere, so the track stays put and
+    // its window differs by exactly 10 at each of its own pixels, whatever the window's side
+    // (rows are padded to whole vectors inside the tracker; the padding must not count).
+    let blob = |x: u32, y: u32, offset: f32| {
+        let r2 = (x as f32 - 80.0).powi(2) + (y as f32 - 60.0).powi(2);
+        image::Luma([(60.0 + 150.0 * (-r2 / 50.0).exp() + offset).round() as u8])
+    };
+    let prev = GrayImage::from_fn(160, 120, |x, y| blob(x, y, 0.0));
+    let next = GrayImage::from_fn(160, 120, |x, y| blob(x, y, 10.0));
+    let (pp, pn) = (Pyramid::new(&prev, 1), Pyramid::new(&next, 1));
+    for window in [7u32, 9, 15, 17, 21, 23, 25, 31] {
+        let params = KltParams {
+            window,
+            levels: 1,
+            max_forward_backward: None,
+            ..KltParams::default()
+        };
+        let t = track(&pp, &pn, &[[80.0, 60.0]], None, &params).unwrap()[0];
+        assert_eq!(t.status, TrackStatus::Tracked, "window {window}");
+        let moved = (t.position[0] - 80.0).hypot(t.position[1] - 60.0);
+        assert!(moved < 1e-3, "window {window}: moved {moved}");
+        assert!(
+            (t.error - 10.0).abs() < 1e-3,
+            "window {window}: error {} (expected 10)",
+            t.error
+        );
+    }
+}
