@@ -122,15 +122,18 @@ struct Scratch {
     gy: Vec<f32>,
     /// `J − T` of the current iteration.
     e: Vec<f32>,
+    /// The template window with a one-pixel ring, for its gradients.
+    ring: Vec<f32>,
 }
 
 impl Scratch {
-    fn new(n: usize) -> Self {
+    fn new(n: usize, ring: usize) -> Self {
         Self {
             t: vec![0.0; n],
             gx: vec![0.0; n],
             gy: vec![0.0; n],
             e: vec![0.0; n],
+            ring: vec![0.0; ring],
         }
     }
 }
@@ -149,7 +152,21 @@ pub(crate) fn sample_window(
     out: &mut [f32],
 ) {
     let (xf, yf) = (x.floor(), y.floor());
-    let (ax, ay) = (x - xf, y - yf);
+    sample_window_at(level, plane, (xf, yf), (x - xf, y - yf), rows, cols, out);
+}
+
+/// [`sample_window`] from the integer corner `(xf, yf)` (floored values) and the fraction
+/// `(ax, ay)`.
+#[inline(always)]
+fn sample_window_at(
+    level: &Level,
+    plane: &[f32],
+    (xf, yf): (f32, f32),
+    (ax, ay): (f32, f32),
+    rows: usize,
+    cols: usize,
+    out: &mut [f32],
+) {
     // Windows reach at most PAD − 2 pixels into the replicated border; farther ones are
     // clamped to its edge (the track is out of bounds by then anyway).
     let lim = |v: f32, len: usize, side: usize| {
@@ -185,11 +202,80 @@ pub(crate) fn padded_row(win: usize) -> usize {
     win.next_multiple_of(LANES)
 }
 
-/// Zeroes the columns `win..` of each row of `cols` values.
+/// The length of the ring buffer of a window of side `win`: `win + 2` rows of
+/// [`ring_row`] values.
+fn ring_len(win: usize) -> usize {
+    (win + 2) * ring_row(win)
+}
+
+/// The row length of the ring buffer: `win + 2` samples, in whole vectors.
+fn ring_row(win: usize) -> usize {
+    (win + 2).next_multiple_of(LANES)
+}
+
+/// The template of side `win` whose top-left pixel is at (x, y) of `level`, into `t`, and its
+/// Scharr gradients `[3 10 3] ⊗ [−1 0 1] / 32` into `gx` and `gy`, each in rows of `cols`
+/// with zeros past `win`. One bilinear sample of the window with a one-pixel ring, then
+/// Scharr on it: bilinear interpolation at one subpixel fraction is a 2x2 convolution, so
+/// this equals the level's Scharr gradients interpolated at the window's pixels (the two
+/// differ only in the windows that reach the replicated border), at a third of the samples
+/// and with no gradient planes to build.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn zero_padding(v: &mut [f32], win: usize, cols: usize) {
-    for row in v.chunks_exact_mut(cols) {
-        row[win..].fill(0.0);
+fn sample_template(
+    level: &Level,
+    x: f32,
+    y: f32,
+    win: usize,
+    cols: usize,
+    ring: &mut [f32],
+    t: &mut [f32],
+    gx: &mut [f32],
+    gy: &mut [f32],
+) {
+    let rc = ring_row(win);
+    // The ring starts one pixel up and left: the same fraction, an integer offset.
+    let (xf, yf) = (x.floor(), y.floor());
+    sample_window_at(
+        level,
+        &level.image,
+        (xf - 1.0, yf - 1.0),
+        (x - xf, y - yf),
+        win + 2,
+        rc,
+        ring,
+    );
+    for (r, ((t, gx), gy)) in t
+        .chunks_exact_mut(cols)
+        .zip(gx.chunks_exact_mut(cols))
+        .zip(gy.chunks_exact_mut(cols))
+        .take(win)
+        .enumerate()
+    {
+        let up = &ring[r * rc..][..win + 2];
+        let mid = &ring[(r + 1) * rc..][..win + 2];
+        let down = &ring[(r + 2) * rc..][..win + 2];
+        let (ul, ur, ml, mr, dl, dr) = (
+            &up[..win],
+            &up[2..],
+            &mid[..win],
+            &mid[2..],
+            &down[..win],
+            &down[2..],
+        );
+        let (uc, mc, dc) = (&up[1..=win], &mid[1..=win], &down[1..=win]);
+        let gradients = (ul.iter().zip(ur).zip(ml.iter().zip(mr)))
+            .zip(dl.iter().zip(dr).zip(uc.iter().zip(dc)));
+        for ((((ul, ur), (ml, mr)), ((dl, dr), (uc, dc))), (gx, gy)) in
+            gradients.zip(gx.iter_mut().zip(gy.iter_mut()))
+        {
+            *gx = (3.0 * (ur - ul) + 10.0 * (mr - ml) + 3.0 * (dr - dl)) * (1.0 / 32.0);
+            *gy = (3.0 * (dl - ul) + 10.0 * (dc - uc) + 3.0 * (dr - ur)) * (1.0 / 32.0);
+        }
+        t[..win].copy_from_slice(mc);
+        t[win..].fill(0.0);
+        gx[win..].fill(0.0);
+        gy[win..].fill(0.0);
     }
 }
 
@@ -321,11 +407,17 @@ fn track_one_body(
         let (lp, ln) = (&prev.levels()[l], &next.levels()[l]);
         let f = 1.0 / (1u32 << l) as f32;
         let (px, py) = (p[0] * f - half, p[1] * f - half);
-        sample_window(lp, &lp.image, px, py, win, cols, &mut s.t[..n]);
-        sample_window(lp, &lp.gx, px, py, win, cols, &mut s.gx[..n]);
-        sample_window(lp, &lp.gy, px, py, win, cols, &mut s.gy[..n]);
-        zero_padding(&mut s.gx[..n], win, cols);
-        zero_padding(&mut s.gy[..n], win, cols);
+        sample_template(
+            lp,
+            px,
+            py,
+            win,
+            cols,
+            &mut s.ring,
+            &mut s.t[..n],
+            &mut s.gx[..n],
+            &mut s.gy[..n],
+        );
         let (a, b, c) = structure_tensor(&s.gx[..n], &s.gy[..n]);
         let det = a * c - b * b;
         let min_eig = 0.5 * ((a + c) - ((a - c) * (a - c) + 4.0 * b * b).sqrt()) / pixels;
@@ -531,7 +623,8 @@ pub fn track_into(
             });
         }
     }
-    let n = params.window as usize * padded_row(params.window as usize);
+    let win = params.window as usize;
+    let n = win * padded_row(win);
     let one = |(i, p): (usize, &[f32; 2]), (s, target): &mut (Scratch, Vec<f32>)| -> Track {
         if !(p[0].is_finite() && p[1].is_finite()) {
             return Track {
@@ -580,7 +673,7 @@ pub fn track_into(
         order
             .par_iter()
             .map_init(
-                || (Scratch::new(n), vec![0.0f32; n]),
+                || (Scratch::new(n, ring_len(win)), vec![0.0f32; n]),
                 |scratch, &i| one((i as usize, &points[i as usize]), scratch),
             )
             .collect_into_vec(&mut raster);
@@ -589,7 +682,7 @@ pub fn track_into(
             out[i as usize] = *t;
         }
     } else {
-        let mut scratch = (Scratch::new(n), vec![0.0f32; n]);
+        let mut scratch = (Scratch::new(n, ring_len(win)), vec![0.0f32; n]);
         out.extend(
             points
                 .iter()

@@ -18,8 +18,8 @@ fn rows_per_task(pixels: usize) -> usize {
     }
 }
 
-/// One level of a [`Pyramid`]: the image as f32 and its Scharr gradients (per pixel, /32),
-/// each stored with a replicated border of `PAD` (28) pixels.
+/// One level of a [`Pyramid`]: the image as f32, stored with a replicated border of `PAD`
+/// (28) pixels. (The tracker takes each template's gradients from the template itself.)
 #[derive(Debug, Clone, Default)]
 pub struct Level {
     /// Width (without the border).
@@ -30,10 +30,6 @@ pub struct Level {
     pub stride: usize,
     /// Intensities, padded, row-major.
     pub image: Vec<f32>,
-    /// ∂I/∂x, padded.
-    pub gx: Vec<f32>,
-    /// ∂I/∂y, padded.
-    pub gy: Vec<f32>,
 }
 
 impl Level {
@@ -48,18 +44,16 @@ impl Level {
         self.image[self.index(x as isize, y as isize)]
     }
 
-    /// Sizes the planes; every value is overwritten by the build, so an unchanged size costs
+    /// Sizes the plane; every value is overwritten by the build, so an unchanged size costs
     /// nothing (no re-zeroing per frame).
     fn resize(&mut self, width: usize, height: usize) {
         self.width = width;
         self.height = height;
         self.stride = width + 2 * PAD;
         let n = self.stride * (height + 2 * PAD);
-        for plane in [&mut self.image, &mut self.gx, &mut self.gy] {
-            if plane.len() != n {
-                plane.clear();
-                plane.resize(n, 0.0);
-            }
+        if self.image.len() != n {
+            self.image.clear();
+            self.image.resize(n, 0.0);
         }
     }
 }
@@ -136,9 +130,6 @@ impl Pyramid {
             count += 1;
         }
         self.levels.truncate(count);
-        for l in &mut self.levels {
-            gradients(l);
-        }
     }
 
     /// The levels, finest first.
@@ -190,44 +181,4 @@ fn downsample(src: &Level, dst: &mut Level, scratch: &mut Vec<f32>, nw: usize, n
             }
         });
     replicate_border(&mut dst.image, nw, nh);
-}
-
-/// Scharr gradients `[3 10 3] ⊗ [−1 0 1] / 32` (the border replicates the image, so edge
-/// pixels see replicated neighbours), then their own borders replicated.
-fn gradients(l: &mut Level) {
-    let (w, h, s) = (l.width, l.height, l.stride);
-    let img = &l.image;
-    let body = PAD * s..(PAD + h) * s;
-    l.gx[body.clone()]
-        .par_chunks_mut(s)
-        .zip(l.gy[body].par_chunks_mut(s))
-        .enumerate()
-        .with_min_len(rows_per_task(w * h))
-        .for_each(|(y, (gx, gy))| {
-            let base = (PAD + y) * s + PAD;
-            let up = &img[base - s - 1..][..w + 2];
-            let mid = &img[base - 1..][..w + 2];
-            let down = &img[base + s - 1..][..w + 2];
-            let (ul, ur, ml, mr, dl, dr) = (
-                &up[..w],
-                &up[2..],
-                &mid[..w],
-                &mid[2..],
-                &down[..w],
-                &down[2..],
-            );
-            let (uc, dc) = (&up[1..=w], &down[1..=w]);
-            for (x, (ox, oy)) in gx[PAD..PAD + w]
-                .iter_mut()
-                .zip(gy[PAD..PAD + w].iter_mut())
-                .enumerate()
-            {
-                *ox = (3.0 * (ur[x] - ul[x]) + 10.0 * (mr[x] - ml[x]) + 3.0 * (dr[x] - dl[x]))
-                    * (1.0 / 32.0);
-                *oy = (3.0 * (dl[x] - ul[x]) + 10.0 * (dc[x] - uc[x]) + 3.0 * (dr[x] - ur[x]))
-                    * (1.0 / 32.0);
-            }
-        });
-    replicate_border(&mut l.gx, w, h);
-    replicate_border(&mut l.gy, w, h);
 }
