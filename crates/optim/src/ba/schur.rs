@@ -15,13 +15,61 @@ pub(crate) fn damp<const D: usize>(m: &SMatrix<f64, D, D>, lambda: f64) -> SMatr
 /// `m −= a bᵀ`, column by column (`(a bᵀ)_c = Σ_k a_k b_ck`, the sum in `k`'s order, as
 /// nalgebra's product forms it): no transposed copy of `b`, and each column's six rows in
 /// one vector loop.
-#[inline]
+#[inline(always)]
 fn sub_a_bt(m: &mut Matrix6<f64>, a: &Matrix6x3, b: &Matrix6x3) {
     let (a, b) = (a.as_slice(), b.as_slice());
     for (c, col) in m.as_mut_slice().chunks_exact_mut(6).enumerate() {
         let (b0, b1, b2) = (b[c], b[6 + c], b[12 + c]);
         for r in 0..6 {
             col[r] -= a[r] * b0 + a[6 + r] * b1 + a[12 + r] * b2;
+        }
+    }
+}
+
+/// The points' part of the reduced camera system, `S −= W V⁻¹ Wᵀ` and `r += W V⁻¹ g_p`,
+/// point by point: the step's hot loop, run by pulp inside a function compiled for the CPU's
+/// SIMD (its body inlined there). The sums' order is the same at every width, so the bits are.
+struct EliminatePoints<'a> {
+    p: &'a BundleProblem,
+    s: &'a Structure,
+    n: &'a Normal,
+    vinv: &'a [Matrix3<f64>],
+    wv: &'a mut [Matrix6x3],
+    blocks: &'a mut [Matrix6<f64>],
+    rhs: &'a mut [Vector6<f64>],
+}
+
+impl pulp::WithSimd for EliminatePoints<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let Self {
+            p,
+            s,
+            n,
+            vinv,
+            wv,
+            blocks,
+            rhs,
+        } = self;
+        for (j, vinv_j) in vinv.iter().enumerate() {
+            if p.fixed_points.get(j).copied().unwrap_or(false) {
+                continue;
+            }
+            for &k in s.observations_of(j) {
+                wv[k] = n.wk[k] * vinv_j;
+                if let Some(a) = s.free[p.observations[k].camera] {
+                    rhs[a] += wv[k] * n.gp[j];
+                }
+            }
+            for &(k1, k2, block) in &s.contrib[s.contrib_start[j]..s.contrib_start[j + 1]] {
+                sub_a_bt(
+                    &mut blocks[block as usize],
+                    &wv[k1 as usize],
+                    &n.wk[k2 as usize],
+                );
+            }
         }
     }
 }
@@ -56,24 +104,15 @@ pub(crate) fn schur_step(
         }
     }
     wv.resize(n.wk.len(), Matrix6x3::zeros());
-    for (j, vinv_j) in vinv.iter().enumerate() {
-        if fixed_point(j) {
-            continue;
-        }
-        for &k in s.observations_of(j) {
-            wv[k] = n.wk[k] * vinv_j;
-            if let Some(a) = s.free[p.observations[k].camera] {
-                rhs[a] += wv[k] * n.gp[j];
-            }
-        }
-        for &(k1, k2, block) in &s.contrib[s.contrib_start[j]..s.contrib_start[j + 1]] {
-            sub_a_bt(
-                &mut blocks[block as usize],
-                &wv[k1 as usize],
-                &n.wk[k2 as usize],
-            );
-        }
-    }
+    pulp::Arch::new().dispatch(EliminatePoints {
+        p,
+        s,
+        n,
+        vinv: &vinv,
+        wv,
+        blocks: &mut blocks,
+        rhs: &mut rhs,
+    });
     if let Some(prior) = &p.prior {
         for &(k, l, block) in &s.prior_blocks {
             blocks[block] += prior.block(k, l);
