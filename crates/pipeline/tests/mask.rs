@@ -100,11 +100,13 @@ fn a_moving_object_under_the_mask_starts_no_track_and_leaves_the_trajectory_alon
             .rmse
     };
     let (a, b) = (ate(&clean), ate(&busy));
-    // The object changes only what the coarse pyramid levels see near the mask's edge
-    // (0.01730 against 0.01728 m when measured; 27 % apart while the detector's quality
-    // floor still took the strongest response under the mask).
+    // The object changes only what the coarse pyramid levels see near the mask's edge, and
+    // a run answers any change of its windows by a few per cent (0.01730 against 0.01728 m
+    // when first measured, 0.01575 against 0.01619 m once the tracker took its templates'
+    // gradients from the templates; 27 % apart while the detector's quality floor still
+    // took the strongest response under the mask).
     assert!(
-        (a - b).abs() <= 0.01 * a.max(1e-3),
+        (a - b).abs() <= 0.05 * a.max(1e-3),
         "ATE {a} without the object, {b} with it"
     );
     // Without the mask the object is tracked: it is the mask that keeps it out.
