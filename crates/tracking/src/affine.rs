@@ -126,154 +126,151 @@ impl pulp::WithSimd for AlignAffine<'_> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
-        align_affine_body(
-            self.level,
-            self.patch,
-            self.centre,
-            self.warp,
-            self.params,
-            self.scratch,
-        )
+        self.run()
     }
 }
 
-#[inline(always)]
-fn align_affine_body(
-    level: &Level,
-    patch: &[f32],
-    centre: [f32; 2],
-    warp: [f32; 4],
-    params: &AffineParams,
-    scratch: &mut AffineScratch,
-) -> Option<Alignment> {
-    let win = params.window as usize;
-    let side = win + 2;
-    if patch.len() != side * side || win < 3 || win % 2 == 0 {
-        return None;
-    }
-    let n = win * win;
-    let r = (win / 2) as f32;
-    let AffineScratch {
-        template,
-        grads,
-        steepest,
-        target,
-    } = scratch;
-    template.clear();
-    grads.clear();
-    steepest.clear();
-    // The template and its Scharr gradients inside the patch's one-pixel border.
-    let at = |x: usize, y: usize| patch[y * side + x];
-    for y in 1..=win {
-        for x in 1..=win {
-            template.push(at(x, y));
-            let gx = 3.0 * (at(x + 1, y - 1) - at(x - 1, y - 1))
-                + 10.0 * (at(x + 1, y) - at(x - 1, y))
-                + 3.0 * (at(x + 1, y + 1) - at(x - 1, y + 1));
-            let gy = 3.0 * (at(x - 1, y + 1) - at(x - 1, y - 1))
-                + 10.0 * (at(x, y + 1) - at(x, y - 1))
-                + 3.0 * (at(x + 1, y + 1) - at(x + 1, y - 1));
-            grads.push([gx / 32.0, gy / 32.0]);
+impl AlignAffine<'_> {
+    /// The body of [`align_affine`], inlined into pulp's SIMD function.
+    #[inline(always)]
+    fn run(self) -> Option<Alignment> {
+        let AlignAffine {
+            level,
+            patch,
+            centre,
+            warp,
+            params,
+            scratch,
+        } = self;
+        let win = params.window as usize;
+        let side = win + 2;
+        if patch.len() != side * side || win < 3 || win % 2 == 0 {
+            return None;
         }
-    }
-    let (mean, std) = mean_std(template);
-    if std < 1e-3 {
-        return None;
-    }
-    let inv_std = 1.0 / std;
-    for v in template.iter_mut() {
-        *v = (*v - mean) * inv_std;
-    }
-    // Steepest-descent images ∇T ∂W/∂p at the identity, p = (cx, cy, m00, m01, m10, m11),
-    // with the offsets scaled by 1/r so that the six columns are of one magnitude.
-    let mut h = [[0f32; 6]; 6];
-    for (k, g) in grads.iter().enumerate() {
-        let (ux, uy) = (((k % win) as f32 - r) / r, ((k / win) as f32 - r) / r);
-        let (gx, gy) = (g[0] * inv_std, g[1] * inv_std);
-        let sd = [gx, gy, gx * ux, gx * uy, gy * ux, gy * uy];
-        for i in 0..6 {
-            for j in i..6 {
-                h[i][j] += sd[i] * sd[j];
+        let n = win * win;
+        let r = (win / 2) as f32;
+        let AffineScratch {
+            template,
+            grads,
+            steepest,
+            target,
+        } = scratch;
+        template.clear();
+        grads.clear();
+        steepest.clear();
+        // The template and its Scharr gradients inside the patch's one-pixel border.
+        let at = |x: usize, y: usize| patch[y * side + x];
+        for y in 1..=win {
+            for x in 1..=win {
+                template.push(at(x, y));
+                let gx = 3.0 * (at(x + 1, y - 1) - at(x - 1, y - 1))
+                    + 10.0 * (at(x + 1, y) - at(x - 1, y))
+                    + 3.0 * (at(x + 1, y + 1) - at(x - 1, y + 1));
+                let gy = 3.0 * (at(x - 1, y + 1) - at(x - 1, y - 1))
+                    + 10.0 * (at(x, y + 1) - at(x, y - 1))
+                    + 3.0 * (at(x + 1, y + 1) - at(x + 1, y - 1));
+                grads.push([gx / 32.0, gy / 32.0]);
             }
         }
-        steepest.push(sd);
-    }
-    // H from its upper triangle; a pivot (the square of a factor's diagonal entry) below
-    // 1e-6 per pixel means the template does not fix the six parameters.
-    let h = Matrix6::from_fn(|i, j| f64::from(h[i.min(j)][i.max(j)]));
-    let chol = h.cholesky()?;
-    if chol
-        .l_dirty()
-        .diagonal()
-        .iter()
-        .any(|d| !(d * d > 1e-6 * n as f64))
-    {
-        return None;
-    }
+        let (mean, std) = mean_std(template);
+        if std < 1e-3 {
+            return None;
+        }
+        let inv_std = 1.0 / std;
+        for v in template.iter_mut() {
+            *v = (*v - mean) * inv_std;
+        }
+        // Steepest-descent images ∇T ∂W/∂p at the identity, p = (cx, cy, m00, m01, m10, m11),
+        // with the offsets scaled by 1/r so that the six columns are of one magnitude.
+        let mut h = [[0f32; 6]; 6];
+        for (k, g) in grads.iter().enumerate() {
+            let (ux, uy) = (((k % win) as f32 - r) / r, ((k / win) as f32 - r) / r);
+            let (gx, gy) = (g[0] * inv_std, g[1] * inv_std);
+            let sd = [gx, gy, gx * ux, gx * uy, gy * ux, gy * uy];
+            for i in 0..6 {
+                for j in i..6 {
+                    h[i][j] += sd[i] * sd[j];
+                }
+            }
+            steepest.push(sd);
+        }
+        // H from its upper triangle; a pivot (the square of a factor's diagonal entry) below
+        // 1e-6 per pixel means the template does not fix the six parameters.
+        let h = Matrix6::from_fn(|i, j| f64::from(h[i.min(j)][i.max(j)]));
+        let chol = h.cholesky()?;
+        if chol
+            .l_dirty()
+            .diagonal()
+            .iter()
+            .any(|d| !(d * d > 1e-6 * n as f64))
+        {
+            return None;
+        }
 
-    let (mut c, mut m) = (centre, warp);
-    target.clear();
-    target.resize(n, 0.0);
-    let mut converged = false;
-    let mut correlation = -1.0;
-    for _ in 0..params.max_iterations.max(1) {
-        let sum = sample_warped(level, c, m, win, target)?;
-        let (tm, ts) = mean_std_of_sum(target, sum);
-        if ts < 1e-3 {
-            return None;
-        }
-        let inv = 1.0 / ts;
-        let mut b = [0f32; 6];
-        let mut sq = 0f32;
-        for ((j, t), sd) in target.iter().zip(template.iter()).zip(steepest.iter()) {
-            let e = (j - tm) * inv - t;
-            sq += e * e;
-            for (bi, s) in b.iter_mut().zip(sd) {
-                *bi += s * e;
+        let (mut c, mut m) = (centre, warp);
+        target.clear();
+        target.resize(n, 0.0);
+        let mut converged = false;
+        let mut correlation = -1.0;
+        for _ in 0..params.max_iterations.max(1) {
+            let sum = sample_warped(level, c, m, win, target)?;
+            let (tm, ts) = mean_std_of_sum(target, sum);
+            if ts < 1e-3 {
+                return None;
+            }
+            let inv = 1.0 / ts;
+            let mut b = [0f32; 6];
+            let mut sq = 0f32;
+            for ((j, t), sd) in target.iter().zip(template.iter()).zip(steepest.iter()) {
+                let e = (j - tm) * inv - t;
+                sq += e * e;
+                for (bi, s) in b.iter_mut().zip(sd) {
+                    *bi += s * e;
+                }
+            }
+            correlation = 1.0 - 0.5 * sq / n as f32;
+            let d = chol.solve(&Vector6::from(b.map(f64::from)));
+            // The increment's warp, offsets scaled back: W_Δ(u) = c_Δ + M_Δ u.
+            let (dcx, dcy) = (d[0] as f32, d[1] as f32);
+            let md = [
+                1.0 + d[2] as f32 / r,
+                d[3] as f32 / r,
+                d[4] as f32 / r,
+                1.0 + d[5] as f32 / r,
+            ];
+            // W(u; p) ← W(W_Δ⁻¹(u); p): M ← M M_Δ⁻¹, c ← c − M M_Δ⁻¹ c_Δ.
+            let det = md[0] * md[3] - md[1] * md[2];
+            if !(det.abs() > 1e-6) {
+                return None;
+            }
+            let mi = [md[3] / det, -md[1] / det, -md[2] / det, md[0] / det];
+            let mm = [
+                m[0] * mi[0] + m[1] * mi[2],
+                m[0] * mi[1] + m[1] * mi[3],
+                m[2] * mi[0] + m[3] * mi[2],
+                m[2] * mi[1] + m[3] * mi[3],
+            ];
+            let step = [mm[0] * dcx + mm[1] * dcy, mm[2] * dcx + mm[3] * dcy];
+            c = [c[0] - step[0], c[1] - step[1]];
+            let corner_move = r
+                * ((mm[0] - m[0]).abs() + (mm[1] - m[1]).abs())
+                    .max((mm[2] - m[2]).abs() + (mm[3] - m[3]).abs());
+            m = mm;
+            if !(c[0].is_finite() && c[1].is_finite() && m.iter().all(|v| v.is_finite())) {
+                return None;
+            }
+            if step[0].hypot(step[1]) < params.epsilon && corner_move < params.epsilon {
+                converged = true;
+                break;
             }
         }
-        correlation = 1.0 - 0.5 * sq / n as f32;
-        let d = chol.solve(&Vector6::from(b.map(f64::from)));
-        // The increment's warp, offsets scaled back: W_Δ(u) = c_Δ + M_Δ u.
-        let (dcx, dcy) = (d[0] as f32, d[1] as f32);
-        let md = [
-            1.0 + d[2] as f32 / r,
-            d[3] as f32 / r,
-            d[4] as f32 / r,
-            1.0 + d[5] as f32 / r,
-        ];
-        // W(u; p) ← W(W_Δ⁻¹(u); p): M ← M M_Δ⁻¹, c ← c − M M_Δ⁻¹ c_Δ.
-        let det = md[0] * md[3] - md[1] * md[2];
-        if !(det.abs() > 1e-6) {
-            return None;
-        }
-        let mi = [md[3] / det, -md[1] / det, -md[2] / det, md[0] / det];
-        let mm = [
-            m[0] * mi[0] + m[1] * mi[2],
-            m[0] * mi[1] + m[1] * mi[3],
-            m[2] * mi[0] + m[3] * mi[2],
-            m[2] * mi[1] + m[3] * mi[3],
-        ];
-        let step = [mm[0] * dcx + mm[1] * dcy, mm[2] * dcx + mm[3] * dcy];
-        c = [c[0] - step[0], c[1] - step[1]];
-        let corner_move = r
-            * ((mm[0] - m[0]).abs() + (mm[1] - m[1]).abs())
-                .max((mm[2] - m[2]).abs() + (mm[3] - m[3]).abs());
-        m = mm;
-        if !(c[0].is_finite() && c[1].is_finite() && m.iter().all(|v| v.is_finite())) {
-            return None;
-        }
-        if step[0].hypot(step[1]) < params.epsilon && corner_move < params.epsilon {
-            converged = true;
-            break;
-        }
+        Some(Alignment {
+            centre: c,
+            warp: m,
+            correlation,
+            converged,
+        })
     }
-    Some(Alignment {
-        centre: c,
-        warp: m,
-        correlation,
-        converged,
-    })
 }
 
 /// Bilinear samples of the window warped by `(c, m)`, and their sum (added in order, as

@@ -366,140 +366,139 @@ impl pulp::WithSimd for TrackOne<'_> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
-        track_one_body(
-            self.prev,
-            self.next,
-            self.p,
-            self.guess,
-            self.params,
-            self.s,
-            self.target,
-        )
+        self.run()
     }
 }
 
-#[inline(always)]
-fn track_one_body(
-    prev: &Pyramid,
-    next: &Pyramid,
-    p: [f32; 2],
-    guess: [f32; 2],
-    params: &KltParams,
-    s: &mut Scratch,
-    target: &mut [f32],
-) -> ([f32; 2], TrackStatus, f32) {
-    let win = params.window as usize;
-    let half = (win / 2) as f32;
-    // Rows padded to whole vectors; `pixels` are the window's own.
-    let cols = padded_row(win);
-    let n = win * cols;
-    let pixels = (win * win) as f32;
-    let levels = (params.levels as usize)
-        .min(prev.levels().len())
-        .min(next.levels().len())
-        .max(1);
-    let top = levels - 1;
-    let scale = (1u32 << top) as f32;
-    // Displacement at the current level.
-    let mut d = [(guess[0] - p[0]) / scale, (guess[1] - p[1]) / scale];
-    let mut error = 0.0;
-    for l in (0..levels).rev() {
-        let (lp, ln) = (&prev.levels()[l], &next.levels()[l]);
-        let f = 1.0 / (1u32 << l) as f32;
-        let (px, py) = (p[0] * f - half, p[1] * f - half);
-        sample_template(
-            lp,
-            px,
-            py,
-            win,
-            cols,
-            &mut s.ring,
-            &mut s.t[..n],
-            &mut s.gx[..n],
-            &mut s.gy[..n],
-        );
-        let (a, b, c) = structure_tensor(&s.gx[..n], &s.gy[..n]);
-        let det = a * c - b * b;
-        let min_eig = 0.5 * ((a + c) - ((a - c) * (a - c) + 4.0 * b * b).sqrt()) / pixels;
-        if !(min_eig >= params.min_eigenvalue) || det <= f32::EPSILON {
-            return (p, TrackStatus::Textureless, f32::INFINITY);
-        }
-        let inv = 1.0 / det;
-        // Coarse levels only seed the finer ones, whose own iterations remove what is left:
-        // their stopping threshold scales with the level's pixel size.
-        let eps = params.epsilon * (1u32 << l) as f32;
-        let eps2 = eps * eps;
-        let mut previous = [0.0f32; 2];
-        for iteration in 0..params.max_iterations {
-            // A window that has left the level entirely cannot come back.
-            let (cx, cy) = (px + d[0] + half, py + d[1] + half);
-            if cx < -half
-                || cy < -half
-                || cx > lp.width as f32 + half
-                || cy > lp.height as f32 + half
-            {
-                return (
-                    [
-                        p[0] + d[0] * (1u32 << l) as f32,
-                        p[1] + d[1] * (1u32 << l) as f32,
-                    ],
-                    TrackStatus::OutOfBounds,
-                    f32::INFINITY,
-                );
-            }
-            sample_window(
-                ln,
-                &ln.image,
-                px + d[0],
-                py + d[1],
+impl TrackOne<'_> {
+    /// The body of [`track_one`], inlined into pulp's SIMD function.
+    #[inline(always)]
+    fn run(self) -> ([f32; 2], TrackStatus, f32) {
+        let TrackOne {
+            prev,
+            next,
+            p,
+            guess,
+            params,
+            s,
+            target,
+        } = self;
+        let win = params.window as usize;
+        let half = (win / 2) as f32;
+        // Rows padded to whole vectors; `pixels` are the window's own.
+        let cols = padded_row(win);
+        let n = win * cols;
+        let pixels = (win * win) as f32;
+        let levels = (params.levels as usize)
+            .min(prev.levels().len())
+            .min(next.levels().len())
+            .max(1);
+        let top = levels - 1;
+        let scale = (1u32 << top) as f32;
+        // Displacement at the current level.
+        let mut d = [(guess[0] - p[0]) / scale, (guess[1] - p[1]) / scale];
+        let mut error = 0.0;
+        for l in (0..levels).rev() {
+            let (lp, ln) = (&prev.levels()[l], &next.levels()[l]);
+            let f = 1.0 / (1u32 << l) as f32;
+            let (px, py) = (p[0] * f - half, p[1] * f - half);
+            sample_template(
+                lp,
+                px,
+                py,
                 win,
                 cols,
-                &mut target[..n],
+                &mut s.ring,
+                &mut s.t[..n],
+                &mut s.gx[..n],
+                &mut s.gy[..n],
             );
-            let (bx, by) = steepest_descent(
-                &target[..n],
-                &s.t[..n],
-                &s.gx[..n],
-                &s.gy[..n],
-                &mut s.e[..n],
-            );
-            // δ = H⁻¹ b with H = [a b; b c].
-            let (dx, dy) = ((c * bx - b * by) * inv, (a * by - b * bx) * inv);
-            d[0] -= dx;
-            d[1] -= dy;
-            if !(d[0].is_finite() && d[1].is_finite()) {
-                return (p, TrackStatus::OutOfBounds, f32::INFINITY);
+            let (a, b, c) = structure_tensor(&s.gx[..n], &s.gy[..n]);
+            let det = a * c - b * b;
+            let min_eig = 0.5 * ((a + c) - ((a - c) * (a - c) + 4.0 * b * b).sqrt()) / pixels;
+            if !(min_eig >= params.min_eigenvalue) || det <= f32::EPSILON {
+                return (p, TrackStatus::Textureless, f32::INFINITY);
             }
-            if dx * dx + dy * dy < eps2 {
-                break;
+            let inv = 1.0 / det;
+            // Coarse levels only seed the finer ones, whose own iterations remove what is left:
+            // their stopping threshold scales with the level's pixel size.
+            let eps = params.epsilon * (1u32 << l) as f32;
+            let eps2 = eps * eps;
+            let mut previous = [0.0f32; 2];
+            for iteration in 0..params.max_iterations {
+                // A window that has left the level entirely cannot come back.
+                let (cx, cy) = (px + d[0] + half, py + d[1] + half);
+                if cx < -half
+                    || cy < -half
+                    || cx > lp.width as f32 + half
+                    || cy > lp.height as f32 + half
+                {
+                    return (
+                        [
+                            p[0] + d[0] * (1u32 << l) as f32,
+                            p[1] + d[1] * (1u32 << l) as f32,
+                        ],
+                        TrackStatus::OutOfBounds,
+                        f32::INFINITY,
+                    );
+                }
+                sample_window(
+                    ln,
+                    &ln.image,
+                    px + d[0],
+                    py + d[1],
+                    win,
+                    cols,
+                    &mut target[..n],
+                );
+                let (bx, by) = steepest_descent(
+                    &target[..n],
+                    &s.t[..n],
+                    &s.gx[..n],
+                    &s.gy[..n],
+                    &mut s.e[..n],
+                );
+                // δ = H⁻¹ b with H = [a b; b c].
+                let (dx, dy) = ((c * bx - b * by) * inv, (a * by - b * bx) * inv);
+                d[0] -= dx;
+                d[1] -= dy;
+                if !(d[0].is_finite() && d[1].is_finite()) {
+                    return (p, TrackStatus::OutOfBounds, f32::INFINITY);
+                }
+                if dx * dx + dy * dy < eps2 {
+                    break;
+                }
+                // Oscillating between two positions (as OpenCV checks): settle in the middle.
+                if iteration > 0
+                    && (dx + previous[0]).abs() < 0.01
+                    && (dy + previous[1]).abs() < 0.01
+                {
+                    d[0] += 0.5 * dx;
+                    d[1] += 0.5 * dy;
+                    break;
+                }
+                previous = [dx, dy];
             }
-            // Oscillating between two positions (as OpenCV checks): settle in the middle.
-            if iteration > 0 && (dx + previous[0]).abs() < 0.01 && (dy + previous[1]).abs() < 0.01 {
-                d[0] += 0.5 * dx;
-                d[1] += 0.5 * dy;
-                break;
+            if l == 0 {
+                // The last iteration's window, sampled less than ε before the final position.
+                error = target[..n]
+                    .chunks_exact(cols)
+                    .zip(s.t[..n].chunks_exact(cols))
+                    .flat_map(|(j, t)| j[..win].iter().zip(&t[..win]))
+                    .map(|(j, t)| (j - t).abs())
+                    .sum::<f32>()
+                    / pixels;
+            } else {
+                d = [2.0 * d[0], 2.0 * d[1]];
             }
-            previous = [dx, dy];
         }
-        if l == 0 {
-            // The last iteration's window, sampled less than ε before the final position.
-            error = target[..n]
-                .chunks_exact(cols)
-                .zip(s.t[..n].chunks_exact(cols))
-                .flat_map(|(j, t)| j[..win].iter().zip(&t[..win]))
-                .map(|(j, t)| (j - t).abs())
-                .sum::<f32>()
-                / pixels;
-        } else {
-            d = [2.0 * d[0], 2.0 * d[1]];
+        let q = [p[0] + d[0], p[1] + d[1]];
+        let (w, h) = next.size();
+        if !(q[0] >= 0.0 && q[1] >= 0.0 && q[0] <= (w - 1) as f32 && q[1] <= (h - 1) as f32) {
+            return (q, TrackStatus::OutOfBounds, error);
         }
+        (q, TrackStatus::Tracked, error)
     }
-    let q = [p[0] + d[0], p[1] + d[1]];
-    let (w, h) = next.size();
-    if !(q[0] >= 0.0 && q[1] >= 0.0 && q[0] <= (w - 1) as f32 && q[1] <= (h - 1) as f32) {
-        return (q, TrackStatus::OutOfBounds, error);
-    }
-    (q, TrackStatus::Tracked, error)
 }
 
 impl KltParams {
