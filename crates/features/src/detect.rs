@@ -173,6 +173,13 @@ fn check_params(p: &GridParams) -> Result<(), DetectError> {
     finite_nonneg("min_quality", p.min_quality)?;
     finite_nonneg("min_global_quality", p.min_global_quality)?;
     finite_nonneg("min_distance", p.min_distance)?;
+    let sigma = p.response.smoothing;
+    if !(sigma.is_finite() && (0.0..=crate::smooth::MAX_SIGMA).contains(&sigma)) {
+        return Err(DetectError::InvalidParameter(format!(
+            "smoothing must be a σ in [0, {}] pixels, got {sigma}",
+            crate::smooth::MAX_SIGMA
+        )));
+    }
     Ok(())
 }
 

@@ -7,12 +7,14 @@
 //!   points already tracked, masks, subpixel refinement; and the "N strongest, uniformly
 //!   spread" selection (OpenCV's `goodFeaturesToTrack`).
 //! - [`equalize`]: global histogram equalisation and CLAHE.
+//! - [`smooth`]: Gaussian smoothing, the corner response's derivative scale.
 //!
 //! Coordinates are pixels with the centre of the top-left pixel at (0, 0).
 
 pub mod detect;
 pub mod equalize;
 pub mod response;
+pub mod smooth;
 
 pub use detect::{detect_grid, detect_strongest, Corner, DetectError, GridParams};
 pub use response::{corner_response, Gradient, Response, ResponseMap, ResponseParams, Window};

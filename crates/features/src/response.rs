@@ -3,6 +3,8 @@
 use image::GrayImage;
 use rayon::prelude::*;
 
+use crate::smooth::{gaussian_blur_into, SmoothWorkspace};
+
 /// Which corner response to compute.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Response {
@@ -42,6 +44,9 @@ pub struct ResponseParams {
     pub gradient: Gradient,
     /// Summation window.
     pub window: Window,
+    /// σ (pixels) of a Gaussian the image is smoothed with before its gradients are taken,
+    /// the derivative scale ([`crate::smooth`]); 0 takes them on the image as it is.
+    pub smoothing: f32,
 }
 
 impl Default for ResponseParams {
@@ -50,6 +55,7 @@ impl Default for ResponseParams {
             response: Response::Harris { kappa: 0.04 },
             gradient: Gradient::Sobel,
             window: Window::Box(3),
+            smoothing: 0.0,
         }
     }
 }
@@ -104,6 +110,9 @@ pub struct ResponseWorkspace {
     h_xx: Vec<f32>,
     h_xy: Vec<f32>,
     h_yy: Vec<f32>,
+    /// The image smoothed at the derivative scale, and the smoothing's buffers.
+    smoothed: GrayImage,
+    smooth_ws: SmoothWorkspace,
 }
 
 /// Computes the corner response of `img`.
@@ -134,6 +143,12 @@ pub fn corner_response_into(
     ws: &mut ResponseWorkspace,
     out: &mut ResponseMap,
 ) {
+    let img = if params.smoothing > 0.0 {
+        gaussian_blur_into(img, params.smoothing, &mut ws.smooth_ws, &mut ws.smoothed);
+        &ws.smoothed
+    } else {
+        img
+    };
     let (w, h) = (img.width() as usize, img.height() as usize);
     let taps = window_taps(params.window);
     let r = taps.len() / 2;

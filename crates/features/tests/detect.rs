@@ -177,6 +177,22 @@ fn bad_input_is_an_error() {
         ..GridParams::default()
     };
     assert!(detect_grid(&img, None, &[], &bad).is_err());
+    for smoothing in [f32::NAN, -1.0, 11.0, f32::INFINITY] {
+        let bad = GridParams {
+            response: ResponseParams {
+                smoothing,
+                ..ResponseParams::default()
+            },
+            ..GridParams::default()
+        };
+        assert!(
+            matches!(
+                detect_grid(&img, None, &[], &bad),
+                Err(DetectError::InvalidParameter(m)) if m.contains("smoothing")
+            ),
+            "smoothing {smoothing}"
+        );
+    }
     // More cells than pixels: one-pixel cells, not a huge allocation.
     let huge = GridParams {
         rows: 100_000,
@@ -252,4 +268,58 @@ fn what_the_mask_hides_does_not_change_the_corners_elsewhere() {
     let b = detect_grid(&busy, Some(&mask), &[], &params).unwrap();
     assert!(!a.is_empty());
     assert_eq!(a, b);
+}
+
+/// At a derivative scale of 1.4 px the detector ignores single-pixel specks (a rendering's
+/// aliasing, sensor noise) that the raw 3x3 gradients take for corners, and still finds the
+/// pattern's corners, within two pixels: an X-junction's gradients vanish at its centre, and
+/// with the 3x3 summation window smaller than the smoothing the response peaks on a ring
+/// about 1.2 px from it, the same offset at every corner of the pattern.
+#[test]
+fn the_derivative_scale_ignores_pixel_specks_and_keeps_the_corners() {
+    let (mut img, truth) = checkerboard(240, 200);
+    // Isolated dark or bright pixels inside the squares, 4 px apart and at least 5 px from
+    // the squares' edges.
+    let inner = |v: u32, origin: f32| ((v as f32 - origin).rem_euclid(20.0) - 10.0).abs() <= 5.0;
+    for y in (0..200).step_by(4).filter(|&y| inner(y, 20.6)) {
+        for x in (0..240).step_by(4).filter(|&x| inner(x, 20.3)) {
+            let v = img.get_pixel(x, y).0[0];
+            img.put_pixel(x, y, image::Luma([if v > 128 { 90 } else { 160 }]));
+        }
+    }
+    let near_truth = |c: &monocle_features::Corner, tol: f32| {
+        truth.iter().any(|t| (t[0] - c.x).hypot(t[1] - c.y) <= tol)
+    };
+    let inside =
+        |c: &&monocle_features::Corner| c.x > 8.0 && c.y > 8.0 && c.x < 232.0 && c.y < 192.0;
+    let detect = |smoothing: f32| {
+        let response = ResponseParams {
+            smoothing,
+            ..ResponseParams::default()
+        };
+        detect_strongest(&img, None, &[], 400, 6.0, 0.01, &response).unwrap()
+    };
+    let raw = detect(0.0);
+    let specks = raw
+        .iter()
+        .filter(inside)
+        .filter(|c| !near_truth(c, 2.0))
+        .count();
+    assert!(
+        specks > 50,
+        "the raw gradients take specks for corners: {specks}"
+    );
+    let smoothed = detect(1.4);
+    let found: Vec<_> = smoothed.iter().filter(inside).collect();
+    let true_corners = truth
+        .iter()
+        .filter(|t| t[0] > 8.0 && t[1] > 8.0 && t[0] < 232.0 && t[1] < 192.0)
+        .count();
+    let far: Vec<_> = found.iter().filter(|c| !near_truth(c, 2.0)).collect();
+    assert!(far.is_empty(), "{} of {}: {far:?}", far.len(), found.len());
+    assert!(
+        found.len() >= true_corners,
+        "{} of {true_corners}",
+        found.len()
+    );
 }

@@ -154,6 +154,19 @@ mod tests {
     }
 
     #[test]
+    fn a_smoothing_that_is_not_a_sigma_is_refused() {
+        for sigma in [f32::NAN, -0.5, 10.5, f32::INFINITY] {
+            let mut c = PipelineConfig::default();
+            c.features.smoothing = sigma;
+            let e = c.validate().unwrap_err().to_string();
+            assert!(e.contains("features.smoothing"), "{sigma}: {e}");
+        }
+        let mut c = PipelineConfig::default();
+        c.features.smoothing = 0.0;
+        c.validate().unwrap();
+    }
+
+    #[test]
     fn bad_keys_and_values_are_named() {
         let e = PipelineConfig::from_toml_str("a.toml", "[mapping]\nmin_bearing_angle = 2.0\n")
             .unwrap_err()

@@ -48,6 +48,10 @@ pub struct FeatureConfig {
     pub min_distance: f32,
     /// Harris κ.
     pub kappa: f32,
+    /// σ of the Gaussian the (equalised) image is smoothed with before the corner response,
+    /// pixels: the detector's derivative scale (0 = none, 1–2 usual, at most 10). Only
+    /// detection sees the smoothing; tracking runs on the image as it is.
+    pub smoothing: f32,
     /// Equalisation before detection and tracking.
     pub equalize: Equalize,
     /// CLAHE: tiles along each axis.
@@ -67,6 +71,7 @@ impl Default for FeatureConfig {
             min_quality: 0.01,
             min_distance: 5.0,
             kappa: 0.04,
+            smoothing: 1.4,
             equalize: Equalize::Clahe,
             clahe_tiles: 8,
             clahe_clip_limit: 2.0,
@@ -396,7 +401,7 @@ impl Default for BaConfig {
             background: false,
             self_calibrate: true,
             self_calibration_min_rotation_deg: 15.0,
-            self_calibration_min_correction_px: 2.0,
+            self_calibration_min_correction_px: 1.5,
         }
     }
 }

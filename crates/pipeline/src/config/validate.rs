@@ -85,6 +85,16 @@ pub(super) fn validate(config: &PipelineConfig) -> Result<(), ConfigError> {
     fraction("features.min_quality", f.min_quality as f64)?;
     positive("features.min_distance", f.min_distance as f64)?;
     positive("features.kappa", f.kappa as f64)?;
+    let max_sigma = monocle_features::smooth::MAX_SIGMA;
+    if !(f.smoothing.is_finite() && (0.0..=max_sigma).contains(&f.smoothing)) {
+        invalid(
+            "features.smoothing",
+            format!(
+                "must be a σ in [0, {max_sigma}] pixels, got {}",
+                f.smoothing
+            ),
+        )?;
+    }
     count("features.clahe_tiles", f.clahe_tiles as usize, 1)?;
     positive("features.clahe_clip_limit", f.clahe_clip_limit as f64)?;
     tracking(config)?;

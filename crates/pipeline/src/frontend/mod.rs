@@ -79,6 +79,7 @@ impl Frontend {
             min_distance: f.min_distance,
             response: ResponseParams {
                 response: Response::Harris { kappa: f.kappa },
+                smoothing: f.smoothing,
                 ..ResponseParams::default()
             },
             ..GridParams::default()
