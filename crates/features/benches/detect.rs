@@ -42,6 +42,29 @@ fn benches(c: &mut Criterion) {
             black_box(out.len())
         })
     });
+    // The pipeline's detector: the same grid at its derivative scale (features.smoothing).
+    let smoothed = GridParams {
+        response: ResponseParams {
+            smoothing: 1.4,
+            ..ResponseParams::default()
+        },
+        ..grid
+    };
+    c.bench_function("harris_grid_4x8_smoothed_kitti", |b| {
+        b.iter(|| {
+            out.clear();
+            detect_grid_into(&img, None, &[], &smoothed, &mut ws, &mut out).unwrap();
+            black_box(out.len())
+        })
+    });
+    let mut smooth_ws = monocle_features::smooth::SmoothWorkspace::default();
+    let mut blurred = image::GrayImage::new(1, 1);
+    c.bench_function("gaussian_1.4_kitti", |b| {
+        b.iter(|| {
+            monocle_features::smooth::gaussian_blur_into(&img, 1.4, &mut smooth_ws, &mut blurred);
+            black_box(blurred.as_raw()[0])
+        })
+    });
     // The pipeline's equalisation: 8x8 tiles, clip limit 2 (features.clahe_*).
     c.bench_function("clahe_8x8_kitti", |b| {
         b.iter(|| black_box(monocle_features::equalize::clahe(&img, 8, 8, 2.0)))

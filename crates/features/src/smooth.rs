@@ -59,11 +59,11 @@ pub fn gaussian_blur_into(
     }
     let taps = gaussian_taps(sigma);
     let r = taps.len() / 2;
-    ws.rows.clear();
+    // Every value is written below: no need to clear what a frame of the same size left.
     ws.rows.resize(w * h, 0.0);
     let src = img.as_raw();
-    // Horizontal pass: each row with r replicated pixels on either side, then one shifted
-    // multiply-add per tap over the whole row.
+    // Horizontal pass: each row with r replicated pixels on either side, then the taps over
+    // its shifted copies.
     ws.rows
         .par_chunks_mut(w)
         .zip(src.par_chunks(w))
@@ -77,12 +77,7 @@ pub fn gaussian_blur_into(
                     *p = v as f32;
                 }
                 padded[r + w..].fill(last);
-                dst.fill(0.0);
-                for (k, &t) in taps.iter().enumerate() {
-                    for (d, s) in dst.iter_mut().zip(&padded[k..k + w]) {
-                        *d += t * s;
-                    }
-                }
+                dispatch_convolve(&taps, |k| &padded[k..k + w], dst);
             },
         );
     // Vertical pass: rows beyond the image replicate its first and last.
@@ -94,18 +89,79 @@ pub fn gaussian_blur_into(
         .for_each_init(
             || vec![0f32; w],
             |acc, (y, dst)| {
-                acc.fill(0.0);
-                for (k, &t) in taps.iter().enumerate() {
+                let row = |k: usize| {
                     let yy = (y + k).saturating_sub(r).min(h - 1);
-                    for (a, s) in acc.iter_mut().zip(&rows[yy * w..(yy + 1) * w]) {
-                        *a += t * s;
-                    }
-                }
+                    &rows[yy * w..(yy + 1) * w]
+                };
+                dispatch_convolve(&taps, row, acc);
                 for (d, a) in dst.iter_mut().zip(acc.iter()) {
-                    *d = a.round().clamp(0.0, 255.0) as u8;
+                    *d = round_to_u8(*a);
                 }
             },
         );
+}
+
+/// Output pixels per block of [`convolve`], held in registers across the taps.
+const BLOCK: usize = 16;
+
+/// [`convolve`] compiled for the widest SIMD the CPU has (pulp's run-time dispatch); every
+/// width gives the same bits, since each pixel's sum is formed in the same order.
+fn dispatch_convolve<'a, F: Fn(usize) -> &'a [f32]>(taps: &[f32], source: F, out: &mut [f32]) {
+    pulp::Arch::new().dispatch(Convolve { taps, source, out });
+}
+
+/// [`convolve`]'s arguments, for pulp to inline its body into a function compiled for the
+/// CPU's SIMD.
+struct Convolve<'o, 't, F> {
+    taps: &'t [f32],
+    source: F,
+    out: &'o mut [f32],
+}
+
+impl<'a, F: Fn(usize) -> &'a [f32]> pulp::WithSimd for Convolve<'_, '_, F> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        convolve(self.taps, self.source, self.out);
+    }
+}
+
+/// `out[i] = Σ_k taps[k] · source(k)[i]`, summed tap after tap from 0 in the kernel's order
+/// (so every pixel's sum is the same whatever the block), `BLOCK` pixels at a time: the
+/// partial sums stay in registers instead of going through memory once per tap.
+#[inline(always)]
+fn convolve<'a>(taps: &[f32], source: impl Fn(usize) -> &'a [f32], out: &mut [f32]) {
+    let n = out.len();
+    let blocks = n - n % BLOCK;
+    for (b, o) in out[..blocks].chunks_exact_mut(BLOCK).enumerate() {
+        let x = b * BLOCK;
+        let mut acc = [0f32; BLOCK];
+        for (k, &t) in taps.iter().enumerate() {
+            let s = &source(k)[x..x + BLOCK];
+            for (a, v) in acc.iter_mut().zip(s) {
+                *a += t * v;
+            }
+        }
+        o.copy_from_slice(&acc);
+    }
+    for (i, o) in out[blocks..].iter_mut().enumerate() {
+        let mut a = 0.0;
+        for (k, &t) in taps.iter().enumerate() {
+            a += t * source(k)[blocks + i];
+        }
+        *o = a;
+    }
+}
+
+/// `a.round().clamp(0.0, 255.0) as u8` for a ≥ 0, in a form that vectorises (`f32::round`
+/// is a library call on the baseline x86-64): adding the float just below ½ and truncating
+/// rounds halves away from zero exactly, as LLVM itself expands `round` where it can; the
+/// cast saturates at 255.
+#[inline(always)]
+fn round_to_u8(a: f32) -> u8 {
+    const JUST_BELOW_HALF: f32 = 0.5 - f32::EPSILON / 4.0;
+    (a + JUST_BELOW_HALF) as u8
 }
 
 /// [`gaussian_blur_into`] into a new image.
@@ -172,6 +228,34 @@ mod tests {
         }
         let flat = GrayImage::from_pixel(5, 5, image::Luma([77]));
         assert_eq!(gaussian_blur(&flat, 1e30), flat);
+    }
+
+    #[test]
+    fn the_rounding_is_round_half_away_clamped() {
+        // Every float of [0, 256) whose fraction is near a half or a whole, and a sweep.
+        let mut checked = 0;
+        for i in 0..256u32 {
+            for base in [i as f32, i as f32 + 0.5] {
+                let mut up = base;
+                let mut down = base;
+                for _ in 0..64 {
+                    for a in [up, down] {
+                        if a >= 0.0 {
+                            assert_eq!(round_to_u8(a), a.round().clamp(0.0, 255.0) as u8, "{a}");
+                            checked += 1;
+                        }
+                    }
+                    up = f32::from_bits(up.to_bits() + 1);
+                    down = f32::from_bits(down.to_bits().saturating_sub(1));
+                }
+            }
+        }
+        for k in 0..1_000_000u32 {
+            let a = k as f32 * 2.56e-4;
+            assert_eq!(round_to_u8(a), a.round().clamp(0.0, 255.0) as u8, "{a}");
+        }
+        assert!(checked > 60_000);
+        assert_eq!(round_to_u8(300.0), 255);
     }
 
     #[test]
