@@ -3,7 +3,7 @@
 use image::GrayImage;
 use rayon::prelude::*;
 
-use crate::smooth::{gaussian_blur_into, SmoothWorkspace};
+use crate::smooth::{gaussian_blur_into, gaussian_taps, SmoothWorkspace};
 
 /// Which corner response to compute.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -91,15 +91,7 @@ fn window_taps(w: Window) -> Vec<f32> {
             let n = (n.max(1) | 1) as usize;
             vec![1.0 / n as f32; n]
         }
-        Window::Gaussian(sigma) => {
-            let sigma = sigma.max(0.3);
-            let r = (3.0 * sigma).ceil() as i32;
-            let taps: Vec<f32> = (-r..=r)
-                .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
-                .collect();
-            let s: f32 = taps.iter().sum();
-            taps.into_iter().map(|t| t / s).collect()
-        }
+        Window::Gaussian(sigma) => gaussian_taps(sigma.max(0.3)),
     }
 }
 
