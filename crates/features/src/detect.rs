@@ -174,7 +174,7 @@ fn check_params(p: &GridParams) -> Result<(), DetectError> {
     finite_nonneg("min_global_quality", p.min_global_quality)?;
     finite_nonneg("min_distance", p.min_distance)?;
     let sigma = p.response.smoothing;
-    if !(sigma.is_finite() && (0.0..=crate::smooth::MAX_SIGMA).contains(&sigma)) {
+    if !crate::smooth::is_valid_sigma(sigma) {
         return Err(DetectError::InvalidParameter(format!(
             "smoothing must be a σ in [0, {}] pixels, got {sigma}",
             crate::smooth::MAX_SIGMA

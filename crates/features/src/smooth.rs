@@ -16,6 +16,12 @@ const ROWS_PER_TASK: usize = 16;
 /// The largest σ accepted (pixels): its kernel spans 61 pixels.
 pub const MAX_SIGMA: f32 = 10.0;
 
+/// Whether `sigma` is a smoothing the detector accepts: finite, in [0, [`MAX_SIGMA`]] (0 is
+/// none).
+pub fn is_valid_sigma(sigma: f32) -> bool {
+    sigma.is_finite() && (0.0..=MAX_SIGMA).contains(&sigma)
+}
+
 /// Normalised taps of a Gaussian of `sigma` truncated at ⌈3σ⌉.
 pub fn gaussian_taps(sigma: f32) -> Vec<f32> {
     let r = (3.0 * sigma).ceil() as i32;

@@ -85,8 +85,8 @@ pub(super) fn validate(config: &PipelineConfig) -> Result<(), ConfigError> {
     fraction("features.min_quality", f.min_quality as f64)?;
     positive("features.min_distance", f.min_distance as f64)?;
     positive("features.kappa", f.kappa as f64)?;
-    let max_sigma = monocle_features::smooth::MAX_SIGMA;
-    if !(f.smoothing.is_finite() && (0.0..=max_sigma).contains(&f.smoothing)) {
+    if !monocle_features::smooth::is_valid_sigma(f.smoothing) {
+        let max_sigma = monocle_features::smooth::MAX_SIGMA;
         invalid(
             "features.smoothing",
             format!(
