@@ -4,6 +4,7 @@
 mod align;
 mod associate;
 mod ate;
+mod noise;
 pub mod report;
 mod rpe;
 mod stats;
@@ -11,6 +12,7 @@ mod stats;
 pub use align::{align, Alignment, Similarity};
 pub use associate::associate;
 pub use ate::{absolute_trajectory_error, TrajectoryError};
+pub use noise::{reference_noise, ReferenceNoise};
 pub use report::{evaluate, Report};
 pub use rpe::{relative_pose_error, segment_errors, RelativeError, SegmentError};
 pub use stats::{path_length, ErrorStats};

@@ -2,11 +2,12 @@
 //! RPE over one frame and over a tenth of the trajectory, and KITTI-devkit segment errors.
 
 use monocle_geometry::WorldFromCamera;
+use nalgebra::Point3;
 use serde::Serialize;
 
 use crate::{
-    absolute_trajectory_error, path_length, relative_pose_error, segment_errors, Alignment,
-    EvalError, TrajectoryError,
+    absolute_trajectory_error, path_length, reference_noise, relative_pose_error, segment_errors,
+    Alignment, EvalError, TrajectoryError,
 };
 
 /// The ATE figures.
@@ -78,6 +79,10 @@ pub struct Report {
     pub t_rel_percent: f64,
     /// Mean of the segments' `r_rel_deg_per_100`.
     pub r_rel_deg_per_100: f64,
+    /// The reference's own white position noise, estimated through the estimate (see
+    /// [`reference_noise`]): about the ATE a perfect estimate would score. 0 with fewer than
+    /// three poses.
+    pub reference_noise: f64,
     /// The translation error of every pose.
     pub per_pose_error: Vec<f64>,
 }
@@ -117,6 +122,13 @@ pub fn evaluate(
             segments.iter().map(f).sum::<f64>() / segments.len() as f64
         }
     };
+    let centre = |p: &WorldFromCamera| Point3::from(*p.translation());
+    let aligned: Vec<Point3<f64>> = estimate
+        .iter()
+        .map(|p| ate.alignment.apply(&centre(p)))
+        .collect();
+    let reference_centres: Vec<Point3<f64>> = reference.iter().map(centre).collect();
+    let noise = reference_noise(&aligned, &reference_centres).map_or(0.0, |n| n.sigma);
     let t = &ate.translation;
     let report = Report {
         poses: reference.len(),
@@ -149,6 +161,7 @@ pub fn evaluate(
             .collect(),
         t_rel_percent: mean(|s| s.translation_percent),
         r_rel_deg_per_100: mean(|s| s.rotation_deg_per_100),
+        reference_noise: noise,
         per_pose_error: ate.per_pose.clone(),
     };
     Ok((report, ate))
@@ -163,7 +176,8 @@ impl Report {
              ATE   rmse {:.6}  mean {:.6}  median {:.6}  max {:.6}\n\
              ATE rotation (relative to the first pose) rmse {:.4} deg\n\
              RPE 1 frame        translation rmse {:.6}  rotation rmse {:.4} deg\n\
-             RPE {} frames   translation rmse {:.6}  rotation rmse {:.4} deg\n",
+             RPE {} frames   translation rmse {:.6}  rotation rmse {:.4} deg\n\
+             reference noise {:.6} (white, from second differences: about the ATE of a perfect estimate)\n",
             self.poses,
             self.path_length,
             self.scale,
@@ -177,6 +191,7 @@ impl Report {
             self.rpe_window.frames,
             self.rpe_window.translation_rmse,
             self.rpe_window.rotation_rmse_deg,
+            self.reference_noise,
         );
         for s in &self.segments {
             text += &format!(

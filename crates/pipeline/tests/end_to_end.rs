@@ -12,8 +12,10 @@ use monocle_io::trajectory::tum_string;
 use monocle_pipeline::config::Realign;
 use monocle_pipeline::{
     run_dataset, FrameStatus, PipelineConfig, PipelineError, RunOutput, VisualOdometry,
+    WorldFromCamera,
 };
 use monocle_sim::{Motion, SimConfig, SimSequence};
+use nalgebra::Point3;
 
 fn run(ds: Arc<dyn Dataset>) -> (RunOutput, TrajectoryError) {
     run_aligned(ds, Alignment::Sim3)
@@ -289,11 +291,13 @@ fn data_dir() -> Option<PathBuf> {
 
 /// Sim(3)-aligned ATE over every frame at most `bar` (20 % above what the default config
 /// measured, seed 0), every frame posed, with the default config for every sequence.
-fn check_real(name: &str, bar: f64) {
-    let Some(dir) = data_dir() else { return };
+/// Returns the ground truth's own white noise as the estimate sees it
+/// ([`monocle_eval::reference_noise`]), `None` without the data.
+fn check_real(name: &str, bar: f64) -> Option<f64> {
+    let dir = data_dir()?;
     let ds: Arc<dyn Dataset> = Arc::from(open_dataset(&dir.join(name)).unwrap());
     let n = ds.len();
-    let (out, ate) = run(ds);
+    let (out, ate) = run(ds.clone());
     eprintln!(
         "{name}: {} frames, {} tracked, {} re-inits, ATE {:.4} m",
         n,
@@ -307,11 +311,27 @@ fn check_real(name: &str, bar: f64) {
         "{name}: ATE {} > {bar}",
         ate.translation.rmse
     );
+    let centre = |p: &WorldFromCamera| Point3::from(*p.translation());
+    let aligned: Vec<_> = out
+        .trajectory
+        .iter()
+        .map(|p| ate.alignment.apply(&centre(&p.pose)))
+        .collect();
+    let truth: Vec<_> = ds.ground_truth().unwrap().iter().map(centre).collect();
+    let noise = monocle_eval::reference_noise(&aligned, &truth)
+        .unwrap()
+        .sigma;
+    eprintln!("{name}: the ground truth's own noise {noise:.5} m");
+    Some(noise)
 }
 
+/// Parking is rendered: its ground truth is exact, and the noise estimate, made through our
+/// own (imperfect) trajectory, finds none in it.
 #[test]
 fn parking_meets_the_bar() {
-    check_real("parking", PARKING_BAR);
+    if let Some(noise) = check_real("parking", PARKING_BAR) {
+        assert!(noise < 1e-4, "noise {noise} found in an exact ground truth");
+    }
 }
 
 #[test]
@@ -326,7 +346,12 @@ fn kitti00_first200_meets_the_bar() {
 
 #[test]
 fn vamr_ex2_meets_the_bar() {
-    check_real("vamr_ex2", VAMR_EX2_BAR);
+    // Its ground truth is PnP on twelve marker corners quantised to 0.5 px, which reproject
+    // 0.54 px (RMS per axis) from its poses: the estimate sees that noise, about 1.5 mm, which
+    // is nearly all of the ATE (`docs/pipeline.md`).
+    if let Some(noise) = check_real("vamr_ex2", VAMR_EX2_BAR) {
+        assert!(noise > 0.0012, "noise {noise}");
+    }
 }
 
 /// Distorted cameras go through the same pipeline: bearings and projections come from the
