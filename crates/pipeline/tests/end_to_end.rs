@@ -281,8 +281,8 @@ fn an_invalid_config_is_refused() {
 /// The bars of the real sequences, metres: what the default config measures (seed 0) plus
 /// 20 %; `docs/pipeline.md` has the figures.
 const PARKING_BAR: f64 = 0.083;
-const KITTI06_BAR: f64 = 0.0233;
-const KITTI00_BAR: f64 = 0.368;
+const KITTI06_BAR: f64 = 0.0172;
+const KITTI00_BAR: f64 = 0.361;
 const VAMR_EX2_BAR: f64 = 0.00188;
 
 fn data_dir() -> Option<PathBuf> {

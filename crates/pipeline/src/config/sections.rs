@@ -89,7 +89,9 @@ pub struct TrackingConfig {
     pub levels: u32,
     /// Iterations per level.
     pub max_iterations: u32,
-    /// Convergence threshold on the update, pixels.
+    /// Convergence threshold on the update at the finest level, pixels (ε·2^level on the
+    /// coarser ones). 0.05: of 0.03, 0.05, 0.07 and 0.1 the most accurate on parking
+    /// and kitti06_first51, and the cheapest of the three best (docs/pipeline.md).
     pub epsilon: f32,
     /// Forward–backward rejection threshold, pixels.
     pub max_forward_backward: f32,
@@ -118,7 +120,7 @@ impl Default for TrackingConfig {
             window: 21,
             levels: 3,
             max_iterations: 15,
-            epsilon: 0.03,
+            epsilon: 0.05,
             max_forward_backward: 0.5,
             backward_levels: 1,
             realign: Realign::Candidates,
