@@ -119,6 +119,41 @@ fn handheld_motion_is_recovered() {
 
 /// Pure rotation has no baseline to triangulate from: the pipeline never initialises a map,
 /// but tracks the rotation and keeps the camera in place.
+/// A slow hand-held walk through a deep scene: the two-view baseline grows slowly. A bootstrap
+/// that gave up on its reference after 30 frames started over seven times and had its map
+/// only at frame 210 (90 of 300 frames tracked, ATE 0.99 m); one that keeps its reference
+/// while the corners last initialises at frame 51 (ATE 0.14 m over a 20 m path).
+#[test]
+fn a_slow_start_keeps_its_reference_until_the_baseline_suffices() {
+    let ds: Arc<dyn Dataset> = Arc::new(
+        SimSequence::new(&SimConfig {
+            motion: Motion::Handheld,
+            frames: 300,
+            width: 320,
+            height: 240,
+            ..SimConfig::default()
+        })
+        .unwrap(),
+    );
+    let (out, ate) = run(ds.clone());
+    let length = path_length(&*ds);
+    eprintln!(
+        "slow start: {} of 300 tracked, ATE {:.4} over {length:.2}",
+        out.frames_tracked(),
+        ate.translation.rmse
+    );
+    assert!(
+        out.frames_tracked() >= 200,
+        "{} tracked",
+        out.frames_tracked()
+    );
+    assert!(
+        ate.translation.rmse <= 0.01 * length,
+        "ATE {} over {length}",
+        ate.translation.rmse
+    );
+}
+
 #[test]
 fn pure_rotation_is_tracked_without_a_map() {
     let ds = sim(Motion::Rotation, 150);
@@ -280,10 +315,10 @@ fn an_invalid_config_is_refused() {
 
 /// The bars of the real sequences, metres: what the default config measures (seed 0) plus
 /// 20 %; `docs/pipeline.md` has the figures.
-const PARKING_BAR: f64 = 0.083;
-const KITTI06_BAR: f64 = 0.0172;
-const KITTI00_BAR: f64 = 0.361;
-const VAMR_EX2_BAR: f64 = 0.00188;
+const PARKING_BAR: f64 = 0.0725;
+const KITTI06_BAR: f64 = 0.0152;
+const KITTI00_BAR: f64 = 0.3125;
+const VAMR_EX2_BAR: f64 = 0.00192;
 
 fn data_dir() -> Option<PathBuf> {
     monocle_sim::data::test_data("")
@@ -461,6 +496,7 @@ fn no_frame_keeps_a_placeholder_pose_once_the_map_exists() {
     let mut config = PipelineConfig::default();
     config.bootstrap.max_frames = 3;
     config.bootstrap.min_baseline_ratio = 0.04;
+    config.bootstrap.baseline_ratio = 0.04;
     let mut vo = VisualOdometry::new(seq.camera().clone(), config).unwrap();
     let mut statuses = Vec::new();
     for i in 0..60 {

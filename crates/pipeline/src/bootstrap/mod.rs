@@ -48,6 +48,8 @@ pub(crate) struct Bootstrap {
     /// `history[k][i]`: pixel of corner `i` (the frontend's track `i`) in frame
     /// `ref_index + k`. Empty before the reference is seeded.
     history: Vec<Vec<[f32; 2]>>,
+    /// How many corners the reference was seeded with.
+    seeded: usize,
     /// The frames since the bootstrap began, for the backfill.
     backlog: backfill::Backlog,
 }
@@ -59,6 +61,7 @@ impl Bootstrap {
             ref_index: 0,
             ref_pose: Pose::identity(),
             history: Vec::new(),
+            seeded: 0,
             backlog: backfill::Backlog::default(),
         }
     }
@@ -71,6 +74,7 @@ impl Bootstrap {
             ref_index: step.index,
             ref_pose: pose,
             history: Vec::new(),
+            seeded: 0,
             backlog: backfill::Backlog::default(),
         };
         b.seed(step, result);
@@ -86,6 +90,7 @@ impl Bootstrap {
             result.fail(Stage::Detection, &e);
         }
         self.history.push(step.frontend.tracks().px.clone());
+        self.seeded = step.frontend.tracks().len();
         self.remember(step);
     }
 
@@ -147,7 +152,9 @@ impl Bootstrap {
         }
         let worth_trying = parallax > cfg.min_parallax_fraction * cfg.min_baseline_ratio * focal;
         let two_view = if worth_trying && f2.len() >= cfg.min_inliers {
-            two_view::two_view(&step.backend.camera, focal, cfg, tracks, step.rng)
+            let kept = f2.len() as f64 / self.seeded.max(1) as f64;
+            let required = cfg.required_baseline_ratio(kept);
+            two_view::two_view(&step.backend.camera, focal, cfg, required, tracks, step.rng)
         } else {
             None
         };

@@ -21,12 +21,14 @@ pub(super) struct TwoView {
 }
 
 /// Relative pose, triangulation and the sanity checks; `Some` when the current frame
-/// qualifies as the second keyframe. The corners are `tracks` (reference bearing and pixel:
-/// the first observation; current ones: the current observation).
+/// qualifies as the second keyframe, with a baseline / median depth above `required`. The
+/// corners are `tracks` (reference bearing and pixel: the first observation; current ones:
+/// the current observation).
 pub(super) fn two_view(
     camera: &Camera,
     focal: f64,
     cfg: &BootstrapConfig,
+    required: f64,
     tracks: &Tracks,
     rng: &mut ChaCha8Rng,
 ) -> Option<TwoView> {
@@ -59,7 +61,7 @@ pub(super) fn two_view(
     points.retain(|p| p.1.z < cfg.max_depth_over_median * median);
     // The baseline is 1: baseline / median depth.
     let ratio = 1.0 / median;
-    (ratio > cfg.min_baseline_ratio && points.len() >= cfg.min_inliers).then(|| TwoView {
+    (ratio > required && points.len() >= cfg.min_inliers).then(|| TwoView {
         ref_from_key: rel.second_from_first.inverse(),
         points,
     })

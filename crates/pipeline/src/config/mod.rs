@@ -167,6 +167,36 @@ mod tests {
     }
 
     #[test]
+    fn the_bootstrap_waits_for_the_wide_baseline_only_while_its_corners_last() {
+        let b = PipelineConfig::default().bootstrap;
+        assert_eq!(b.required_baseline_ratio(0.9), 0.1);
+        assert_eq!(b.required_baseline_ratio(0.5), 0.05);
+        // A patient ratio below the floor never lowers it.
+        let low = BootstrapConfig {
+            baseline_ratio: 0.01,
+            ..b.clone()
+        };
+        assert_eq!(low.required_baseline_ratio(0.9), 0.05);
+        for (key, value) in [
+            ("baseline_ratio", f64::NAN),
+            ("baseline_ratio", 0.0),
+            ("patient_fraction", 1.5),
+            ("patient_fraction", f64::NAN),
+        ] {
+            let mut c = PipelineConfig::default();
+            match key {
+                "baseline_ratio" => c.bootstrap.baseline_ratio = value,
+                _ => c.bootstrap.patient_fraction = value,
+            }
+            let e = c.validate().unwrap_err().to_string();
+            assert!(
+                e.contains(&format!("bootstrap.{key}")),
+                "{key} {value}: {e}"
+            );
+        }
+    }
+
+    #[test]
     fn bad_keys_and_values_are_named() {
         let e = PipelineConfig::from_toml_str("a.toml", "[mapping]\nmin_bearing_angle = 2.0\n")
             .unwrap_err()

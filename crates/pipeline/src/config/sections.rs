@@ -150,8 +150,16 @@ impl TrackingConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BootstrapConfig {
-    /// Accept the second keyframe when baseline / median depth exceeds this (0.05–0.1).
+    /// Accept the second keyframe when baseline / median depth exceeds this (0.05–0.1),
+    /// once the reference has lost its corners down to `patient_fraction`.
     pub min_baseline_ratio: f64,
+    /// While the reference still has more than `patient_fraction` of its corners, wait for
+    /// this baseline / median depth instead (the VAMR mini-project's rule of thumb, 0.1): a
+    /// wider baseline makes a better first map, but waiting costs corners.
+    pub baseline_ratio: f64,
+    /// The fraction of the reference's corners still tracked below which the bootstrap
+    /// stops waiting for `baseline_ratio` and takes `min_baseline_ratio`.
+    pub patient_fraction: f64,
     /// Try the two-view geometry only once the median rotation-compensated parallax
     /// (radians) exceeds this fraction of `min_baseline_ratio`: parallax ≤ baseline / depth,
     /// so below a fraction of the ratio the pair cannot qualify and the RANSAC is wasted.
@@ -183,10 +191,25 @@ pub struct BootstrapConfig {
     pub backfill_frames: usize,
 }
 
+impl BootstrapConfig {
+    /// The baseline / median depth a two-view pair needs when `kept` of the reference's
+    /// corners are still tracked: `baseline_ratio` while the reference is patient, then
+    /// `min_baseline_ratio` (never below it).
+    pub fn required_baseline_ratio(&self, kept: f64) -> f64 {
+        if kept > self.patient_fraction {
+            self.baseline_ratio.max(self.min_baseline_ratio)
+        } else {
+            self.min_baseline_ratio
+        }
+    }
+}
+
 impl Default for BootstrapConfig {
     fn default() -> Self {
         Self {
             min_baseline_ratio: 0.05,
+            baseline_ratio: 0.1,
+            patient_fraction: 0.5,
             min_parallax_fraction: 0.2,
             min_inliers: 50,
             ransac_threshold: 1.0,
@@ -197,7 +220,7 @@ impl Default for BootstrapConfig {
             max_reprojection: 2.0,
             pnp_ransac_threshold: 2.0,
             pnp_ransac_iterations: 1000,
-            max_frames: 30,
+            max_frames: 200,
             backfill_frames: 120,
         }
     }

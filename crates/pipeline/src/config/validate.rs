@@ -100,6 +100,8 @@ pub(super) fn validate(config: &PipelineConfig) -> Result<(), ConfigError> {
     tracking(config)?;
     let b = &config.bootstrap;
     positive("bootstrap.min_baseline_ratio", b.min_baseline_ratio)?;
+    positive("bootstrap.baseline_ratio", b.baseline_ratio)?;
+    fraction("bootstrap.patient_fraction", b.patient_fraction)?;
     fraction("bootstrap.min_parallax_fraction", b.min_parallax_fraction)?;
     count("bootstrap.min_inliers", b.min_inliers, 8)?;
     positive("bootstrap.ransac_threshold", b.ransac_threshold)?;
