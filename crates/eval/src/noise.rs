@@ -10,7 +10,9 @@
 //! (the weights 1, −2, 1 square-sum to 6): the true motion `Δ²p` and the estimate's own error
 //! cancel, so any estimate that follows the true motion measures the reference's noise. A
 //! perfect estimate, aligned in Sim(3), then scores an ATE of about σ. What is not white in the
-//! reference (a slow bias) is not counted: σ is a lower bound on its error.
+//! reference (a slow bias) is not counted: σ is a lower bound on its error. The estimate must
+//! be at the reference's scale (aligned in Sim(3), or metric): a wrong scale leaves part of
+//! the true motion in the difference.
 
 use nalgebra::Point3;
 
@@ -88,7 +90,8 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let e = noisy(&p, 0.01, &mut rng);
         let f = reference_noise(&e, &p).unwrap();
-        assert!(f.sigma < 1e-3 * 0.01 + 2e-4, "{f:?}");
+        // What the cross term of the estimate's own noise leaves on 300 poses: under 2 % of it.
+        assert!(f.sigma < 0.02 * 0.01, "{f:?}");
         assert!((f.estimate_sigma - 0.01).abs() < 0.001, "{f:?}");
     }
 

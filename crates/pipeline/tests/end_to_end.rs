@@ -117,12 +117,10 @@ fn handheld_motion_is_recovered() {
     check_motion(Motion::Handheld, 0.002, 0.005);
 }
 
-/// Pure rotation has no baseline to triangulate from: the pipeline never initialises a map,
-/// but tracks the rotation and keeps the camera in place.
 /// A slow hand-held walk through a deep scene: the two-view baseline grows slowly. A bootstrap
 /// that gave up on its reference after 30 frames started over seven times and had its map
 /// only at frame 210 (90 of 300 frames tracked, ATE 0.99 m); one that keeps its reference
-/// while the corners last initialises at frame 51 (ATE 0.14 m over a 20 m path).
+/// while the corners last initialises at frame 51 (ATE 0.14 m over a 25 m path).
 #[test]
 fn a_slow_start_keeps_its_reference_until_the_baseline_suffices() {
     let ds: Arc<dyn Dataset> = Arc::new(
@@ -154,6 +152,8 @@ fn a_slow_start_keeps_its_reference_until_the_baseline_suffices() {
     );
 }
 
+/// Pure rotation has no baseline to triangulate from: the pipeline never initialises a map,
+/// but tracks the rotation and keeps the camera in place.
 #[test]
 fn pure_rotation_is_tracked_without_a_map() {
     let ds = sim(Motion::Rotation, 150);
@@ -208,22 +208,19 @@ fn a_background_adjustment_is_deterministic_and_accurate() {
     assert_drive_accurate("background BA", &*ds, &a, &ate);
 }
 
+/// Re-aligned tracks (the default) give the same trajectory on every run. Whether they drift
+/// less is checked on real frames (`kitti06_first51_meets_the_bar`): on this rendered drive,
+/// with noise of one grey level, frame-to-frame tracks hardly drift (0.0030 against 0.0033 m
+/// with the patient bootstrap; 0.0046 against 0.0026 before it).
 #[test]
-fn tracks_re_aligned_to_their_birth_patches_are_deterministic_and_drift_less() {
+fn tracks_re_aligned_to_their_birth_patches_are_deterministic() {
     let ds = sim(Motion::Sideways, 100);
-    // The default re-aligns candidates.
-    let mut config = PipelineConfig::default();
+    let config = PipelineConfig::default();
     assert_eq!(config.tracking.realign, Realign::Candidates);
-    let (a, with) = run_configured(ds.clone(), &config, Alignment::Sim3);
+    let (a, ate) = run_configured(ds.clone(), &config, Alignment::Sim3);
     let (b, _) = run_configured(ds.clone(), &config, Alignment::Sim3);
     assert_eq!(tum_string(&a.trajectory), tum_string(&b.trajectory));
-    config.tracking.realign = Realign::Off;
-    let (_, without) = run_configured(ds.clone(), &config, Alignment::Sim3);
-    let (with, without) = (with.translation.rmse, without.translation.rmse);
-    eprintln!("re-aligned tracks: ATE {with:.4} (frame to frame only: {without:.4})");
-    assert_eq!(a.reinitialisations, 0);
-    // 0.0026 against 0.0046 when measured.
-    assert!(with <= 0.85 * without, "{with} vs {without}");
+    assert_drive_accurate("re-aligned tracks", &*ds, &a, &ate);
 }
 
 /// The drive's frames and poses through a camera whose calibration puts a radial k1 of
@@ -326,9 +323,9 @@ fn data_dir() -> Option<PathBuf> {
 
 /// Sim(3)-aligned ATE over every frame at most `bar` (20 % above what the default config
 /// measured, seed 0), every frame posed, with the default config for every sequence.
-/// Returns the ground truth's own white noise as the estimate sees it
+/// Returns the ATE and the ground truth's own white noise as the estimate sees it
 /// ([`monocle_eval::reference_noise`]), `None` without the data.
-fn check_real(name: &str, bar: f64) -> Option<f64> {
+fn check_real(name: &str, bar: f64) -> Option<(f64, f64)> {
     let dir = data_dir()?;
     let ds: Arc<dyn Dataset> = Arc::from(open_dataset(&dir.join(name)).unwrap());
     let n = ds.len();
@@ -357,21 +354,33 @@ fn check_real(name: &str, bar: f64) -> Option<f64> {
         .unwrap()
         .sigma;
     eprintln!("{name}: the ground truth's own noise {noise:.5} m");
-    Some(noise)
+    Some((ate.translation.rmse, noise))
 }
 
 /// Parking is rendered: its ground truth is exact, and the noise estimate, made through our
 /// own (imperfect) trajectory, finds none in it.
 #[test]
 fn parking_meets_the_bar() {
-    if let Some(noise) = check_real("parking", PARKING_BAR) {
+    if let Some((_, noise)) = check_real("parking", PARKING_BAR) {
         assert!(noise < 1e-4, "noise {noise} found in an exact ground truth");
     }
 }
 
 #[test]
+/// Also: its tracks re-aligned to their birth patches (the default) drift less than
+/// frame-to-frame tracks alone (0.0127 against 0.0216 m when measured).
 fn kitti06_first51_meets_the_bar() {
-    check_real("kitti06_first51", KITTI06_BAR);
+    let Some((with, _)) = check_real("kitti06_first51", KITTI06_BAR) else {
+        return;
+    };
+    let ds: Arc<dyn Dataset> =
+        Arc::from(open_dataset(&data_dir().unwrap().join("kitti06_first51")).unwrap());
+    let mut config = PipelineConfig::default();
+    config.tracking.realign = Realign::Off;
+    let (_, without) = run_configured(ds, &config, Alignment::Sim3);
+    let without = without.translation.rmse;
+    eprintln!("kitti06_first51 without re-alignment: ATE {without:.4} m");
+    assert!(with <= 0.85 * without, "{with} vs {without}");
 }
 
 #[test]
@@ -384,7 +393,7 @@ fn vamr_ex2_meets_the_bar() {
     // Its ground truth is PnP on twelve marker corners quantised to 0.5 px, which reproject
     // 0.54 px (RMS per axis) from its poses: the estimate sees that noise, about 1.5 mm, which
     // is nearly all of the ATE (`docs/pipeline.md`).
-    if let Some(noise) = check_real("vamr_ex2", VAMR_EX2_BAR) {
+    if let Some((_, noise)) = check_real("vamr_ex2", VAMR_EX2_BAR) {
         assert!(noise > 0.0012, "noise {noise}");
     }
 }

@@ -1,7 +1,8 @@
 //! Bootstrap with automatic keyframe selection (the VAMR mini-project's initialisation):
 //! corners of a reference frame are tracked through every following frame; once the two-view
-//! geometry is well conditioned (baseline / median depth above a threshold, enough inliers
-//! that triangulate sanely), the map is initialised. Until then each frame gets the pure
+//! geometry is well conditioned (baseline / median depth above a threshold, a wider one while
+//! the reference keeps most of its corners; enough inliers that triangulate sanely), the map
+//! is initialised. Until then each frame gets the pure
 //! rotation from the reference. A reference that loses its corners or waits too long is
 //! replaced by the current frame.
 //!
