@@ -454,9 +454,7 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
     if let Some(a) = ate {
         line += &format!(", ATE {:.4} m (Sim(3)-aligned RMSE)", a.translation.rmse);
         // Said when the ground truth's own noise is a fair part of the error.
-        let noise = evaluation
-            .as_ref()
-            .and_then(|e| e.json["reference_noise"].as_f64());
+        let noise = a.reference_noise.map(|n| n.sigma);
         if let Some(n) = noise.filter(|n| *n > 0.5 * a.translation.rmse) {
             line += &format!(" (the ground truth's own noise alone scores about {n:.4} m)");
         }

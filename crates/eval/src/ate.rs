@@ -5,6 +5,7 @@ use monocle_geometry::WorldFromCamera;
 use nalgebra::Point3;
 
 use crate::align::{align, Alignment, Similarity};
+use crate::noise::{reference_noise, ReferenceNoise};
 use crate::stats::{angle, ErrorStats};
 use crate::EvalError;
 
@@ -21,6 +22,9 @@ pub struct TrajectoryError {
     pub rotation: ErrorStats,
     /// Per-pose translation errors.
     pub per_pose: Vec<f64>,
+    /// The reference's own white noise, seen through the aligned estimate
+    /// ([`reference_noise`]); `None` with fewer than three poses.
+    pub reference_noise: Option<ReferenceNoise>,
 }
 
 /// ATE of `estimate` against `reference` (same length, pose `i` ↔ pose `i`) after `kind`
@@ -35,10 +39,11 @@ pub fn absolute_trajectory_error(
     };
     let (e, r) = (centres(estimate), centres(reference));
     let s = align(&e, &r, kind)?;
-    let per_pose: Vec<f64> = e
+    let aligned: Vec<Point3<f64>> = e.iter().map(|e| s.apply(e)).collect();
+    let per_pose: Vec<f64> = aligned
         .iter()
         .zip(&r)
-        .map(|(e, r)| (s.apply(e) - r).norm())
+        .map(|(e, r)| (e - r).norm())
         .collect();
     let (e0, r0) = match (estimate.first(), reference.first()) {
         (Some(e), Some(r)) => (*e.rotation(), *r.rotation()),
@@ -56,6 +61,7 @@ pub fn absolute_trajectory_error(
         translation: ErrorStats::of(&per_pose),
         rotation: ErrorStats::of(&rot),
         per_pose,
+        reference_noise: reference_noise(&aligned, &r),
     })
 }
 

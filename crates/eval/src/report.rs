@@ -2,12 +2,11 @@
 //! RPE over one frame and over a tenth of the trajectory, and KITTI-devkit segment errors.
 
 use monocle_geometry::WorldFromCamera;
-use nalgebra::Point3;
 use serde::Serialize;
 
 use crate::{
-    absolute_trajectory_error, path_length, reference_noise, relative_pose_error, segment_errors,
-    Alignment, EvalError, TrajectoryError,
+    absolute_trajectory_error, path_length, relative_pose_error, segment_errors, Alignment,
+    EvalError, TrajectoryError,
 };
 
 /// The ATE figures.
@@ -80,7 +79,7 @@ pub struct Report {
     /// Mean of the segments' `r_rel_deg_per_100`.
     pub r_rel_deg_per_100: f64,
     /// The reference's own white position noise, estimated through the estimate (see
-    /// [`reference_noise`]): about the ATE a perfect estimate would score. 0 with fewer than
+    /// [`crate::reference_noise`]): about the ATE a perfect estimate would score. 0 with fewer than
     /// three poses.
     pub reference_noise: f64,
     /// The translation error of every pose.
@@ -122,13 +121,6 @@ pub fn evaluate(
             segments.iter().map(f).sum::<f64>() / segments.len() as f64
         }
     };
-    let centre = |p: &WorldFromCamera| Point3::from(*p.translation());
-    let aligned: Vec<Point3<f64>> = estimate
-        .iter()
-        .map(|p| ate.alignment.apply(&centre(p)))
-        .collect();
-    let reference_centres: Vec<Point3<f64>> = reference.iter().map(centre).collect();
-    let noise = reference_noise(&aligned, &reference_centres).map_or(0.0, |n| n.sigma);
     let t = &ate.translation;
     let report = Report {
         poses: reference.len(),
@@ -161,7 +153,7 @@ pub fn evaluate(
             .collect(),
         t_rel_percent: mean(|s| s.translation_percent),
         r_rel_deg_per_100: mean(|s| s.rotation_deg_per_100),
-        reference_noise: noise,
+        reference_noise: ate.reference_noise.map_or(0.0, |n| n.sigma),
         per_pose_error: ate.per_pose.clone(),
     };
     Ok((report, ate))

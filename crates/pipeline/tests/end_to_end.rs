@@ -12,10 +12,8 @@ use monocle_io::trajectory::tum_string;
 use monocle_pipeline::config::Realign;
 use monocle_pipeline::{
     run_dataset, FrameStatus, PipelineConfig, PipelineError, RunOutput, VisualOdometry,
-    WorldFromCamera,
 };
 use monocle_sim::{Motion, SimConfig, SimSequence};
-use nalgebra::Point3;
 
 fn run(ds: Arc<dyn Dataset>) -> (RunOutput, TrajectoryError) {
     run_aligned(ds, Alignment::Sim3)
@@ -324,12 +322,12 @@ fn data_dir() -> Option<PathBuf> {
 /// Sim(3)-aligned ATE over every frame at most `bar` (20 % above what the default config
 /// measured, seed 0), every frame posed, with the default config for every sequence.
 /// Returns the ATE and the ground truth's own white noise as the estimate sees it
-/// ([`monocle_eval::reference_noise`]), `None` without the data.
+/// ([`monocle_eval::reference_noise`], from the ATE), `None` without the data.
 fn check_real(name: &str, bar: f64) -> Option<(f64, f64)> {
     let dir = data_dir()?;
     let ds: Arc<dyn Dataset> = Arc::from(open_dataset(&dir.join(name)).unwrap());
     let n = ds.len();
-    let (out, ate) = run(ds.clone());
+    let (out, ate) = run(ds);
     eprintln!(
         "{name}: {} frames, {} tracked, {} re-inits, ATE {:.4} m",
         n,
@@ -343,16 +341,7 @@ fn check_real(name: &str, bar: f64) -> Option<(f64, f64)> {
         "{name}: ATE {} > {bar}",
         ate.translation.rmse
     );
-    let centre = |p: &WorldFromCamera| Point3::from(*p.translation());
-    let aligned: Vec<_> = out
-        .trajectory
-        .iter()
-        .map(|p| ate.alignment.apply(&centre(&p.pose)))
-        .collect();
-    let truth: Vec<_> = ds.ground_truth().unwrap().iter().map(centre).collect();
-    let noise = monocle_eval::reference_noise(&aligned, &truth)
-        .unwrap()
-        .sigma;
+    let noise = ate.reference_noise.unwrap().sigma;
     eprintln!("{name}: the ground truth's own noise {noise:.5} m");
     Some((ate.translation.rmse, noise))
 }
