@@ -109,25 +109,86 @@ fn blend(img: &GrayImage, luts: &[[u8; 256]], tx: usize, ty: usize) -> GrayImage
         let (j0, j1, ay) = tile_blend(y, h, ty);
         let (top_luts, bottom_luts) =
             (&luts[j0 * tx..(j0 + 1) * tx], &luts[j1 * tx..(j1 + 1) * tx]);
-        let src_row = &src[y * w..(y + 1) * w];
-        for &(x0, x1, i0, i1) in &runs {
+        pulp::Arch::new().dispatch(BlendRow {
+            src: &src[y * w..(y + 1) * w],
+            row,
+            runs: &runs,
+            weights: &weights,
+            top_luts,
+            bottom_luts,
+            ay,
+        });
+    });
+    out
+}
+
+/// Samples per block of [`BlendRow`]: the four mappings' values are looked up one by one,
+/// the blends then run in vectors.
+const BLOCK: usize = 16;
+
+/// One row of [`blend`], compiled by pulp for the widest SIMD the CPU has: the same
+/// arithmetic, pixel by pixel, at every width (so the same bytes).
+struct BlendRow<'a> {
+    src: &'a [u8],
+    row: &'a mut [u8],
+    /// `(first column, end, i0, i1)`: runs of columns between the same two tiles.
+    runs: &'a [(usize, usize, usize, usize)],
+    /// Each column's weight of its second tile.
+    weights: &'a [f32],
+    top_luts: &'a [[u8; 256]],
+    bottom_luts: &'a [[u8; 256]],
+    /// The row's weight of its second tile row.
+    ay: f32,
+}
+
+impl pulp::WithSimd for BlendRow<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let BlendRow {
+            src,
+            row,
+            runs,
+            weights,
+            top_luts,
+            bottom_luts,
+            ay,
+        } = self;
+        for &(x0, x1, i0, i1) in runs {
             let (t0, t1, b0, b1) = (
                 &top_luts[i0],
                 &top_luts[i1],
                 &bottom_luts[i0],
                 &bottom_luts[i1],
             );
-            let pixels = row[x0..x1].iter_mut().zip(&src_row[x0..x1]);
-            for ((d, &v), &ax) in pixels.zip(&weights[x0..x1]) {
-                let v = v as usize;
-                let top = t0[v] as f32 * (1.0 - ax) + t1[v] as f32 * ax;
-                let bottom = b0[v] as f32 * (1.0 - ax) + b1[v] as f32 * ax;
-                // Non-negative: adding ½ and truncating rounds (cheaper than `round`).
-                *d = (top * (1.0 - ay) + bottom * ay + 0.5) as u8;
+            let blocks = row[x0..x1]
+                .chunks_mut(BLOCK)
+                .zip(src[x0..x1].chunks(BLOCK))
+                .zip(weights[x0..x1].chunks(BLOCK));
+            for ((d, v), ax) in blocks {
+                // The four mappings' values, looked up pixel by pixel.
+                let mut taps = [[0f32; BLOCK]; 4];
+                for (k, &v) in v.iter().enumerate() {
+                    let v = v as usize;
+                    taps[0][k] = t0[v] as f32;
+                    taps[1][k] = t1[v] as f32;
+                    taps[2][k] = b0[v] as f32;
+                    taps[3][k] = b1[v] as f32;
+                }
+                let mut a = [0f32; BLOCK];
+                a[..ax.len()].copy_from_slice(ax);
+                let mut blended = [0u8; BLOCK];
+                for k in 0..BLOCK {
+                    let top = taps[0][k] * (1.0 - a[k]) + taps[1][k] * a[k];
+                    let bottom = taps[2][k] * (1.0 - a[k]) + taps[3][k] * a[k];
+                    // Non-negative: adding ½ and truncating rounds (cheaper than `round`).
+                    blended[k] = (top * (1.0 - ay) + bottom * ay + 0.5) as u8;
+                }
+                d.copy_from_slice(&blended[..d.len()]);
             }
         }
-    });
-    out
+    }
 }
 
 /// The two tiles (of `tiles` along an axis of `len` pixels) whose centres bracket pixel `pos`,
