@@ -259,6 +259,47 @@ fn run_writes_trajectory_map_and_stats_deterministically() {
         stats["ate_sim3"]["rmse"].as_f64().unwrap() < 0.02,
         "{stats}"
     );
+    // frames.csv: a row per frame, its keyframe flag and stage times; the keyframes are the
+    // ones stats.json counts and times.
+    let csv = std::fs::read_to_string(a.join("frames.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 40);
+    let keyframes = rows.iter().filter(|r| r[column("keyframe")] == "1").count();
+    assert!((2..40).contains(&keyframes), "{keyframes} keyframes");
+    assert_eq!(stats["keyframes"].as_u64().unwrap() as usize, keyframes);
+    for r in &rows {
+        let ms = |name: &str| r[column(name)].parse::<f64>().unwrap();
+        let stages: f64 = [
+            "pyramid_ms",
+            "tracking_ms",
+            "localisation_ms",
+            "mapping_ms",
+            "ba_ms",
+        ]
+        .iter()
+        .map(|name| ms(name))
+        .sum();
+        assert!(stages <= ms("ms") + 0.01, "{r:?}");
+        // Only tracked frames (and the one that initialises the map) can be keyframes.
+        if r[column("keyframe")] == "1" {
+            assert!(
+                ["tracked", "initialised"].contains(&r[column("status")]),
+                "{r:?}"
+            );
+        }
+    }
+    let between = &stats["ms_between_keyframes"];
+    assert!(between["median_ms"].as_f64().unwrap() > 0.0, "{stats}");
+    assert!(
+        stats["ms_per_keyframe"]["median_ms"].as_f64().unwrap() > 0.0,
+        "{stats}"
+    );
     let ply = std::fs::read(a.join("map.ply")).unwrap();
     assert!(ply.starts_with(b"ply\n"));
     // With ground truth: eval.json, the plots (PNG) and the self-contained report.
@@ -601,9 +642,17 @@ fn bench_prints_the_ratio_to_opencv_or_why_it_cannot() {
     let printed: f64 = ratio
         .split(" = ")
         .nth(1)
-        .and_then(|r| r.split(' ').next())
+        .and_then(|r| r.split([' ', ',']).next())
         .and_then(|v| v.parse().ok())
         .unwrap();
+    // Four frames track none between keyframes: the line says so.
+    assert!(ratio.contains("frames between keyframes none ("), "{ratio}");
+    assert!(
+        stdout
+            .lines()
+            .any(|l| l.starts_with("bench: ") && l.contains(" keyframes of 4 frames, ")),
+        "{stdout}"
+    );
     // Both figures are printed to two decimals: the median's rounding moves the quotient by
     // up to 0.01, the ratio's own by 0.005.
     assert!(

@@ -113,7 +113,13 @@ impl OpencvFrontend {
     }
 
     /// The line `run --bench` prints: the pipeline's median against the fastest timing.
-    pub fn line(&self, pipeline_median_ms: f64) -> String {
+    /// The ratios of the pipeline's median frame, and of its median frame between keyframes
+    /// (when it tracked any), to OpenCV's fastest timing.
+    pub fn line(
+        &self,
+        pipeline_median_ms: f64,
+        between_keyframes_median_ms: Option<f64>,
+    ) -> String {
         let fastest = self
             .timings_ms
             .iter()
@@ -123,9 +129,11 @@ impl OpencvFrontend {
             return "bench: OpenCV's front end was not timed".into();
         }
         format!(
-            "bench: pipeline median / OpenCV {} front end = {:.2} (OpenCV: goodFeaturesToTrack (Harris, 1500, quality 0.01) + buildOpticalFlowPyramid + calcOpticalFlowPyrLK forward and backward, 1 thread, {:.2} ms/frame median, the fastest of {} timings around the run: {})",
+            "bench: pipeline median / OpenCV {} front end = {:.2}, frames between keyframes {} (OpenCV: goodFeaturesToTrack (Harris, 1500, quality 0.01) + buildOpticalFlowPyramid + calcOpticalFlowPyrLK forward and backward, 1 thread, {:.2} ms/frame median, the fastest of {} timings around the run: {})",
             self.version,
             pipeline_median_ms / fastest,
+            between_keyframes_median_ms
+                .map_or_else(|| "none".into(), |m| format!("{:.2}", m / fastest)),
             fastest,
             self.timings_ms.len(),
             self.timings_ms

@@ -212,7 +212,11 @@ pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Err
         let timed = opencv.as_mut().map(|cv| {
             let cv = cv.as_mut().map_err(|e| e.clone())?;
             cv.time_side()?;
-            Ok::<_, String>(cv.line(output.stage(|t| t.total).median_ms))
+            let split = output.keyframe_times();
+            Ok::<_, String>(cv.line(
+                output.stage(|t| t.total).median_ms,
+                (split.between_frames > 0).then_some(split.between.median_ms),
+            ))
         });
         match timed {
             Some(Ok(line)) => println!("{line}"),
@@ -250,13 +254,20 @@ fn bench_line(
     }
     let baseline = TimeStats::of(times.into_iter());
     let vo = output.stage(|t| t.total);
+    let split = output.keyframe_times();
     Ok(format!(
-        "bench: pipeline {:.2} ms/frame median ({:.2} p90) = {:.1}x the baseline of one {}-level pyramid per frame ({:.3} ms median), both timed in this run on preloaded frames",
+        "bench: pipeline {:.2} ms/frame median ({:.2} p90, {:.2} mean) = {:.1}x the baseline of one {}-level pyramid per frame ({:.3} ms median), both timed in this run on preloaded frames\nbench: {} keyframes of {} frames, {:.2} ms median each; the tracked frames between them {:.2} ms median ({:.2} p90)",
         vo.median_ms,
         vo.p90_ms,
+        vo.total_ms / output.frames.len().max(1) as f64,
         vo.median_ms / baseline.median_ms.max(1e-9),
         config.tracking.levels,
-        baseline.median_ms
+        baseline.median_ms,
+        split.keyframes,
+        output.frames.len(),
+        split.keyframe.median_ms,
+        split.between.median_ms,
+        split.between.p90_ms,
     ))
 }
 
@@ -371,11 +382,14 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
         f.plot_scale(&out.join("scale.png"))?;
     }
     ply::write_ply(&out.join("map.ply"), &output.landmarks, None)?;
-    let mut csv =
-        String::from("index,status,tracked,inliers,keypoints,candidates,new_landmarks,ms\n");
+    let mut csv = String::from(
+        "index,status,tracked,inliers,keypoints,candidates,new_landmarks,ms,keyframe,pyramid_ms,tracking_ms,localisation_ms,mapping_ms,ba_ms\n",
+    );
+    let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
     for f in &output.frames {
+        let t = &f.times;
         csv += &format!(
-            "{},{},{},{},{},{},{},{:.3}\n",
+            "{},{},{},{},{},{},{},{:.3},{},{:.3},{:.3},{:.3},{:.3},{:.3}\n",
             output.range.start + f.index,
             f.status.name(),
             f.tracked,
@@ -383,7 +397,13 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
             f.keypoints,
             f.candidates,
             f.new_landmarks,
-            f.times.total.as_secs_f64() * 1e3
+            ms(t.total),
+            u8::from(f.keyframe),
+            ms(t.pyramid),
+            ms(t.tracking),
+            ms(t.localisation),
+            ms(t.mapping),
+            ms(t.ba),
         );
     }
     atomic::write_atomic(&out.join("frames.csv"), csv.as_bytes())?;

@@ -93,6 +93,9 @@ pub struct FrameResult {
     pub candidates: usize,
     /// Landmarks triangulated on this frame.
     pub new_landmarks: usize,
+    /// Whether this frame entered the window of keyframes: it paid for mapping (and, with
+    /// `ba.period` 1, bundle adjustment), which the frames between keyframes do not.
+    pub keyframe: bool,
     /// Stages that failed on this frame (empty on a normal frame).
     pub failures: Vec<StageFailure>,
     /// Time per stage.
@@ -111,6 +114,7 @@ impl FrameResult {
             keypoints: 0,
             candidates: 0,
             new_landmarks: 0,
+            keyframe: false,
             failures: Vec::new(),
             times: StageTimes::default(),
         }

@@ -32,6 +32,6 @@ pub use config::{ConfigError, PipelineConfig};
 pub use error::PipelineError;
 pub use frame::{FrameResult, FrameStatus, Stage, StageFailure, StageTimes};
 pub use monocle_geometry::WorldFromCamera;
-pub use run::{run_dataset, run_dataset_from, FrameSource, RunError, RunOutput};
+pub use run::{run_dataset, run_dataset_from, FrameSource, KeyframeTimes, RunError, RunOutput};
 pub use stats::{AccuracyStats, RunStats, StageStats, TimeStats};
 pub use vo::{TrackView, VisualOdometry};

@@ -76,6 +76,36 @@ impl RunOutput {
     pub fn stage(&self, stage: impl Fn(&StageTimes) -> Duration) -> TimeStats {
         TimeStats::of(self.frames.iter().map(|f| stage(&f.times)))
     }
+
+    /// Whole-frame times of the frames that ran as keyframes, and of the tracked frames
+    /// between them (which carry no mapping and no bundle adjustment).
+    pub fn keyframe_times(&self) -> KeyframeTimes {
+        let of = |keyframe: bool| {
+            self.frames
+                .iter()
+                .filter(move |f| f.keyframe == keyframe)
+                .filter(move |f| keyframe || f.status == FrameStatus::Tracked)
+        };
+        KeyframeTimes {
+            keyframes: of(true).count(),
+            keyframe: TimeStats::of(of(true).map(|f| f.times.total)),
+            between_frames: of(false).count(),
+            between: TimeStats::of(of(false).map(|f| f.times.total)),
+        }
+    }
+}
+
+/// How a run's time splits between its keyframes and the frames between them.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct KeyframeTimes {
+    /// Frames that ran as keyframes.
+    pub keyframes: usize,
+    /// Their whole-frame times.
+    pub keyframe: TimeStats,
+    /// Tracked frames between keyframes.
+    pub between_frames: usize,
+    /// Whole-frame times of the tracked frames between keyframes.
+    pub between: TimeStats,
 }
 
 /// How frames reach the pipeline.

@@ -85,6 +85,16 @@ pub struct RunStats {
     pub ms_per_frame: TimeStats,
     /// Time per stage.
     pub stages: StageStats,
+    /// Frames that ran as keyframes (mapping and, with `ba.period` 1, bundle adjustment).
+    #[serde(default)]
+    pub keyframes: usize,
+    /// Whole-frame time of the keyframes.
+    #[serde(default)]
+    pub ms_per_keyframe: TimeStats,
+    /// Whole-frame time of the tracked frames between keyframes: pyramid, tracking and
+    /// localisation only.
+    #[serde(default)]
+    pub ms_between_keyframes: TimeStats,
     /// Accuracy, when the dataset has ground truth.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ate_sim3: Option<AccuracyStats>,
@@ -98,7 +108,11 @@ impl RunStats {
     /// The statistics of a run, with its accuracy when known.
     pub fn of(output: &RunOutput, ate_sim3: Option<AccuracyStats>) -> Self {
         let stage = |f: fn(&StageTimes) -> Duration| output.stage(f);
+        let split = output.keyframe_times();
         Self {
+            keyframes: split.keyframes,
+            ms_per_keyframe: split.keyframe,
+            ms_between_keyframes: split.between,
             frames: output.frames.len(),
             frame_range: [output.range.start, output.range.end],
             interrupted: output.stopped,

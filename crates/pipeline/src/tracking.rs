@@ -145,6 +145,7 @@ pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
     step.times.ba = t3.elapsed() + waited;
 
     let tracks = step.frontend.tracks();
+    result.keyframe = keyframe;
     result.pose = step.backend.poses[index];
     result.inliers = located.inliers;
     result.keypoints = tracks.count_landmarks();

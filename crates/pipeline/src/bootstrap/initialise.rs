@@ -157,6 +157,7 @@ impl Bootstrap {
         result.inliers = keypoints;
         result.keypoints = keypoints;
         result.new_landmarks = keypoints;
+        result.keyframe = true;
         result.candidates = tracks.len() - keypoints;
         tracing::debug!(frame = step.index, scale, "bootstrap scale");
     }
