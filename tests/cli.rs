@@ -313,6 +313,11 @@ fn run_writes_trajectory_map_and_stats_deterministically() {
     let html = std::fs::read_to_string(a.join("report.html")).unwrap();
     assert_eq!(html.matches("data:image/png;base64,").count(), 3);
     assert!(html.contains("Accuracy") && html.contains("[mapping]"));
+    assert!(
+        html.contains(&format!("<td>keyframes ({keyframes})</td>"))
+            && html.contains("<td>tracked frames between keyframes</td>"),
+        "the report's time table lacks the keyframe rows"
+    );
     for f in ["trajectory.tum", "trajectory.kitti", "map.ply"] {
         assert_eq!(
             std::fs::read(a.join(f)).unwrap(),

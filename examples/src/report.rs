@@ -213,6 +213,16 @@ fn html(run: &Run, images: &[(&str, &str)]) -> Res<String> {
         row(&mut h, stage, t);
     }
     row(&mut h, "whole frame", &stats.ms_per_frame);
+    row(
+        &mut h,
+        &format!("keyframes ({})", stats.keyframes),
+        &stats.ms_per_keyframe,
+    );
+    row(
+        &mut h,
+        "tracked frames between keyframes",
+        &stats.ms_between_keyframes,
+    );
     writeln!(h, "</table>")?;
     if let Some(ev) = evaluation {
         writeln!(h, "<h2>Accuracy</h2><pre>{}</pre>", escape(&ev.text))?;
