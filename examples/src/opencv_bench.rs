@@ -112,9 +112,8 @@ impl OpencvFrontend {
         Ok(())
     }
 
-    /// The line `run --bench` prints: the pipeline's median against the fastest timing.
-    /// The ratios of the pipeline's median frame, and of its median frame between keyframes
-    /// (when it tracked any), to OpenCV's fastest timing.
+    /// The line `run --bench` prints: the pipeline's median frame, and its median frame
+    /// between keyframes (when it tracked any), over OpenCV's fastest timing.
     pub fn line(
         &self,
         pipeline_median_ms: f64,

@@ -93,8 +93,10 @@ pub struct FrameResult {
     pub candidates: usize,
     /// Landmarks triangulated on this frame.
     pub new_landmarks: usize,
-    /// Whether this frame entered the window of keyframes: it paid for mapping (and, with
-    /// `ba.period` 1, bundle adjustment), which the frames between keyframes do not.
+    /// Whether this frame ran as a keyframe: its observations entered the window, and it paid
+    /// for mapping (and, every `ba.period` keyframes, bundle adjustment), which the frames
+    /// between keyframes do not. The bootstrap's earlier frames, which the window takes in
+    /// when the map is initialised, are not flagged.
     pub keyframe: bool,
     /// Stages that failed on this frame (empty on a normal frame).
     pub failures: Vec<StageFailure>,
