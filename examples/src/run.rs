@@ -16,7 +16,8 @@ use monocle_pipeline::WorldFromCamera;
 use crate::fusion::OdometryInput;
 use crate::opencv_bench::OpencvFrontend;
 use monocle_pipeline::{
-    run_dataset_from, AccuracyStats, FrameSource, PipelineConfig, RunOutput, RunStats, TimeStats,
+    run_dataset_from, AccuracyStats, FrameSource, KeyframeTimes, PipelineConfig, RunOutput,
+    RunStats, TimeStats,
 };
 
 /// Arguments of `monocle run`.
@@ -208,13 +209,13 @@ pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Err
         return Err(interrupted(&output, &args.out).into());
     }
     if args.bench {
-        println!("{}", bench_line(&*ds, &output, &config)?);
+        let (frame, split) = (output.stage(|t| t.total), output.keyframe_times());
+        println!("{}", bench_line(&*ds, &output, &config, &frame, &split)?);
         let timed = opencv.as_mut().map(|cv| {
             let cv = cv.as_mut().map_err(|e| e.clone())?;
             cv.time_side()?;
-            let split = output.keyframe_times();
             Ok::<_, String>(cv.line(
-                output.stage(|t| t.total).median_ms,
+                frame.median_ms,
                 (split.between_frames > 0).then_some(split.between.median_ms),
             ))
         });
@@ -239,10 +240,13 @@ pub fn interrupted(output: &RunOutput, out: &Path) -> crate::interrupt::Interrup
 }
 
 /// The pipeline's median frame time against a baseline timed on the same frames now.
+/// `vo` and `split` are the run's whole-frame times and their keyframe split.
 fn bench_line(
     ds: &dyn Dataset,
     output: &RunOutput,
     config: &PipelineConfig,
+    vo: &TimeStats,
+    split: &KeyframeTimes,
 ) -> Result<String, Box<dyn std::error::Error>> {
     let mut pyramid = monocle_tracking::Pyramid::default();
     let mut times = Vec::with_capacity(output.range.len());
@@ -253,8 +257,6 @@ fn bench_line(
         times.push(start.elapsed());
     }
     let baseline = TimeStats::of(times.into_iter());
-    let vo = output.stage(|t| t.total);
-    let split = output.keyframe_times();
     Ok(format!(
         "bench: pipeline {:.2} ms/frame median ({:.2} p90, {:.2} mean) = {:.1}x the baseline of one {}-level pyramid per frame ({:.3} ms median), both timed in this run on preloaded frames\nbench: {} keyframes of {} frames, {:.2} ms median each; the tracked frames between them {:.2} ms median ({:.2} p90)",
         vo.median_ms,

@@ -355,9 +355,9 @@ fn parking_meets_the_bar() {
     }
 }
 
-#[test]
 /// Also: its tracks re-aligned to their birth patches (the default) drift less than
 /// frame-to-frame tracks alone (0.0127 against 0.0216 m when measured).
+#[test]
 fn kitti06_first51_meets_the_bar() {
     let Some((with, _)) = check_real("kitti06_first51", KITTI06_BAR) else {
         return;
