@@ -81,10 +81,12 @@ fn a_run_owns_its_output_folder() {
         "a refused run removes nothing"
     );
 
-    // A plot that cannot be written: the error names its file.
+    // A folder of the user's where an output goes: named, and nothing replaced.
     std::fs::remove_file(out.join("notes.txt")).unwrap();
-    let _ = std::fs::remove_file(out.join("trajectory.png"));
-    std::fs::create_dir(out.join("trajectory.png")).unwrap();
+    let before = std::fs::read(out.join("trajectory.tum")).unwrap();
+    std::fs::remove_file(out.join("map.ply")).unwrap();
+    std::fs::create_dir(out.join("map.ply")).unwrap();
+    std::fs::write(out.join("map.ply/mine.txt"), "mine").unwrap();
     let o = monocle(&[
         "run",
         with_gt.to_str().unwrap(),
@@ -94,11 +96,13 @@ fn a_run_owns_its_output_folder() {
     ]);
     let (_, stderr) = text(&o);
     assert!(!o.status.success());
-    assert!(stderr.contains("trajectory.png"), "{stderr}");
+    assert!(stderr.contains("map.ply/mine.txt"), "{stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(std::fs::read(out.join("trajectory.tum")).unwrap(), before);
+    assert!(out.join("map.ply/mine.txt").is_file());
 }
 
-/// SIGINT a few seconds into a real run: exit 130, every output written and well-formed for
+/// SIGINT (twice, within a second) a few seconds into a real run: exit 130, every output written and well-formed for
 /// the frames processed so far, `stats.json` marked interrupted, and the frame named.
 #[test]
 fn sigint_writes_the_frames_processed_so_far() {
@@ -120,11 +124,16 @@ fn sigint_writes_the_frames_processed_so_far() {
         .spawn()
         .unwrap();
     std::thread::sleep(std::time::Duration::from_secs(3));
-    let killed = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(killed.success());
+    // Twice in quick succession, as `timeout -s INT` (the process, then its group) and a
+    // wrapper script's Ctrl-C send it: one request.
+    for _ in 0..2 {
+        let killed = std::process::Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(killed.success());
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
     let result = child.wait_with_output().unwrap();
     let (_, stderr) = text(&result);
     assert_eq!(result.status.code(), Some(130), "{stderr}");

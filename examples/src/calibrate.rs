@@ -10,6 +10,8 @@ use monocle_calib::{
 };
 use monocle_camera::CameraModel;
 use monocle_io::atomic::write_atomic;
+
+use crate::output::{Keep, OutputDir};
 use monocle_io::calib::{camera_toml_string, k_txt_string};
 use monocle_io::dataset::open_frames;
 use rayon::prelude::*;
@@ -43,9 +45,13 @@ pub struct CalibrateArgs {
     /// Refuse views blurred more than this (σ in pixels).
     #[arg(long, default_value_t = 2.0)]
     max_blur: f64,
-    /// Output folder: K.txt, camera.toml, views.csv, coverage.png.
+    /// Output folder: K.txt, camera.toml, views.csv, coverage.png (claimed before the views
+    /// are processed, written whole at the end).
     #[arg(long)]
     out: PathBuf,
+    /// Replace files in --out that monocle did not write (a K.txt of your own).
+    #[arg(long)]
+    force: bool,
 }
 
 pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn std::error::Error>> {
@@ -59,6 +65,14 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn std::error::Error>> {
         return Err(format!("--max-blur {} must be positive", args.max_blur).into());
     }
     let ds = open_frames(&args.source, args.topic.as_deref())?;
+    let folder = OutputDir::claim(
+        &args.out,
+        "--out",
+        "monocle calibrate",
+        Keep::Subfolders,
+        args.force,
+    )?;
+    let out = folder.path();
     let size = (ds.camera().width(), ds.camera().height());
     let picked: Vec<usize> = (0..ds.len()).step_by(args.every).collect();
     let detect = DetectOptions {
@@ -113,9 +127,8 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn std::error::Error>> {
             }
         )
     })?;
-    std::fs::create_dir_all(&args.out)?;
     let k = cal.camera.intrinsics();
-    write_atomic(&args.out.join("K.txt"), k_txt_string(&k).as_bytes())?;
+    write_atomic(&out.join("K.txt"), k_txt_string(&k).as_bytes())?;
     let toml = format!(
         "# monocle calibrate: {} views of a {cols}x{rows} board ({} m squares), RMS {:.3} px\n[intrinsics]\nfx = {}\nfy = {}\ncx = {}\ncy = {}\nwidth = {}\nheight = {}\n\n{}",
         cal.views.iter().filter(|v| v.used).count(),
@@ -129,7 +142,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn std::error::Error>> {
         size.1,
         camera_toml_string(&cal.camera.distortion())
     );
-    write_atomic(&args.out.join("camera.toml"), toml.as_bytes())?;
+    write_atomic(&out.join("camera.toml"), toml.as_bytes())?;
     let mut csv = String::from("frame,name,status,rms_px\n");
     let mut used = cal.views.iter();
     for (i, outcome) in &outcomes {
@@ -144,7 +157,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn std::error::Error>> {
             }
         }
     }
-    write_atomic(&args.out.join("views.csv"), csv.as_bytes())?;
+    write_atomic(&out.join("views.csv"), csv.as_bytes())?;
     let kept: Vec<&[nalgebra::Point2<f64>]> = cal
         .views
         .iter()
@@ -153,7 +166,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn std::error::Error>> {
         .map(|(_, c)| c.as_slice())
         .collect();
     let coverage = Coverage::new(size, &kept);
-    let png = args.out.join("coverage.png");
+    let png = out.join("coverage.png");
     coverage
         .image()
         .save(&png)
@@ -182,9 +195,10 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn std::error::Error>> {
             "the views cover {:.0} % of the image{}: show the board in the corners and at the edges too, where distortion is strongest (see {})",
             100.0 * coverage.covered(),
             if empty.is_empty() { String::new() } else { format!(", none in the {} part", empty.join(", ")) },
-            png.display()
+            folder.target().join("coverage.png").display()
         );
     }
+    folder.commit()?;
     println!(
         "wrote {} (K.txt, camera.toml, views.csv, coverage.png)",
         args.out.display()

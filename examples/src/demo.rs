@@ -6,6 +6,7 @@ use monocle_io::dataset::Dataset;
 use monocle_pipeline::FrameSource;
 use monocle_sim::{Motion, SimConfig, SimSequence};
 
+use crate::output::{Keep, OutputDir};
 use crate::run::{load_config, run_and_write, Job};
 
 /// Arguments of `monocle demo`.
@@ -26,6 +27,9 @@ pub struct DemoArgs {
     /// Keep the rendered sequence in OUT/dataset (it goes to a temporary folder otherwise).
     #[arg(long)]
     keep_dataset: bool,
+    /// Replace files in --out that monocle did not write, or that were edited since.
+    #[arg(long)]
+    force: bool,
 }
 
 /// `monocle demo`; `progress` shows a progress bar.
@@ -37,10 +41,24 @@ pub fn run(args: &DemoArgs, progress: bool) -> Result<(), Box<dyn std::error::Er
         ..SimConfig::default()
     };
     let temp = tempfile::tempdir()?;
-    let dataset_dir = if args.keep_dataset {
-        args.out.join("dataset")
-    } else {
-        temp.path().join("dataset")
+    // A kept dataset is a rendered folder like `render`'s: written whole, and only over one
+    // monocle wrote.
+    let kept = args
+        .keep_dataset
+        .then(|| {
+            let dir = args.out.join("dataset");
+            OutputDir::claim(
+                &dir,
+                "--keep-dataset",
+                "monocle demo",
+                Keep::Nothing,
+                args.force,
+            )
+        })
+        .transpose()?;
+    let dataset_dir = match &kept {
+        Some(k) => k.path().to_path_buf(),
+        None => temp.path().join("dataset"),
     };
     if progress {
         println!(
@@ -49,7 +67,9 @@ pub fn run(args: &DemoArgs, progress: bool) -> Result<(), Box<dyn std::error::Er
             sim.motion,
             sim.width,
             sim.height,
-            dataset_dir.display()
+            kept.as_ref()
+                .map_or(dataset_dir.as_path(), |k| k.target())
+                .display()
         );
     }
     let seq = SimSequence::new(&sim)?;
@@ -59,6 +79,14 @@ pub fn run(args: &DemoArgs, progress: bool) -> Result<(), Box<dyn std::error::Er
         // The temporary dataset goes with `temp`.
         return Err(crate::interrupt::Interrupted("interrupted while rendering".into()).into());
     }
+    let dataset_dir = match kept {
+        Some(k) => {
+            let target = k.target().to_path_buf();
+            k.commit()?;
+            target
+        }
+        None => dataset_dir,
+    };
     let ds: Arc<dyn Dataset> = Arc::from(monocle_io::open_dataset(&dataset_dir)?);
     let label = format!("rendered {} sequence ({} frames)", sim.motion, sim.frames);
     let (line, output) = run_and_write(Job {
@@ -66,6 +94,7 @@ pub fn run(args: &DemoArgs, progress: bool) -> Result<(), Box<dyn std::error::Er
         range: 0..usize::MAX,
         config: &config,
         out: &args.out,
+        force: args.force,
         source: FrameSource::Prefetch,
         label: &label,
         progress,

@@ -5,6 +5,8 @@ use monocle_eval::{associate, Alignment};
 use monocle_io::trajectory::read_trajectory;
 use monocle_pipeline::WorldFromCamera;
 
+use crate::output::{check_single_file, SingleFile};
+
 /// Alignment on the command line.
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum Align {
@@ -29,9 +31,13 @@ pub struct EvalArgs {
     /// Largest timestamp difference when matching poses by time (seconds).
     #[arg(long, default_value_t = 0.01)]
     pub max_dt: f64,
-    /// Also write the figures as JSON.
+    /// Also write the figures as JSON (never over an input, nor over a file monocle did not
+    /// write, unless --force).
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// With --json: replace a file monocle did not write.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// The figures of one evaluation, as text and JSON.
@@ -85,6 +91,15 @@ pub fn run(args: &EvalArgs) -> Result<(), Box<dyn std::error::Error>> {
     if !(args.max_dt.is_finite() && args.max_dt >= 0.0) {
         return Err(format!("--max-dt must be a finite number ≥ 0, got {}", args.max_dt).into());
     }
+    if let Some(path) = &args.json {
+        check_single_file(
+            path,
+            "--json",
+            SingleFile::EvalJson,
+            &[&args.estimate, &args.reference],
+            args.force,
+        )?;
+    }
     let (mut est, est_stamped) = read_trajectory(&args.estimate)?;
     let (mut gt, gt_stamped) = read_trajectory(&args.reference)?;
     let pairs: Vec<(usize, usize)> = if est_stamped && gt_stamped {
@@ -130,7 +145,9 @@ pub fn run(args: &EvalArgs) -> Result<(), Box<dyn std::error::Error>> {
         ev.text
     );
     if let Some(path) = &args.json {
-        let json = serde_json::to_string_pretty(&ev.json)? + "\n";
+        let mut figures = ev.json;
+        figures["written_by"] = crate::output::EVAL_WRITTEN_BY.into();
+        let json = serde_json::to_string_pretty(&figures)? + "\n";
         monocle_io::atomic::write_atomic(path, json.as_bytes())?;
     }
     Ok(())

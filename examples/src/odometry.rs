@@ -10,6 +10,8 @@ use monocle_io::dataset::{open_dataset, Dataset};
 use monocle_pipeline::WorldFromCamera;
 use rand::SeedableRng;
 
+use crate::output::{check_single_file, SingleFile, SIMULATED_ODOMETRY_HEADER};
+
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
 
 /// The noise of the simulated odometry, as command-line options.
@@ -61,6 +63,10 @@ pub struct SimulateArgs {
     pub config: Option<PathBuf>,
     #[command(flatten)]
     pub noise: NoiseArgs,
+    /// Replace a file outside the dataset that monocle did not write (a dataset's own files
+    /// are never replaced).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Writes simulated odometry for `camera` poses (metres) at `times` to `path`.
@@ -79,7 +85,7 @@ pub fn write_simulated(
     let relative: Vec<WorldFromCamera> = camera.iter().map(|p| (first * *p).cast()).collect();
     let poses = simulate_wheel_odometry(&relative, mounting, &noise, &mut rng);
     let text = format!(
-        "# SIMULATED wheel odometry, not a sensor: derived from the ground truth of {label} with distance noise {} (relative), heading random walk {} deg per frame, heading drift {} deg per metre, seed {}\n{}",
+        "{SIMULATED_ODOMETRY_HEADER}, not a sensor: derived from the ground truth of {label} with distance noise {} (relative), heading random walk {} deg per frame, heading drift {} deg per metre, seed {}\n{}",
         noise.distance,
         noise.yaw_deg_per_step,
         noise.drift_deg_per_m,
@@ -92,6 +98,13 @@ pub fn write_simulated(
 /// `monocle simulate-odometry`.
 pub fn run(args: &SimulateArgs) -> Res<()> {
     let (_, mounting) = crate::run::load_configs(args.config.as_deref(), None)?;
+    check_single_file(
+        &args.out,
+        "--out",
+        SingleFile::SimulatedOdometry,
+        &[&args.dataset],
+        args.force,
+    )?;
     let ds = open_dataset(&args.dataset)?;
     let gt = ds.ground_truth().ok_or_else(|| {
         format!(

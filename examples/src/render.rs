@@ -1,6 +1,7 @@
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use crate::output::{Keep, OutputDir};
 use clap::Args;
 use monocle_sim::{BagFormat, BagImages, CameraPreset, Motion, SimConfig, SimSequence};
 
@@ -56,7 +57,12 @@ pub struct RenderArgs {
     /// Gaussian blur of the board views, σ in pixels (0: sharp).
     #[arg(long, default_value_t = 0.0)]
     blur: f64,
-    /// Output folder (created if needed).
+    /// Replace files in OUT_DIR that monocle did not write (an existing dataset's, or ones
+    /// edited since it rendered them). Without it, such a folder is refused.
+    #[arg(long)]
+    force: bool,
+    /// Output folder (created if needed; written whole, beside it, and put in place at the
+    /// end).
     out_dir: PathBuf,
 }
 
@@ -111,7 +117,11 @@ pub fn euroc_body_from_camera() -> monocle_pipeline::WorldFromCamera {
 }
 
 /// Renders `--board` views into `out_dir`.
-fn render_board(args: &RenderArgs, size: &str) -> Result<(), Box<dyn std::error::Error>> {
+fn render_board(
+    args: &RenderArgs,
+    size: &str,
+    out_dir: &Path,
+) -> Result<(), Box<dyn std::error::Error>> {
     let (cols, rows) = monocle_calib::Board::parse_size(size)?;
     let board = monocle_calib::Board::new(cols, rows, args.square)?;
     let usable = |v: f64| v.is_finite() && v >= 0.0;
@@ -125,8 +135,8 @@ fn render_board(args: &RenderArgs, size: &str) -> Result<(), Box<dyn std::error:
         square: board.square,
     };
     let views = monocle_sim::BoardViews::new(camera.clone(), spec, args.frames, args.seed)?;
-    let images = args.out_dir.join("images");
-    let truth = args.out_dir.join("truth");
+    let images = out_dir.join("images");
+    let truth = out_dir.join("truth");
     std::fs::create_dir_all(&images)?;
     std::fs::create_dir_all(&truth)?;
     use monocle_camera::CameraModel;
@@ -152,9 +162,22 @@ fn render_board(args: &RenderArgs, size: &str) -> Result<(), Box<dyn std::error:
 }
 
 pub fn run(args: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
-    if let Some(size) = &args.board {
-        return render_board(args, size);
+    let folder = OutputDir::claim(
+        &args.out_dir,
+        "OUT_DIR",
+        "monocle render",
+        Keep::Nothing,
+        args.force,
+    )?;
+    match &args.board {
+        Some(size) => render_board(args, size, folder.path())?,
+        None => render_sequence(args, folder.path())?,
     }
+    folder.commit()
+}
+
+/// Renders the sequence into `out_dir`.
+fn render_sequence(args: &RenderArgs, out_dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let config = SimConfig {
         motion: args.motion,
         frames: args.frames,
@@ -173,22 +196,18 @@ pub fn run(args: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
         );
     }
     match args.layout {
-        RenderLayout::Folder => seq.write_dataset(&args.out_dir)?,
-        RenderLayout::Euroc => seq.write_euroc(&args.out_dir, &euroc_body_from_camera())?,
-        RenderLayout::TumRgbd => seq.write_tum_rgbd(&args.out_dir)?,
-        RenderLayout::TumMono => seq.write_tum_mono(&args.out_dir)?,
-        RenderLayout::Video => seq.write_video(&args.out_dir)?,
-        RenderLayout::Ros1 => {
-            seq.write_bag(&args.out_dir, BagFormat::Ros1, args.bag_images.into())?
-        }
-        RenderLayout::Ros2 => {
-            seq.write_bag(&args.out_dir, BagFormat::Ros2, args.bag_images.into())?
-        }
+        RenderLayout::Folder => seq.write_dataset(out_dir)?,
+        RenderLayout::Euroc => seq.write_euroc(out_dir, &euroc_body_from_camera())?,
+        RenderLayout::TumRgbd => seq.write_tum_rgbd(out_dir)?,
+        RenderLayout::TumMono => seq.write_tum_mono(out_dir)?,
+        RenderLayout::Video => seq.write_video(out_dir)?,
+        RenderLayout::Ros1 => seq.write_bag(out_dir, BagFormat::Ros1, args.bag_images.into())?,
+        RenderLayout::Ros2 => seq.write_bag(out_dir, BagFormat::Ros2, args.bag_images.into())?,
     }
     if args.odometry {
         let times = crate::odometry::frame_times(&seq);
         crate::odometry::write_simulated(
-            &args.out_dir.join("odometry.csv"),
+            &out_dir.join("odometry.csv"),
             &format!("a rendered {} sequence", config.motion),
             seq.poses(),
             &times,

@@ -15,6 +15,7 @@ use monocle_pipeline::WorldFromCamera;
 
 use crate::fusion::OdometryInput;
 use crate::opencv_bench::OpencvFrontend;
+use crate::output::Keep;
 use monocle_pipeline::{
     run_dataset_from, AccuracyStats, FrameSource, KeyframeTimes, PipelineConfig, RunOutput,
     RunStats, TimeStats,
@@ -71,6 +72,10 @@ pub struct RunArgs {
     /// With --viz: draw every N-th frame (at least 1).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     pub viz_every: u64,
+    /// Replace files in --out (and --viz) that monocle did not write, or that were edited
+    /// since it wrote them (never an input).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// `A..B`, `A..` or `..B`.
@@ -187,13 +192,14 @@ pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Err
     let mut viz = args
         .viz
         .as_deref()
-        .map(|d| crate::viz::Viz::new(d, args.viz_every as usize))
+        .map(|d| crate::viz::Viz::new(d, args.viz_every as usize, args.force))
         .transpose()?;
     let job = Job {
         ds: ds.clone(),
         range,
         config: &config,
         out: &args.out,
+        force: args.force,
         source,
         label: &label,
         progress,
@@ -202,8 +208,8 @@ pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Err
     };
     let (summary, output) = run_and_write(job)?;
     println!("{summary}");
-    if let Some(v) = &viz {
-        println!("viz: {}", v.finish());
+    if let Some(v) = viz {
+        println!("viz: {}", v.finish()?);
     }
     if output.stopped {
         return Err(interrupted(&output, &args.out).into());
@@ -283,6 +289,8 @@ pub struct Job<'a> {
     pub config: &'a PipelineConfig,
     /// The output folder.
     pub out: &'a Path,
+    /// Replace files in it that monocle did not write.
+    pub force: bool,
     pub source: FrameSource,
     /// How the report names the dataset.
     pub label: &'a str,
@@ -301,13 +309,18 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
         range,
         config,
         out,
+        force,
         source,
         label,
         progress,
         mut viz,
         odometry,
     } = job;
-    crate::output::claim(out, "--out")?;
+    // Every output is written beside the folder and put in place whole at the end: a run that
+    // fails, or dies, leaves the previous results as they were.
+    let folder =
+        crate::output::OutputDir::claim(out, "--out", "monocle run", Keep::Subfolders, force)?;
+    let (shown, out) = (out, folder.path());
     let start = Instant::now();
     let frames = range.end.min(ds.len()).saturating_sub(range.start);
     let bar = if progress {
@@ -489,6 +502,7 @@ pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error
     {
         line += &format!(", lens self-calibrated to k1 {k1:.4}");
     }
-    line += &format!(" -> {}", out.display());
+    folder.commit()?;
+    line += &format!(" -> {}", shown.display());
     Ok((line, output))
 }

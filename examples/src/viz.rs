@@ -20,6 +20,7 @@ const HISTORY: usize = 20;
 
 /// Writes the frames of one run.
 pub struct Viz {
+    folder: crate::output::OutputDir,
     dir: PathBuf,
     every: usize,
     counts: VecDeque<(usize, usize)>,
@@ -27,10 +28,18 @@ pub struct Viz {
 }
 
 impl Viz {
-    pub fn new(dir: &Path, every: usize) -> Res<Self> {
-        crate::output::claim(dir, "--viz")?;
+    /// Claims `dir` (see `crate::output`); `force` replaces files monocle did not write.
+    pub fn new(dir: &Path, every: usize, force: bool) -> Res<Self> {
+        let folder = crate::output::OutputDir::claim(
+            dir,
+            "--viz",
+            "monocle run --viz",
+            crate::output::Keep::Subfolders,
+            force,
+        )?;
         Ok(Self {
-            dir: dir.to_path_buf(),
+            dir: folder.path().to_path_buf(),
+            folder,
             every: every.max(1),
             counts: VecDeque::new(),
             written: 0,
@@ -43,7 +52,7 @@ impl Viz {
         while self.counts.len() > HISTORY {
             self.counts.pop_front();
         }
-        if r.index % self.every != 0 {
+        if !r.index.is_multiple_of(self.every) {
             return Ok(());
         }
         let mut canvas = RgbImage::from_pixel(W, H, Rgb([255, 255, 255]));
@@ -84,8 +93,8 @@ impl Viz {
     }
 
     /// Assembles `run.mp4` with ffmpeg if it is installed; says what it did.
-    pub fn finish(&self) -> String {
-        let mp4 = self.dir.join(crate::output::VIZ_VIDEO);
+    pub fn finish(self) -> Res<String> {
+        let mp4 = self.dir.join("run.mp4");
         // Encoded under a temporary name and renamed: no reader sees half a video.
         let temp = monocle_io::atomic::temp_path(&mp4);
         let status = std::process::Command::new("ffmpeg")
@@ -101,19 +110,20 @@ impl Viz {
             .status();
         let status = status.map(|s| s.success() && std::fs::rename(&temp, &mp4).is_ok());
         let _ = std::fs::remove_file(&temp);
-        match status {
+        let target = self.folder.target().to_path_buf();
+        let written = self.written;
+        self.folder.commit()?;
+        Ok(match status {
             Ok(true) => format!(
-                "{} frames and {} in {}",
-                self.written,
-                mp4.display(),
-                self.dir.display()
+                "{written} frames and {} in {}",
+                target.join("run.mp4").display(),
+                target.display()
             ),
             _ => format!(
-                "{} frames in {} (no MP4: ffmpeg is not on PATH or failed)",
-                self.written,
-                self.dir.display()
+                "{written} frames in {} (no MP4: ffmpeg is not on PATH or failed)",
+                target.display()
             ),
-        }
+        })
     }
 }
 
