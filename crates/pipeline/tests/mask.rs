@@ -56,7 +56,7 @@ fn with_moving_object(seq: &SimSequence, i: usize) -> GrayImage {
     let y0 = (h - size) / 2 + ((i as u32 * 3) % 60);
     for y in y0..y0 + size {
         for x in x0..x0 + size {
-            let dark = ((x - x0) / 15 + (y - y0) / 15) % 2 == 0;
+            let dark = ((x - x0) / 15 + (y - y0) / 15).is_multiple_of(2);
             img.put_pixel(x, y, image::Luma([if dark { 10 } else { 245 }]));
         }
     }

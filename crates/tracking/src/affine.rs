@@ -144,7 +144,7 @@ impl AlignAffine<'_> {
         } = self;
         let win = params.window as usize;
         let side = win + 2;
-        if patch.len() != side * side || win < 3 || win % 2 == 0 {
+        if patch.len() != side * side || win < 3 || win.is_multiple_of(2) {
             return None;
         }
         let n = win * win;

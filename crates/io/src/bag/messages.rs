@@ -333,7 +333,7 @@ impl Encoder {
     }
     fn align(&mut self, size: usize) {
         if self.wire == Wire::Cdr {
-            while (self.out.len() - 4) % size != 0 {
+            while !(self.out.len() - 4).is_multiple_of(size) {
                 self.out.push(0);
             }
         }
