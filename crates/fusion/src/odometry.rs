@@ -36,6 +36,42 @@ pub struct OdometryGap {
     pub motion: Planar,
 }
 
+/// The largest position a pose log may hold, metres from its origin (a thousand kilometres).
+pub const MAX_POSITION_M: f64 = 1e6;
+
+/// The largest heading a pose log may hold, radians (unwrapped headings grow with every turn).
+pub const MAX_HEADING_RAD: f64 = 1e6;
+
+/// The largest speed a speed log may hold, m/s (360 km/h).
+pub const MAX_SPEED_M_S: f64 = 100.0;
+
+/// Why a row's values (`[t, x, y, yaw]` or `[t, speed, ..]`) are not a vehicle's, if they are
+/// not: finite numbers far outside any drive would turn the filter's arithmetic into
+/// infinities and NaN.
+fn implausible(kind: OdometryKind, v: &[f64; 4]) -> Option<String> {
+    match kind {
+        OdometryKind::Pose => {
+            if let Some(&p) = v[1..3].iter().find(|p| !(p.abs() <= MAX_POSITION_M)) {
+                return Some(format!(
+                    "position {p} m is implausible (more than {MAX_POSITION_M} m from the log's origin)"
+                ));
+            }
+            (!(v[3].abs() <= MAX_HEADING_RAD)).then(|| {
+                format!(
+                    "heading {} rad is implausible (beyond ±{MAX_HEADING_RAD} rad)",
+                    v[3]
+                )
+            })
+        }
+        OdometryKind::Speed => (!(v[1].abs() <= MAX_SPEED_M_S)).then(|| {
+            format!(
+                "speed {} m/s is implausible (beyond ±{MAX_SPEED_M_S} m/s)",
+                v[1]
+            )
+        }),
+    }
+}
+
 /// An odometry log, sorted by time, with headings unwrapped.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OdometryLog {
@@ -96,6 +132,9 @@ impl OdometryLog {
                     .ok()
                     .filter(|x| x.is_finite())
                     .ok_or_else(|| parse_err(line, format!("'{field}' is not a finite number")))?;
+            }
+            if let Some(why) = implausible(kind, &v) {
+                return Err(parse_err(line, why));
             }
             if let Some(&last) = times.last() {
                 if !(v[0] > last) {
@@ -308,6 +347,33 @@ mod tests {
     use super::*;
 
     #[test]
+    fn implausible_values_are_errors_naming_the_line() {
+        for (text, says) in [
+            (
+                "timestamp,x,y,yaw\n1,0,0,0\n2,1e300,0,0\n",
+                "position 1e300 m",
+            ),
+            (
+                "timestamp,x,y,yaw\n1,0,0,0\n2,0,-2e6,0\n",
+                "position -2000000 m",
+            ),
+            (
+                "timestamp,x,y,yaw\n1,0,0,1e9\n2,0,0,0\n",
+                "heading 1000000000 rad",
+            ),
+            ("timestamp,speed\n1,0\n2,1e300\n", "speed 1e300 m/s"),
+            ("timestamp,speed\n1,-101\n2,0\n", "speed -101 m/s"),
+        ] {
+            let e = OdometryLog::parse("o.csv", text).unwrap_err().to_string();
+            assert!(e.starts_with("o.csv:") && e.contains(says), "{e}");
+        }
+        let line = OdometryLog::parse("o.csv", "timestamp,speed\n1,0\n2,1e300\n")
+            .unwrap_err()
+            .to_string();
+        assert!(line.starts_with("o.csv:3:"), "{line}");
+    }
+
+    #[test]
     fn poses_are_interpolated_to_frame_times() {
         let log = OdometryLog::parse(
             "o.csv",
@@ -389,5 +455,51 @@ mod tests {
         assert!(e.contains("does not overlap"), "{e}");
         // Scientific notation is fine.
         assert!(OdometryLog::parse("o.csv", "timestamp,speed\n1.037359e-01,1\n2e-1,1\n").is_ok());
+    }
+}
+
+#[cfg(test)]
+mod parse_anything {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Text shaped like a log: a header, then rows of numbers and junk.
+    fn log_like() -> impl Strategy<Value = String> {
+        let field = prop_oneof![
+            any::<f64>().prop_map(|v| v.to_string()),
+            (-1e3f64..1e3).prop_map(|v| v.to_string()),
+            "[a-z#, .e+-]{0,6}",
+        ];
+        let row = proptest::collection::vec(field, 1..5).prop_map(|f| f.join(","));
+        (
+            prop_oneof![
+                Just("timestamp,x,y,yaw"),
+                Just("timestamp,speed"),
+                Just("t,x")
+            ],
+            proptest::collection::vec(row, 0..20),
+        )
+            .prop_map(|(h, rows)| format!("{h}\n{}", rows.join("\n")))
+    }
+
+    proptest! {
+        /// Any bytes: an error or a log, never a panic; a parsed log's frame steps are finite.
+        #[test]
+        fn any_bytes_parse_without_panicking(bytes in proptest::collection::vec(any::<u8>(), 0..300)) {
+            let _ = OdometryLog::parse("fuzz.csv", &String::from_utf8_lossy(&bytes));
+        }
+
+        #[test]
+        fn a_parsed_log_gives_finite_steps(text in log_like(), t0 in -10.0f64..10.0, dt in 0.01f64..5.0) {
+            if let Ok(log) = OdometryLog::parse("fuzz.csv", &text) {
+                let times: Vec<f64> = (0..8).map(|k| t0 + dt * k as f64).collect();
+                if let Ok(steps) = log.steps(&times, None) {
+                    for s in steps.into_iter().flatten() {
+                        prop_assert!(s.distance.is_finite());
+                        prop_assert!(s.yaw.is_none_or(f64::is_finite));
+                    }
+                }
+            }
+        }
     }
 }

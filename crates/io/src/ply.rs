@@ -8,8 +8,18 @@ use nalgebra::Point3;
 use crate::IoError;
 
 /// Encodes points (as float32 x, y, z) with optional per-point RGB into a binary PLY.
-/// Errors when `colors` does not have one entry per point.
+/// Errors when `colors` does not have one entry per point, or when a coordinate is not a
+/// finite float32 (a map file never holds NaN or infinity).
 pub fn ply_bytes(points: &[Point3<f64>], colors: Option<&[[u8; 3]]>) -> Result<Vec<u8>, IoError> {
+    if let Some(i) = points
+        .iter()
+        .position(|p| !p.iter().all(|v| (*v as f32).is_finite()))
+    {
+        return Err(IoError::Mismatch(format!(
+            "PLY: point {i} is not finite in float32 ({:?})",
+            points[i].coords.as_slice()
+        )));
+    }
     if let Some(c) = colors {
         if c.len() != points.len() {
             return Err(IoError::Mismatch(format!(

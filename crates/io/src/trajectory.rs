@@ -56,9 +56,30 @@ pub fn tum_string(poses: &[StampedPose]) -> String {
     s
 }
 
-/// Writes a TUM trajectory.
+/// Writes a TUM trajectory; refuses one with a non-finite number, naming the pose.
 pub fn write_tum(path: &Path, poses: &[StampedPose]) -> Result<(), IoError> {
+    check_finite(path, poses.iter().map(|p| &p.pose))?;
     write_file(path, &tum_string(poses))
+}
+
+/// A trajectory file never holds NaN or infinity: the first non-finite pose is an error that
+/// names the file and the pose, and nothing is written.
+fn check_finite<'a>(
+    path: &Path,
+    poses: impl Iterator<Item = &'a WorldFromCamera>,
+) -> Result<(), IoError> {
+    for (i, p) in poses.enumerate() {
+        let finite = p.translation().iter().all(|v| v.is_finite())
+            && p.rotation().matrix().iter().all(|v| v.is_finite());
+        if !finite {
+            return Err(IoError::Mismatch(format!(
+                "{}: pose {i} is not finite ({:?}); no trajectory with a non-finite number is written",
+                path.display(),
+                p.translation().as_slice()
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// The first field of a line (fields end at whitespace or a comma) and the rest.
@@ -157,6 +178,7 @@ pub fn kitti_string(poses: &[WorldFromCamera]) -> String {
 
 /// Writes a KITTI trajectory.
 pub fn write_kitti(path: &Path, poses: &[WorldFromCamera]) -> Result<(), IoError> {
+    check_finite(path, poses.iter())?;
     write_file(path, &kitti_string(poses))
 }
 
