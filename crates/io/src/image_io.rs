@@ -67,11 +67,40 @@ pub fn read_gray(path: &Path) -> Result<GrayImage, IoError> {
 /// Decodes the bytes of an image file (any format the crate reads, by content) into 8-bit
 /// grayscale; `name` names it in errors.
 pub fn decode_gray(name: &Path, bytes: &[u8]) -> Result<GrayImage, IoError> {
+    if let Some(why) = truncated_jpeg(bytes) {
+        return Err(IoError::Image {
+            path: name.to_path_buf(),
+            message: why.into(),
+        });
+    }
     let img = image::load_from_memory(bytes).map_err(|e| IoError::Image {
         path: name.to_path_buf(),
         message: e.to_string(),
     })?;
     Ok(to_gray8(img))
+}
+
+/// Why a JPEG's bytes are cut short, if they are: JPEG decoders fill what is missing with grey
+/// and say nothing, so the end-of-image marker is looked for. The entropy-coded data after
+/// the first start-of-scan marker (`FF DA`) never holds `FF D9` (a data byte `FF` is stuffed
+/// as `FF 00`), so a whole file has its end-of-image marker after it.
+fn truncated_jpeg(bytes: &[u8]) -> Option<&'static str> {
+    if !bytes.starts_with(&[0xFF, 0xD8]) {
+        return None;
+    }
+    let find = |from: usize, marker: [u8; 2]| {
+        bytes
+            .get(from..)?
+            .windows(2)
+            .position(|w| w == marker)
+            .map(|i| from + i)
+    };
+    let Some(scan) = find(2, [0xFF, 0xDA]) else {
+        return Some("a JPEG without image data (no start-of-scan marker): the file is cut short");
+    };
+    find(scan + 2, [0xFF, 0xD9]).is_none().then_some(
+        "a JPEG cut short (no end-of-image marker after its image data): the file is truncated",
+    )
 }
 
 /// The width and height of an image file, from its header only.

@@ -208,10 +208,37 @@ pub(crate) fn list_images(dir: &Path, keep: impl Fn(&str) -> bool) -> Result<Ima
         let entry = entry.map_err(|e| IoError::file(dir, e))?;
         let path = entry.path();
         let name = entry.file_name().to_string_lossy().to_string();
-        if !path.is_file() || name.starts_with('.') || !keep(&name) {
+        if name.starts_with('.') || !keep(&name) {
             continue;
         }
-        if FRAME_EXTENSIONS.contains(&extension(&path).as_str()) {
+        let is_frame_name = FRAME_EXTENSIONS.contains(&extension(&path).as_str());
+        // A frame that cannot be looked at (a broken link, no permission) is an error, never
+        // a file left out: leaving it out would renumber every later frame.
+        let is_file = match entry.file_type() {
+            Ok(t) if t.is_file() => true,
+            Ok(t) if t.is_dir() => false,
+            _ => {
+                match std::fs::metadata(&path) {
+                    Ok(m) => m.is_file(),
+                    Err(e) if is_frame_name => {
+                        let why = if e.kind() == std::io::ErrorKind::NotFound {
+                            "a link to a file that does not exist".to_string()
+                        } else {
+                            e.to_string()
+                        };
+                        return Err(IoError::layout(
+                        &path,
+                        format!("{why}: the frames after it would be renumbered; remove or repair it"),
+                    ));
+                    }
+                    Err(_) => false,
+                }
+            }
+        };
+        if !is_file {
+            continue;
+        }
+        if is_frame_name {
             files.push(path);
         } else {
             skipped.push(name);

@@ -145,6 +145,71 @@ fn corrupt_inputs_are_named_errors() {
     assert!(e.contains("no such"), "{e}");
 }
 
+/// A frame that is there but cannot be read is an error naming it: never a frame decoded with
+/// grey where its data was, never a frame left out (which renumbers the frames after it).
+#[test]
+fn frames_that_cannot_be_read_are_never_dropped_or_filled_in() {
+    let k = "20 0 16\n0 21 12\n0 0 1\n";
+    // A truncated JPEG: the decoder would fill the rest in without a word.
+    let dir = tempfile::tempdir().unwrap();
+    image_folder(dir.path(), k);
+    let mut jpeg = Vec::new();
+    gradient(32, 24, 7)
+        .write_to(
+            &mut std::io::Cursor::new(&mut jpeg),
+            image::ImageFormat::Jpeg,
+        )
+        .unwrap();
+    for i in 0..4 {
+        std::fs::remove_file(dir.path().join(format!("images/{i:06}.png"))).unwrap();
+        std::fs::write(dir.path().join(format!("images/{i:06}.jpg")), &jpeg).unwrap();
+    }
+    let ds = open_dataset(dir.path()).unwrap();
+    assert!(
+        (0..ds.len()).all(|i| ds.frame(i).is_ok()),
+        "whole JPEGs decode"
+    );
+    std::fs::write(
+        dir.path().join("images/000002.jpg"),
+        &jpeg[..jpeg.len() - 40],
+    )
+    .unwrap();
+    let e = error_of(dir.path());
+    assert!(e.contains("000002.jpg") && e.contains("cut short"), "{e}");
+
+    // A broken link among the frames.
+    #[cfg(unix)]
+    {
+        let dir = tempfile::tempdir().unwrap();
+        image_folder(dir.path(), k);
+        let frame = dir.path().join("images/000001.png");
+        std::fs::remove_file(&frame).unwrap();
+        std::os::unix::fs::symlink(dir.path().join("gone.png"), &frame).unwrap();
+        let e = error_of(dir.path());
+        assert!(
+            e.contains("000001.png") && e.contains("does not exist"),
+            "{e}"
+        );
+    }
+
+    // An images/ folder that can be listed but not looked into (r without x): its frames
+    // are not "no images". Root reads it anyway, so it is checked only where it bites.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt as _;
+        let dir = tempfile::tempdir().unwrap();
+        image_folder(dir.path(), k);
+        let images = dir.path().join("images");
+        std::fs::set_permissions(&images, std::fs::Permissions::from_mode(0o444)).unwrap();
+        let privileged = std::fs::metadata(images.join("000000.png")).is_ok();
+        let e = (!privileged).then(|| error_of(dir.path()));
+        std::fs::set_permissions(&images, std::fs::Permissions::from_mode(0o755)).unwrap();
+        if let Some(e) = e {
+            assert!(!e.contains("no images") && e.contains("000000.png"), "{e}");
+        }
+    }
+}
+
 #[test]
 fn kitti_layout_reads_calib_times_and_official_poses() {
     let dir = tempfile::tempdir().unwrap();
