@@ -107,6 +107,13 @@ pub enum TrackError {
 
 const MAX_WINDOW: usize = 51;
 
+/// The most pyramid levels: each halves the image, so 16 reach one pixel from 65536 (more
+/// would only allocate empty levels).
+pub const MAX_LEVELS: u32 = 16;
+
+/// The most Gauss–Newton iterations per level: far above the few a window needs.
+pub const MAX_ITERATIONS: u32 = 1000;
+
 /// The result for a point that is not a finite position.
 const INVALID: Track = Track {
     position: [f32::NAN; 2],
@@ -507,17 +514,35 @@ impl KltParams {
     pub fn validate(&self) -> Result<(), TrackError> {
         let invalid = |parameter, message| Err(TrackError::InvalidParameter { parameter, message });
         let w = self.window as usize;
-        if w % 2 == 0 || !(3..=MAX_WINDOW).contains(&w) {
+        if w.is_multiple_of(2) || !(3..=MAX_WINDOW).contains(&w) {
             return invalid(
                 "window",
                 format!("must be odd in 3..={MAX_WINDOW}, got {w}"),
             );
         }
-        if self.levels == 0 {
-            return invalid("levels", "must be at least 1, got 0".into());
+        if !(1..=MAX_LEVELS).contains(&self.levels) {
+            return invalid(
+                "levels",
+                format!("must be in 1..={MAX_LEVELS}, got {}", self.levels),
+            );
         }
-        if self.max_iterations == 0 {
-            return invalid("max_iterations", "must be at least 1, got 0".into());
+        if self.backward_levels > MAX_LEVELS {
+            return invalid(
+                "backward_levels",
+                format!(
+                    "must be at most {MAX_LEVELS} (0 = all), got {}",
+                    self.backward_levels
+                ),
+            );
+        }
+        if !(1..=MAX_ITERATIONS).contains(&self.max_iterations) {
+            return invalid(
+                "max_iterations",
+                format!(
+                    "must be in 1..={MAX_ITERATIONS}, got {}",
+                    self.max_iterations
+                ),
+            );
         }
         let positive = |v: f32| v.is_finite() && v > 0.0;
         if !(self.epsilon.is_finite() && self.epsilon >= 0.0) {

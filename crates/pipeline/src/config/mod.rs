@@ -197,6 +197,32 @@ mod tests {
     }
 
     #[test]
+    fn counts_that_size_the_tracker_are_bounded() {
+        for (text, key) in [
+            ("[tracking]\nlevels = 4000000000\n", "tracking.levels"),
+            ("[tracking]\nlevels = 100000000\n", "tracking.levels"),
+            ("[tracking]\nlevels = 17\n", "tracking.levels"),
+            (
+                "[tracking]\nbackward_levels = 99\n",
+                "tracking.backward_levels",
+            ),
+            (
+                "[tracking]\nmax_iterations = 100000000\n",
+                "tracking.max_iterations",
+            ),
+        ] {
+            let e = PipelineConfig::from_toml_str("a.toml", text)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains(key) && (e.contains("at most") || e.contains("1..=")),
+                "{e}"
+            );
+        }
+        PipelineConfig::from_toml_str("a.toml", "[tracking]\nlevels = 16\n").unwrap();
+    }
+
+    #[test]
     fn bad_keys_and_values_are_named() {
         let e = PipelineConfig::from_toml_str("a.toml", "[mapping]\nmin_bearing_angle = 2.0\n")
             .unwrap_err()

@@ -64,6 +64,7 @@ fn tracking(config: &PipelineConfig) -> Result<(), ConfigError> {
             let key = match parameter {
                 "window" => "tracking.window",
                 "levels" => "tracking.levels",
+                "backward_levels" => "tracking.backward_levels",
                 "max_iterations" => "tracking.max_iterations",
                 "epsilon" => "tracking.epsilon",
                 "max_forward_backward" => "tracking.max_forward_backward",
