@@ -63,6 +63,14 @@ enum Model {
     Fov(Fov),
 }
 
+/// The narrowest field of view a camera may have across either axis, degrees (a 1000 mm lens
+/// on a full-frame sensor sees about 2°).
+pub const MIN_FIELD_OF_VIEW_DEG: f64 = 0.5;
+
+/// How far off its axis a perspective model (pinhole, radial-tangential, VAMR radial) may see
+/// at the image's edges, degrees: it sees only ahead, and a real lens of this kind far less.
+pub const MAX_PERSPECTIVE_HALF_ANGLE_DEG: f64 = 89.0;
+
 /// A calibrated camera: an image size and one of the models.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Camera {
@@ -134,6 +142,47 @@ impl Camera {
             if self.unproject(&Point2::new(x, y)).is_none() {
                 return Err(CameraError(format!(
                     "the distortion of '{}' folds back inside the {}x{} image: pixel ({x}, {y}) has no unique bearing, so the coefficients describe no lens over this image",
+                    self.describe(),
+                    self.width,
+                    self.height
+                )));
+            }
+        }
+        self.check_field_of_view()
+    }
+
+    /// The field of view is one a lens can have: at least [`MIN_FIELD_OF_VIEW_DEG`] across
+    /// each axis (a focal length of 1e300 pixels, or `k1 = 1e9`, squeeze the whole image into
+    /// a pinprick of bearings), and for the perspective models (which see only ahead) less
+    /// than [`MAX_PERSPECTIVE_HALF_ANGLE_DEG`] from the axis at the image's edges (a focal
+    /// length of 1e-12 pixels spreads it over the whole half-space).
+    fn check_field_of_view(&self) -> Result<(), CameraError> {
+        let k = self.intrinsics();
+        let (w, h) = (self.width as f64 - 0.5, self.height as f64 - 0.5);
+        let off_axis = |x: f64, y: f64| {
+            self.unproject(&Point2::new(x, y))
+                .map(|r| r.xy().norm().atan2(r.z).to_degrees())
+                .unwrap_or(f64::NAN)
+        };
+        let edges = [
+            ("across", off_axis(-0.5, k.cy), off_axis(w, k.cy)),
+            ("down", off_axis(k.cx, -0.5), off_axis(k.cx, h)),
+        ];
+        let perspective = !matches!(self.model, Model::KannalaBrandt(_) | Model::Fov(_));
+        for (axis, a, b) in edges {
+            if !(a + b >= MIN_FIELD_OF_VIEW_DEG) {
+                return Err(CameraError(format!(
+                    "'{}' sees {:.2e}° {axis} the {}x{} image, less than any lens ({MIN_FIELD_OF_VIEW_DEG}°): check the focal length and the distortion's coefficients",
+                    self.describe(),
+                    a + b,
+                    self.width,
+                    self.height
+                )));
+            }
+            let widest = a.max(b);
+            if perspective && !(widest < MAX_PERSPECTIVE_HALF_ANGLE_DEG) {
+                return Err(CameraError(format!(
+                    "'{}' sees {widest:.3}° off its axis at the {axis} edge of the {}x{} image: a perspective model sees less than {MAX_PERSPECTIVE_HALF_ANGLE_DEG}° (check the focal length; a fisheye lens wants the kannala-brandt model)",
                     self.describe(),
                     self.width,
                     self.height

@@ -174,3 +174,41 @@ fn cameras_that_cannot_cover_their_image_are_rejected() {
         );
     }
 }
+
+#[test]
+fn cameras_no_lens_can_be_are_refused() {
+    let rt = |k1: f64| Distortion::RadialTangential {
+        k1,
+        k2: 0.0,
+        p1: 0.0,
+        p2: 0.0,
+        k3: 0.0,
+    };
+    for (fx, distortion, says) in [
+        (1e300, Distortion::None, "less than any lens"),
+        (400.0, rt(1e9), "less than any lens"),
+        (1e-12, Distortion::None, "off its axis"),
+    ] {
+        let e = Camera::new(640, 480, k(fx, fx, 320.0, 240.0), distortion)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(says), "fx {fx}: {e}");
+    }
+    // A long telephoto and a wide lens are cameras.
+    Camera::new(
+        640,
+        480,
+        k(30_000.0, 30_000.0, 320.0, 240.0),
+        Distortion::None,
+    )
+    .unwrap();
+    Camera::new(640, 480, k(60.0, 60.0, 320.0, 240.0), Distortion::None).unwrap();
+    // A fisheye model may see beyond 90° off its axis.
+    let kb = Distortion::KannalaBrandt {
+        k1: 0.0,
+        k2: 0.0,
+        k3: 0.0,
+        k4: 0.0,
+    };
+    Camera::new(640, 480, k(150.0, 150.0, 320.0, 240.0), kb).unwrap();
+}

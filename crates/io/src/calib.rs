@@ -180,6 +180,18 @@ pub fn parse_camera_toml_file(path: &Path, text: &str) -> Result<CameraTomlFile,
             .span()
             .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
             .unwrap_or(1);
+        // serde buffers the tagged `[distortion]` table, so toml can only point at its
+        // header: the line of the key the message names is the one to show.
+        let line = key_named_in(e.message())
+            .and_then(|key| line_of_key(text, line, |l| l.strip_prefix(key)))
+            .or_else(|| {
+                let value = value_named_in(e.message())?;
+                line_of_key(text, line, |l| {
+                    let (_, rhs) = l.split_once('=')?;
+                    (rhs.trim() == value).then_some("=")
+                })
+            })
+            .unwrap_or(line);
         IoError::parse(path, line, e.message().to_string())
     })?;
     // serde lets a unit variant carry extra keys; `model = "none"` with `k1` is a mistake
@@ -238,6 +250,43 @@ pub fn parse_camera_toml_file(path: &Path, text: &str) -> Result<CameraTomlFile,
     })
 }
 
+/// The key a serde message is about: "unknown field `k9`", "missing field `k2`", "invalid
+/// type: ... for key `k1`".
+fn key_named_in(message: &str) -> Option<&str> {
+    let start = message.find('`')? + 1;
+    let len = message[start..].find('`')?;
+    Some(&message[start..start + len])
+}
+
+/// The value a serde type error is about, as a TOML file writes it: `invalid type: string
+/// "x", expected f64` gives `"x"`, `invalid type: integer `5`` gives `5`.
+fn value_named_in(message: &str) -> Option<String> {
+    let rest = message.strip_prefix("invalid type: ")?;
+    if let Some(s) = rest.strip_prefix("string \"") {
+        return Some(format!("\"{}\"", &s[..s.find('"')?]));
+    }
+    let start = rest.find('`')? + 1;
+    let len = rest[start..].find('`')?;
+    Some(rest[start..start + len].to_owned())
+}
+
+/// The line (1-based) at or after line `from`, before the next table, whose trimmed text
+/// `matches` gives a rest that starts with `=` (a `key = ...` line).
+fn line_of_key<'t>(
+    text: &'t str,
+    from: usize,
+    matches: impl Fn(&'t str) -> Option<&'t str>,
+) -> Option<usize> {
+    text.lines()
+        .enumerate()
+        .skip(from.saturating_sub(1))
+        .take_while(|(i, l)| *i + 1 == from || !l.trim_start().starts_with('['))
+        .find(|(_, l)| {
+            matches(l.trim_start()).is_some_and(|rest| rest.trim_start().starts_with('='))
+        })
+        .map(|(i, _)| i + 1)
+}
+
 /// The text of a `camera.toml` for a distortion model (the inverse of [`parse_camera_toml`]).
 pub fn camera_toml_string(distortion: &Distortion) -> String {
     #[derive(serde::Serialize)]
@@ -290,9 +339,14 @@ mod tests {
         let e = parse_camera_toml(Path::new("camera.toml"), bad)
             .unwrap_err()
             .to_string();
-        // The distortion table is a tagged enum, which serde buffers: the error points at the
-        // table's header line and names the key.
-        assert!(e.contains("camera.toml:1") && e.contains("k9"), "{e}");
+        // The distortion table is a tagged enum, which serde buffers: the error still points
+        // at the key's line, and names the key.
+        assert!(e.contains("camera.toml:5") && e.contains("k9"), "{e}");
+        let typo = "[intrinsics]\nfx = 1\nfy = 1\ncx = 1\ncy = 1\n\n[distortion]\nmodel = \"radial-tangential\"\nk1 = 0.1\nk2 = \"x\"\np1 = 0\np2 = 0\n";
+        let e = parse_camera_toml(Path::new("camera.toml"), typo)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("camera.toml:10"), "{e}");
         let none_with_k1 = "[distortion]\nmodel = \"none\"\nk1 = 0.3\n";
         let e = parse_camera_toml(Path::new("camera.toml"), none_with_k1)
             .unwrap_err()

@@ -37,7 +37,15 @@ pub(crate) fn camera_in(
             Some((_, d)) => (d, "K.txt + camera.toml"),
             None => (Distortion::None, "K.txt"),
         };
-        let camera = Camera::new(width, height, intrinsics, distortion)?;
+        // A camera that cannot be (a principal point off the image, an impossible field of
+        // view) is the calibration's fault: the error names its files.
+        let camera = Camera::new(width, height, intrinsics, distortion).map_err(|e| {
+            let files = match source {
+                "K.txt" => k_path.display().to_string(),
+                _ => format!("{} + camera.toml", k_path.display()),
+            };
+            IoError::Mismatch(format!("{files}: {e}"))
+        })?;
         return Ok(Some(SourcedCamera {
             camera,
             source: source.into(),
