@@ -136,6 +136,54 @@ fn a_rendered_drive_with_odometry_is_metric() {
     }
     let report = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(report.contains("scale.png"));
+    assert_eq!(
+        fusion_stats(&out)["consistent"],
+        true,
+        "{}",
+        fusion_stats(&out)
+    );
+
+    // Odometry that contradicts vision is said to, even under --quiet, with the likely cause:
+    // a mounting configured 90° off, and a log of zeros.
+    let wrong = dir.path().join("wrong.toml");
+    std::fs::write(&wrong, "[odometry]\nmounting_rpy_deg = [0.0, 0.0, 90.0]\n").unwrap();
+    let zeros = dir.path().join("zeros.csv");
+    let zero_rows: Vec<String> = csv
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .enumerate()
+        .map(|(i, l)| match i {
+            0 => l.to_string(),
+            _ => format!("{},0,0,0", l.split(',').next().unwrap()),
+        })
+        .collect();
+    std::fs::write(&zeros, zero_rows.join("\n") + "\n").unwrap();
+    let seq_odometry = seq.join("odometry.csv");
+    for (odometry, config, says) in [
+        (
+            &seq_odometry,
+            Some(&wrong),
+            "set `mounting_rpy_deg = [0, 0, 0]`",
+        ),
+        (&zeros, None, "stood still"),
+    ] {
+        let out = dir.path().join("contradicted");
+        let mut args = vec!["run", seq.to_str().unwrap(), "--quiet", "--force"];
+        args.extend(["--odometry", odometry.to_str().unwrap()]);
+        args.extend(["--out", out.to_str().unwrap()]);
+        if let Some(c) = config {
+            args.extend(["--config", c.to_str().unwrap()]);
+        }
+        let o = monocle(&args);
+        let (stdout, stderr) = text(&o);
+        assert!(o.status.success(), "{stderr}");
+        assert!(
+            stdout.contains("WARNING") && stdout.contains(says),
+            "{says}: {stdout}"
+        );
+        let fusion = fusion_stats(&out);
+        assert_eq!(fusion["consistent"], false, "{fusion}");
+    }
 }
 
 /// Parking (its camera looks sideways: configs/odometry/parking.toml) with simulated wheel
@@ -242,6 +290,13 @@ fn bad_odometry_is_a_clear_error() {
     };
     fails("t,x\n0,1\n", None, "odo.csv:1");
     fails("timestamp,speed\n0,1\n0,2\n", None, "must increase");
+    // Finite but absurd: an error naming the line, never NaN poses.
+    fails(
+        "timestamp,x,y,yaw\n0,0,0,0\n2,1e300,0,0\n",
+        None,
+        "odo.csv:3",
+    );
+    fails("timestamp,speed\n0,1\n1,1e300\n", None, "odo.csv:3");
     fails("timestamp,speed\n100,1\n101,1\n", None, "does not overlap");
     fails(
         "timestamp,speed\n0,1\n1,1\n",

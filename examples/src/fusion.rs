@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 
 use monocle_eval::{absolute_trajectory_error, Alignment};
 use monocle_fusion::{
-    camera_poses_of_vehicle, fuse, Fused, FusionConfig, GapBridge, OdometryGap, OdometryKind,
-    OdometryLog, StepSource, VisualFrame,
+    camera_poses_of_vehicle, check_consistency, fuse, Consistency, Fused, FusionConfig, GapBridge,
+    OdometryGap, OdometryKind, OdometryLog, StepSource, VisualFrame,
 };
 use monocle_io::dataset::Dataset;
 use monocle_pipeline::{FrameStatus, RunOutput, WorldFromCamera};
@@ -49,6 +49,8 @@ pub struct FusionRun {
     pub gaps: Vec<OdometryGap>,
     /// The log and config it used.
     pub input: OdometryInput,
+    /// Whether vision and odometry describe the same motion.
+    pub consistency: Consistency,
 }
 
 /// What each frame's VO pose is worth to the filter. Bootstrap frames before the first map
@@ -92,6 +94,13 @@ pub fn fuse_run(ds: &dyn Dataset, output: &RunOutput, input: &OdometryInput) -> 
     let gaps = input.log.gaps(&times, input.config.max_gap);
     let frames = visual_frames(output, &poses);
     let fused = fuse(&poses, &frames, &steps, &gaps, &input.config)?;
+    let consistency = check_consistency(&poses, &frames, &steps, &input.config);
+    for problem in &consistency.problems {
+        tracing::warn!(
+            "{}: {problem}; the fused trajectory is not to be trusted",
+            input.path.display()
+        );
+    }
     let dead_reckoning = input
         .log
         .poses_at(&times)
@@ -115,6 +124,7 @@ pub fn fuse_run(ds: &dyn Dataset, output: &RunOutput, input: &OdometryInput) -> 
         dead_reckoning,
         gaps,
         input: input.clone(),
+        consistency,
     })
 }
 
@@ -156,6 +166,8 @@ impl FusionRun {
                                     "bridge": bridged, "chi2": chi2 })
             }).collect::<Vec<_>>(),
             "config": &self.input.config,
+            "consistency": &self.consistency,
+            "consistent": self.consistency.is_consistent(),
         });
         if let Some(gt) = gt {
             let fused: Vec<_> = self.fused.poses.iter().map(|p| Some(*p)).collect();
@@ -175,12 +187,14 @@ impl FusionRun {
     }
 
     /// The summary line's addition, from the run's `fusion` block ([`Self::json`]): the scale,
-    /// and the SE(3) errors when there is ground truth.
+    /// the SE(3) errors when there is ground truth, and what is inconsistent between the two
+    /// sources (said even under `--quiet`: the summary is always printed).
     pub fn summary(j: &serde_json::Value) -> String {
         let mut s = match j["final_scale"].as_f64() {
             Some(v) => format!("fused with odometry (scale {v:.4} m per unit)"),
             None => "fused with odometry (scale never estimated)".to_string(),
         };
+
         if let Some(a) = j.get("accuracy") {
             if let Some(f) = a["fused_ate_se3"].as_f64() {
                 s += &format!(", metric ATE {f:.4} m (SE(3)-aligned)");
@@ -188,6 +202,14 @@ impl FusionRun {
             if let Some(d) = a["dead_reckoning_ate_se3"].as_f64() {
                 s += &format!(", dead reckoning {d:.4} m");
             }
+        }
+        let problems = j["consistency"]["problems"].as_array().cloned();
+        for p in problems
+            .unwrap_or_default()
+            .iter()
+            .filter_map(|p| p.as_str())
+        {
+            s += &format!("; WARNING: {p}; the fused trajectory is not to be trusted");
         }
         s
     }

@@ -71,6 +71,42 @@ fn camera_in_first_camera(
     WorldFromCamera::from_parts(r, t)
 }
 
+/// The VO's poses in the world W's axes (W = the first vehicle pose): camera rotations,
+/// positions (visual units) and vehicle headings, through the configured mounting.
+pub(crate) struct VehicleView {
+    pub r_wc: Vec<Rotation3<f64>>,
+    pub c_w: Vec<Vector3<f64>>,
+    pub yaw_v: Vec<f64>,
+}
+
+impl VehicleView {
+    pub fn of(visual: &[WorldFromCamera], config: &FusionConfig) -> Self {
+        let r_vc = config.vehicle_from_camera();
+        let r_wc: Vec<Rotation3<f64>> = visual.iter().map(|p| r_vc * p.rotation()).collect();
+        let c_w = visual.iter().map(|p| r_vc * p.translation()).collect();
+        let yaw_v = r_wc.iter().map(|r| yaw_of(&(r * r_vc.inverse()))).collect();
+        Self { r_wc, c_w, yaw_v }
+    }
+
+    /// The visual increment from frame `from` to `to`, in the vehicle frame at `from`, and
+    /// its climb.
+    pub fn step(&self, from: usize, to: usize) -> (VisualStep, f64) {
+        let dc = self.c_w[to] - self.c_w[from];
+        (
+            VisualStep {
+                displacement: rot2(-self.yaw_v[from]) * Vector2::new(dc.x, dc.y),
+                yaw: wrap_angle(self.yaw_v[to] - self.yaw_v[from]),
+            },
+            dc.z,
+        )
+    }
+}
+
+/// Whether step `k - 1 → k` is a visual increment: both frames posed in one map.
+pub(crate) fn usable_step(frames: &[VisualFrame], k: usize) -> bool {
+    frames[k] == VisualFrame::Posed && frames[k - 1] != VisualFrame::Placeholder
+}
+
 /// One frame step's inputs to the filter.
 #[derive(Debug, Clone, Copy)]
 struct StepInput {
@@ -208,26 +244,14 @@ pub fn fuse(
             state: None,
         });
     }
-    let (r_vc, t_vc) = (config.vehicle_from_camera(), config.camera_in_vehicle());
-    // The VO in W's axes: camera rotation, position (visual units) and vehicle heading.
-    let r_wc: Vec<Rotation3<f64>> = visual.iter().map(|p| r_vc * p.rotation()).collect();
-    let c_w: Vec<Vector3<f64>> = visual.iter().map(|p| r_vc * p.translation()).collect();
-    let yaw_v: Vec<f64> = r_wc.iter().map(|r| yaw_of(&(r * r_vc.inverse()))).collect();
+    let t_vc = config.camera_in_vehicle();
+    let view = VehicleView::of(visual, config);
+    let (r_wc, yaw_v) = (&view.r_wc, &view.yaw_v);
     let lever = Vector2::new(t_vc.x, t_vc.y);
 
     // Step k-1 → k, forward and reversed.
-    let usable =
-        |k: usize| frames[k] == VisualFrame::Posed && frames[k - 1] != VisualFrame::Placeholder;
-    let visual_step = |from: usize, to: usize| {
-        let dc = c_w[to] - c_w[from];
-        (
-            VisualStep {
-                displacement: rot2(-yaw_v[from]) * Vector2::new(dc.x, dc.y),
-                yaw: wrap_angle(yaw_v[to] - yaw_v[from]),
-            },
-            dc.z,
-        )
-    };
+    let usable = |k: usize| usable_step(frames, k);
+    let visual_step = |from: usize, to: usize| view.step(from, to);
     let forward: Vec<StepInput> = (1..n)
         .map(|k| {
             let (v, dz) = visual_step(k - 1, k);

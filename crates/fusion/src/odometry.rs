@@ -53,22 +53,32 @@ fn implausible(kind: OdometryKind, v: &[f64; 4]) -> Option<String> {
         OdometryKind::Pose => {
             if let Some(&p) = v[1..3].iter().find(|p| !(p.abs() <= MAX_POSITION_M)) {
                 return Some(format!(
-                    "position {p} m is implausible (more than {MAX_POSITION_M} m from the log's origin)"
+                    "position {} m is implausible (more than {MAX_POSITION_M} m from the log's origin)",
+                    shown(p)
                 ));
             }
             (!(v[3].abs() <= MAX_HEADING_RAD)).then(|| {
                 format!(
                     "heading {} rad is implausible (beyond ±{MAX_HEADING_RAD} rad)",
-                    v[3]
+                    shown(v[3])
                 )
             })
         }
         OdometryKind::Speed => (!(v[1].abs() <= MAX_SPEED_M_S)).then(|| {
             format!(
                 "speed {} m/s is implausible (beyond ±{MAX_SPEED_M_S} m/s)",
-                v[1]
+                shown(v[1])
             )
         }),
+    }
+}
+
+/// A number as a message shows it: large ones in exponent form (`1e300`, not 301 digits).
+fn shown(v: f64) -> String {
+    if v.abs() >= 1e6 {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
     }
 }
 
@@ -355,12 +365,9 @@ mod tests {
             ),
             (
                 "timestamp,x,y,yaw\n1,0,0,0\n2,0,-2e6,0\n",
-                "position -2000000 m",
+                "position -2e6 m",
             ),
-            (
-                "timestamp,x,y,yaw\n1,0,0,1e9\n2,0,0,0\n",
-                "heading 1000000000 rad",
-            ),
+            ("timestamp,x,y,yaw\n1,0,0,1e9\n2,0,0,0\n", "heading 1e9 rad"),
             ("timestamp,speed\n1,0\n2,1e300\n", "speed 1e300 m/s"),
             ("timestamp,speed\n1,-101\n2,0\n", "speed -101 m/s"),
         ] {
