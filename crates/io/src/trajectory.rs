@@ -140,11 +140,16 @@ pub fn parse_tum(path: &Path, text: &str) -> Result<Vec<StampedPose>, IoError> {
         let timestamp = parse_timestamp(path, i + 1, stamp)?;
         let v = parse_numbers(path, i + 1, rest)?;
         if v.len() != 7 {
+            let kitti = if v.len() + 1 == 12 {
+                " (a KITTI line: the file mixes formats)"
+            } else {
+                ""
+            };
             return Err(IoError::parse(
                 path,
                 i + 1,
                 format!(
-                    "a TUM line needs 8 numbers (timestamp tx ty tz qx qy qz qw), found {}",
+                    "a TUM line needs 8 numbers (timestamp tx ty tz qx qy qz qw), found {}{kitti}",
                     v.len() + 1
                 ),
             ));
@@ -191,7 +196,7 @@ pub fn read_kitti(path: &Path) -> Result<Vec<WorldFromCamera>, IoError> {
 pub fn parse_kitti(path: &Path, text: &str) -> Result<Vec<WorldFromCamera>, IoError> {
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
-        if line.trim().is_empty() {
+        if line.trim().is_empty() || line.trim_start().starts_with('#') {
             continue;
         }
         let v = parse_numbers(path, i + 1, line)?;
@@ -270,10 +275,30 @@ pub fn read_trajectory(path: &Path) -> Result<(Vec<StampedPose>, bool), IoError>
     }
     let first = text
         .lines()
-        .map(str::trim)
-        .find(|l| !l.is_empty() && !l.starts_with('#'))
-        .unwrap_or("");
-    if first.split_whitespace().count() == 12 {
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim()))
+        .find(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+    // The format is the first pose line's: its count of numbers (separated by white space
+    // or commas) says which; any other count is named with what each format has.
+    let fields = first.map_or(0, |(_, l)| {
+        l.split(|c: char| c.is_whitespace() || c == ',')
+            .filter(|f| !f.is_empty())
+            .count()
+    });
+    match (first, fields) {
+        (Some(_), 8) | (None, _) => {}
+        (Some(_), 12) => {}
+        (Some((line, _)), n) => {
+            return Err(IoError::parse(
+                path,
+                line,
+                format!(
+                    "{n} numbers: not a trajectory format monocle reads (TUM: 8 per line, timestamp tx ty tz qx qy qz qw; KITTI: 12, the 3x4 pose matrix row by row; EuRoC: a .csv file)"
+                ),
+            ))
+        }
+    }
+    if fields == 12 {
         let poses = parse_kitti(path, &text)?;
         let stamped = poses
             .into_iter()
@@ -321,6 +346,30 @@ mod tests {
                 prop_assert!((b.pose.rotation().matrix() - p.pose.rotation().matrix()).abs().max() < 4e-15);
             }
         }
+    }
+
+    #[test]
+    fn a_trajectory_file_says_what_it_is_or_what_it_is_not() {
+        let dir = tempfile::tempdir().unwrap();
+        let kitti = dir.path().join("poses.txt");
+        // Comma-separated KITTI, after a comment.
+        std::fs::write(
+            &kitti,
+            "# poses\n1,0,0,0,0,1,0,0,0,0,1,0\n1,0,0,1,0,1,0,0,0,0,1,0\n",
+        )
+        .unwrap();
+        let (poses, stamped) = read_trajectory(&kitti).unwrap();
+        assert!(!stamped && poses.len() == 2);
+        std::fs::write(&kitti, "0 1 0 0 0 0 1 0 0 0 0 1 0\n").unwrap();
+        let e = read_trajectory(&kitti).unwrap_err().to_string();
+        assert!(
+            e.contains("poses.txt:1: 13 numbers") && e.contains("KITTI: 12"),
+            "{e}"
+        );
+        let tum = dir.path().join("t.tum");
+        std::fs::write(&tum, "0 0 0 0 0 0 0 1\n1 1 0 0 0 0 1 0 0 0 0 1\n").unwrap();
+        let e = read_trajectory(&tum).unwrap_err().to_string();
+        assert!(e.contains("t.tum:2") && e.contains("a KITTI line"), "{e}");
     }
 
     #[test]
