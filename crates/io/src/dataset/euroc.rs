@@ -14,7 +14,7 @@ use monocle_geometry::{Camera as CameraFrame, WorldFromCamera};
 use nalgebra::{Matrix4, Vector3};
 use yaml_rust2::Yaml;
 
-use super::ground_truth::{attach, interpolate};
+use super::ground_truth::{attach, gap_threshold, interpolate};
 use super::sequence::{read_frame_list, ImageList};
 use super::{ImageSequence, Layout};
 use crate::calib::read_text;
@@ -110,7 +110,8 @@ pub fn open_euroc(cam: &Path) -> Result<ImageSequence, IoError> {
                 )
             })?;
         let seconds: Vec<f64> = stamps.iter().map(|t| t.since(&stamps[0]) * 1e-9).collect();
-        let at = interpolate(&samples, &origin, &seconds, MAX_GROUND_TRUTH_GAP)
+        let max_gap = gap_threshold(&samples, MAX_GROUND_TRUTH_GAP);
+        let at = interpolate(&samples, &origin, &seconds, max_gap)
             .into_iter()
             .map(|p| {
                 p.map(|world_from_body| {
@@ -123,7 +124,7 @@ pub fn open_euroc(cam: &Path) -> Result<ImageSequence, IoError> {
             at,
             &mut files,
             &mut stamps,
-            MAX_GROUND_TRUTH_GAP,
+            max_gap,
             &mut warnings,
         )
     } else {

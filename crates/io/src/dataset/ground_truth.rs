@@ -9,12 +9,42 @@ use nalgebra::UnitQuaternion;
 use crate::trajectory::StampedPose;
 use crate::Timestamp;
 
+/// The spacing of samples (seconds) above which two samples are a gap in the ground truth:
+/// `floor` (the layout's), or 2.5 times the samples' median spacing for a reference sampled
+/// more sparsely than that (one at the camera's rate: a TUM RGB-D `groundtruth.txt` with one
+/// pose per frame at 20 Hz is spaced 0.05 s, and a missing sample doubles that).
+pub(crate) fn gap_threshold(samples: &[StampedPose], floor: f64) -> f64 {
+    floor.max(2.5 * median_spacing(samples))
+}
+
+/// The median spacing of the samples' times (seconds); 0 for fewer than two.
+fn median_spacing(samples: &[StampedPose]) -> f64 {
+    let Some(first) = samples.first() else {
+        return 0.0;
+    };
+    let mut d: Vec<f64> = samples
+        .windows(2)
+        .map(|w| w[1].timestamp.since(&first.timestamp) - w[0].timestamp.since(&first.timestamp))
+        .collect();
+    if d.is_empty() {
+        return 0.0;
+    }
+    d.sort_by(f64::total_cmp);
+    d[d.len() / 2]
+}
+
+/// How far (seconds) a frame outside the samples' span may be from the first or last sample
+/// and still take it: a fifth of their spacing, between a millisecond and evo's 10 ms.
+fn end_tolerance(samples: &[StampedPose]) -> f64 {
+    (0.2 * median_spacing(samples)).clamp(1e-3, 1e-2)
+}
+
 /// The pose at each of `times` (seconds since `origin`, in the samples' clock): interpolated
 /// between the samples around it (positions linearly, rotations by slerp) when they are at
-/// most `max_gap` apart, or the sample within a millisecond; `None` outside the samples or in
-/// a gap. `samples` must be sorted by time. Times are taken relative to `origin` exactly
-/// (`Timestamp::since`): absolute epoch seconds in an f64 are only good to a quarter of a
-/// microsecond.
+/// most `max_gap` apart, or the first or last sample within [`end_tolerance`]; `None` outside
+/// the samples or in a gap. `samples` must be sorted by time. Times are taken relative to
+/// `origin` exactly (`Timestamp::since`): absolute epoch seconds in an f64 are only good to a
+/// quarter of a microsecond.
 pub(crate) fn interpolate(
     samples: &[StampedPose],
     origin: &Timestamp,
@@ -22,6 +52,7 @@ pub(crate) fn interpolate(
     max_gap: f64,
 ) -> Vec<Option<WorldFromCamera>> {
     let stamps: Vec<f64> = samples.iter().map(|s| s.timestamp.since(origin)).collect();
+    let tolerance = end_tolerance(samples);
     times
         .iter()
         .map(|&t| {
@@ -43,8 +74,8 @@ pub(crate) fn interpolate(
                         c,
                     ))
                 }
-                (_, Some(b)) if (stamps[b] - t).abs() <= 1e-3 => Some(samples[b].pose),
-                (Some(a), _) if (t - stamps[a]).abs() <= 1e-3 => Some(samples[a].pose),
+                (_, Some(b)) if (stamps[b] - t).abs() <= tolerance => Some(samples[b].pose),
+                (Some(a), _) if (t - stamps[a]).abs() <= tolerance => Some(samples[a].pose),
                 _ => None,
             }
         })

@@ -576,6 +576,61 @@ fn tum_folder(root: &Path) {
     std::fs::write(root.join("groundtruth.txt"), gt).unwrap();
 }
 
+/// Ground truth sampled at the camera's rate (one pose per frame at 20 Hz, 3 ms after each
+/// image) is the frames' reference, as evo associates it, not a reference with gaps; a missing
+/// sample among them is still a gap.
+#[test]
+fn tum_ground_truth_at_the_frame_rate_is_found() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("rgbd_dataset_freiburg1_xyz");
+    std::fs::create_dir_all(root.join("rgb")).unwrap();
+    let (mut list, mut gt) = (
+        String::new(),
+        String::from("# timestamp tx ty tz qx qy qz qw\n"),
+    );
+    for i in 0..8 {
+        let s = format!("{:.6}", 1305031102.1 + 0.05 * i as f64);
+        write_png(
+            &root.join(format!("rgb/{s}.png")),
+            &gradient(640, 480, i as u8),
+        )
+        .unwrap();
+        list += &format!("{s} rgb/{s}.png\n");
+        let t = 1305031102.1 + 0.05 * i as f64 + 0.003;
+        gt += &format!("{t:.6} {} 0 0 0 0 0 1\n", 0.1 * i as f64);
+    }
+    std::fs::write(root.join("rgb.txt"), list).unwrap();
+    std::fs::write(root.join("groundtruth.txt"), &gt).unwrap();
+    let ds = open_dataset(&root).unwrap();
+    let poses = ds
+        .ground_truth()
+        .unwrap_or_else(|| panic!("{:?}", ds.warnings()));
+    assert_eq!((ds.len(), poses.len()), (8, 8));
+    // Frame 0 is 3 ms before the first sample (within a fifth of the spacing); frame 1 is
+    // 47 ms after sample 0 and 3 ms before sample 1: x = 0.1 * 47 / 50.
+    assert_eq!(poses[0].translation().x, 0.0);
+    assert!(
+        (poses[1].translation().x - 0.094).abs() < 1e-9,
+        "{:?}",
+        poses[1]
+    );
+    // Two samples missing in the middle: a gap of 0.15 s, three times the spacing.
+    let gappy: String = gt
+        .lines()
+        .enumerate()
+        .filter(|(i, _)| !(4..=5).contains(i))
+        .map(|(_, l)| format!("{l}\n"))
+        .collect();
+    std::fs::write(root.join("groundtruth.txt"), gappy).unwrap();
+    let ds = open_dataset(&root).unwrap();
+    assert!(ds.ground_truth().is_none());
+    assert!(
+        ds.warnings().join(" ").contains("gap"),
+        "{:?}",
+        ds.warnings()
+    );
+}
+
 #[test]
 fn tum_rgbd_layout_uses_the_freiburg_calibration_or_a_k_txt() {
     let dir = tempfile::tempdir().unwrap();

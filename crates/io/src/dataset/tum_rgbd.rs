@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use monocle_camera::{Camera, Distortion, Intrinsics};
 
 use super::camera_source::{camera_in, SourcedCamera};
-use super::ground_truth::{attach, interpolate};
+use super::ground_truth::{attach, gap_threshold, interpolate};
 use super::sequence::{read_frame_list, ImageList};
 use super::{ImageSequence, Layout};
 use crate::calib::read_text;
@@ -107,13 +107,14 @@ pub fn open_tum_rgbd(root: &Path, given: Option<&Calibration>) -> Result<ImageSe
         let mut samples = parse_tum(&gt_path, &read_text(&gt_path)?)?;
         samples.sort_by(|a, b| a.timestamp.cmp(&b.timestamp));
         let seconds: Vec<f64> = stamps.iter().map(|t| t.since(&stamps[0])).collect();
-        let at = interpolate(&samples, &stamps[0], &seconds, MAX_GROUND_TRUTH_GAP);
+        let max_gap = gap_threshold(&samples, MAX_GROUND_TRUTH_GAP);
+        let at = interpolate(&samples, &stamps[0], &seconds, max_gap);
         attach(
             &gt_path,
             at,
             &mut files,
             &mut stamps,
-            MAX_GROUND_TRUTH_GAP,
+            max_gap,
             &mut warnings,
         )
     } else {
