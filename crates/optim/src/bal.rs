@@ -122,7 +122,19 @@ pub fn read_bal(path: &Path) -> Result<BalProblem, BalError> {
     parse_bal(&path.display().to_string(), &text)
 }
 
-/// Parses BAL text; `name` names the source in errors.
+/// The largest pixel coordinate a BAL observation may have (from the image centre): far
+/// beyond any sensor, far below where squared residuals overflow.
+pub const MAX_PIXEL: f64 = 1e6;
+
+/// The largest focal length a BAL camera may have, pixels.
+pub const MAX_FOCAL: f64 = 1e7;
+
+/// The largest coordinate of a point or a camera translation.
+pub const MAX_COORDINATE: f64 = 1e12;
+
+/// Parses BAL text; `name` names the source in errors. Numbers no camera or scene has (an
+/// observation of 1e308 px, a focal length of 0) are errors naming their line: the
+/// adjustment's cost would be infinite or meaningless.
 pub fn parse_bal(name: &str, text: &str) -> Result<BalProblem, BalError> {
     let err = |line: usize, m: String| BalError::Format {
         path: name.to_string(),
@@ -179,7 +191,15 @@ pub fn parse_bal(name: &str, text: &str) -> Result<BalProblem, BalError> {
                 format!("observation {k} refers to camera {camera} / point {point} of {nc} / {np}"),
             ));
         }
-        let (x, y) = (next("an observation's x")?.1, next("an observation's y")?.1);
+        let ((lx, x), (ly, y)) = (next("an observation's x")?, next("an observation's y")?);
+        for (line, v) in [(lx, x), (ly, y)] {
+            if !(v.abs() <= MAX_PIXEL) {
+                return Err(err(
+                    line,
+                    format!("observation {k}: {v:e} px is implausible (BAL pixels are measured from the image centre: at most ±{MAX_PIXEL:e})"),
+                ));
+            }
+        }
         observations.push(Observation {
             camera,
             point,
@@ -190,8 +210,25 @@ pub fn parse_bal(name: &str, text: &str) -> Result<BalProblem, BalError> {
     let mut intrinsics = Vec::with_capacity(reserve(nc, 9));
     for _ in 0..nc {
         let mut v = [0.0; 9];
-        for x in v.iter_mut() {
-            *x = next("a camera's parameters")?.1;
+        let mut lines = [0; 9];
+        for (x, l) in v.iter_mut().zip(&mut lines) {
+            (*l, *x) = next("a camera's parameters")?;
+        }
+        let camera = cameras.len();
+        if !(v[6] > 0.0 && v[6] <= MAX_FOCAL) {
+            return Err(err(
+                lines[6],
+                format!("camera {camera}: focal length {} is not a camera's (positive, at most {MAX_FOCAL:e} px)", v[6]),
+            ));
+        }
+        if let Some(i) = (3..6).find(|&i| !(v[i].abs() <= MAX_COORDINATE)) {
+            return Err(err(
+                lines[i],
+                format!(
+                    "camera {camera}: translation {:e} is implausible (beyond ±{MAX_COORDINATE:e})",
+                    v[i]
+                ),
+            ));
         }
         cameras.push(CameraFromWorld::from_parts(
             so3_exp(&Vector3::new(v[0], v[1], v[2])),
@@ -205,8 +242,17 @@ pub fn parse_bal(name: &str, text: &str) -> Result<BalProblem, BalError> {
     }
     let mut points = Vec::with_capacity(reserve(np, 3));
     for _ in 0..np {
-        let (x, y, z) = (next("a point")?.1, next("a point")?.1, next("a point")?.1);
-        points.push(Point3::new(x, y, z));
+        let xyz = [next("a point")?, next("a point")?, next("a point")?];
+        if let Some((line, v)) = xyz.iter().find(|(_, v)| !(v.abs() <= MAX_COORDINATE)) {
+            return Err(err(
+                *line,
+                format!(
+                    "point {}: coordinate {v:e} is implausible (beyond ±{MAX_COORDINATE:e})",
+                    points.len()
+                ),
+            ));
+        }
+        points.push(Point3::new(xyz[0].1, xyz[1].1, xyz[2].1));
     }
     if let Some((line, t)) = tokens.next() {
         return Err(err(
@@ -250,6 +296,26 @@ pub fn bal_string(p: &BalProblem) -> String {
 mod tests {
     use super::*;
     use crate::{bundle_adjust_cameras, BaOptions, RobustLoss};
+
+    #[test]
+    fn implausible_numbers_are_errors_naming_the_line() {
+        let problem = |obs_x: &str, f: &str, point: &str| {
+            format!("1 1 1\n0 0 {obs_x} 2.0\n0\n0\n0\n0\n0\n-5\n{f}\n0\n0\n{point}\n0\n0\n")
+        };
+        parse_bal("p.txt", &problem("1.0", "500", "1")).unwrap();
+        for (text, line, says) in [
+            (problem("1e308", "500", "1"), 2, "implausible"),
+            (problem("1.0", "0", "1"), 9, "focal length 0"),
+            (problem("1.0", "-500", "1"), 9, "focal length -500"),
+            (problem("1.0", "500", "1e300"), 12, "coordinate 1e300"),
+        ] {
+            let e = parse_bal("p.txt", &text).unwrap_err().to_string();
+            assert!(
+                e.contains(&format!("line {line}:")) && e.contains(says),
+                "{e}"
+            );
+        }
+    }
 
     #[test]
     fn unproject_inverts_project() {
