@@ -283,6 +283,18 @@ fn first_pass(
     if model == CameraModelKind::Pinhole {
         return robust(start(&zhang?, hs)?);
     }
+    // k3 nests the model without it: its fit starts (too) from that model's best fit, with
+    // k3 = 0, and so never ends worse than it. From the usual starts alone, the r⁶ term can
+    // lead the refinement into another minimum.
+    let nested = (model == CameraModelKind::RadialTangential && options.fit_k3)
+        .then(|| {
+            let without = CalibOptions {
+                fit_k3: false,
+                ..options.clone()
+            };
+            first_pass(&without, size, zhang.clone(), hs, points, views)
+        })
+        .and_then(Result::ok);
     let (w, h) = (f64::from(size.0), f64::from(size.1));
     let centre = Point2::new((w - 1.0) / 2.0, (h - 1.0) / 2.0);
     let half_diagonal = 0.5 * w.hypot(h);
@@ -304,6 +316,11 @@ fn first_pass(
         {
             keep(params);
         }
+    }
+    if let Some(without) = nested {
+        let mut params = without.params;
+        params.camera.push(0.0);
+        keep(params);
     }
     for guess in [0.4, 0.55, 0.7, 0.85, 1.0, 1.3] {
         let f = guess * half_diagonal;

@@ -292,3 +292,110 @@ fn parallel_views_and_too_few_views_are_errors() {
         Err(CalibError::Invalid(_))
     ));
 }
+
+/// Corners moved by uniform noise of `sigma` px standard deviation per axis, from `seed`.
+fn corners_with_noise(views: &BoardViews, sigma: f64, seed: u64) -> Vec<Vec<Point2<f64>>> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let s = sigma * 3f64.sqrt();
+    (0..views.len())
+        .map(|v| {
+            views
+                .true_corners(v)
+                .iter()
+                .map(|p| Point2::new(p.x + rng.random_range(-s..s), p.y + rng.random_range(-s..s)))
+                .collect()
+        })
+        .collect()
+}
+
+/// A strongly distorting wide lens fitted with k3 (`--k3`): the fit finds the lens, within
+/// 0.5 % of each intrinsic, and is never worse than the fit without k3, which it nests.
+#[test]
+fn k3_on_a_strongly_distorting_lens_finds_the_lens() {
+    let (board, spec) = board();
+    let truth = Camera::new(
+        752,
+        480,
+        Intrinsics::new(421.4, 421.5, 353.9, 251.8).unwrap(),
+        Distortion::RadialTangential {
+            k1: -0.30,
+            k2: 0.09,
+            p1: 3e-4,
+            p2: -2e-4,
+            k3: -0.01,
+        },
+    )
+    .unwrap();
+    for seed in [7, 8] {
+        let views = BoardViews::new(truth.clone(), spec, 74, seed).unwrap();
+        let corners = corners_with_noise(&views, 0.05, seed);
+        let with_k3 = CalibOptions {
+            fit_k3: true,
+            ..CalibOptions::default()
+        };
+        let cal = calibrate(&board, (752, 480), &corners, &with_k3).unwrap();
+        let without = calibrate(&board, (752, 480), &corners, &CalibOptions::default()).unwrap();
+        eprintln!(
+            "seed {seed}: k3 fit {:?} rms {:.4}; without k3 rms {:.4}; truth {:?}",
+            cal.camera.intrinsics(),
+            cal.rms,
+            without.rms,
+            truth.intrinsics()
+        );
+        assert!(
+            cal.rms <= without.rms + 1e-9,
+            "{} vs {}",
+            cal.rms,
+            without.rms
+        );
+        let (a, b) = (cal.camera.intrinsics(), truth.intrinsics());
+        for (name, x, y) in [
+            ("fx", a.fx, b.fx),
+            ("fy", a.fy, b.fy),
+            ("cx", a.cx, b.cx),
+            ("cy", a.cy, b.cy),
+        ] {
+            assert!(
+                (x / y - 1.0).abs() < 0.005,
+                "seed {seed}: {name} {x} vs {y}"
+            );
+        }
+    }
+}
+
+/// A wide lens that the radial-tangential model only approximates (an equidistant one), fitted
+/// with k3: the fit nests the one without k3, so its RMS is never above it (from its own
+/// starts alone it was: 0.330 against 0.292 px on seed 2).
+#[test]
+fn a_k3_fit_is_never_worse_than_the_fit_without_k3() {
+    let (board, spec) = board();
+    let truth = Camera::new(
+        752,
+        480,
+        Intrinsics::new(421.4, 421.5, 353.9, 251.8).unwrap(),
+        Distortion::KannalaBrandt {
+            k1: -0.02,
+            k2: 0.01,
+            k3: 0.0,
+            k4: 0.0,
+        },
+    )
+    .unwrap();
+    for seed in [1, 2] {
+        let views = BoardViews::new(truth.clone(), spec, 74, seed).unwrap();
+        let corners = corners_with_noise(&views, 0.05, seed);
+        let with_k3 = CalibOptions {
+            model: CameraModelKind::RadialTangential,
+            fit_k3: true,
+            ..CalibOptions::default()
+        };
+        let cal = calibrate(&board, (752, 480), &corners, &with_k3).unwrap();
+        let without = calibrate(&board, (752, 480), &corners, &CalibOptions::default()).unwrap();
+        assert!(
+            cal.rms <= without.rms,
+            "seed {seed}: k3 {} px, without {} px",
+            cal.rms,
+            without.rms
+        );
+    }
+}
