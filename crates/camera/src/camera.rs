@@ -71,6 +71,9 @@ pub const MIN_FIELD_OF_VIEW_DEG: f64 = 0.5;
 /// at the image's edges, degrees: it sees only ahead, and a real lens of this kind far less.
 pub const MAX_PERSPECTIVE_HALF_ANGLE_DEG: f64 = 89.0;
 
+/// The share of an image a camera model must give bearings for (see `Camera::new`).
+pub const MIN_COVERED_FRACTION: f64 = 0.9;
+
 /// A calibrated camera: an image size and one of the models.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Camera {
@@ -81,9 +84,10 @@ pub struct Camera {
 
 impl Camera {
     /// A camera of the given size, intrinsics and distortion. Rejects non-finite coefficients,
-    /// a principal point outside the image, and a distortion that folds back inside the image
-    /// (a pixel on the image border with no bearing: the coefficients describe no lens there,
-    /// as radial-tangential `k1 = -1.5` on a normal field of view).
+    /// a principal point outside the image, a distortion that folds back over more than a
+    /// tenth of the image (the coefficients describe no lens there, as radial-tangential
+    /// `k1 = -1.5` on a normal field of view; pixels beyond a fold in the far corners have no
+    /// bearing), and a field of view no lens has.
     pub fn new(
         width: u32,
         height: u32,
@@ -116,39 +120,49 @@ impl Camera {
         Ok(camera)
     }
 
-    /// The principal point lies in the image, and every pixel of the image border (its
-    /// corners and edge midpoints: the radial models' largest radii) has a bearing.
+    /// The principal point lies in the image, and the model gives a bearing to at least
+    /// [`MIN_COVERED_FRACTION`] of it. A distortion polynomial fitted to a wide lens (OpenCV's
+    /// `calibrateCamera` with k3) often folds back in the image's far corners, where no board
+    /// was seen: those pixels have no bearing and are not used, as a mask's black pixels.
+    /// Folding back over more of the image describes no lens (radial-tangential `k1 = -1.5`
+    /// on a normal field of view leaves a quarter of it).
     fn check_covers_image(&self) -> Result<(), CameraError> {
         let k = self.intrinsics();
-        let (w, h) = (self.width as f64 - 0.5, self.height as f64 - 0.5);
         if !self.contains(&Point2::new(k.cx, k.cy)) {
             return Err(CameraError(format!(
                 "principal point ({}, {}) lies outside the {}x{} image",
                 k.cx, k.cy, self.width, self.height
             )));
         }
-        let (mx, my) = ((w - 0.5) / 2.0, (h - 0.5) / 2.0);
-        let border = [
-            (-0.5, -0.5),
-            (w, -0.5),
-            (-0.5, h),
-            (w, h),
-            (mx, -0.5),
-            (mx, h),
-            (-0.5, my),
-            (w, my),
-        ];
-        for (x, y) in border {
-            if self.unproject(&Point2::new(x, y)).is_none() {
-                return Err(CameraError(format!(
-                    "the distortion of '{}' folds back inside the {}x{} image: pixel ({x}, {y}) has no unique bearing, so the coefficients describe no lens over this image",
-                    self.describe(),
-                    self.width,
-                    self.height
-                )));
-            }
+        let covered = self.covered_fraction();
+        if covered < MIN_COVERED_FRACTION {
+            return Err(CameraError(format!(
+                "the distortion of '{}' folds back inside the {}x{} image: only {:.0} % of its pixels have a unique bearing (at least {:.0} % must), so the coefficients describe no lens over this image",
+                self.describe(),
+                self.width,
+                self.height,
+                100.0 * covered,
+                100.0 * MIN_COVERED_FRACTION
+            )));
         }
         self.check_field_of_view()
+    }
+
+    /// The share of the image whose pixels have a bearing, sampled on a grid of 48 x 36
+    /// points spanning it edge to edge.
+    pub fn covered_fraction(&self) -> f64 {
+        const NX: usize = 48;
+        const NY: usize = 36;
+        let (w, h) = (self.width as f64, self.height as f64);
+        let mut covered = 0;
+        for j in 0..NY {
+            for i in 0..NX {
+                let x = -0.5 + w * i as f64 / (NX - 1) as f64;
+                let y = -0.5 + h * j as f64 / (NY - 1) as f64;
+                covered += usize::from(self.unproject(&Point2::new(x, y)).is_some());
+            }
+        }
+        covered as f64 / (NX * NY) as f64
     }
 
     /// The field of view is one a lens can have: at least [`MIN_FIELD_OF_VIEW_DEG`] across
@@ -159,8 +173,15 @@ impl Camera {
     fn check_field_of_view(&self) -> Result<(), CameraError> {
         let k = self.intrinsics();
         let (w, h) = (self.width as f64 - 0.5, self.height as f64 - 0.5);
+        // The angle off the axis at the edge pixel (x, y), or at the outermost pixel with a
+        // bearing on the way from it to the principal point.
         let off_axis = |x: f64, y: f64| {
-            self.unproject(&Point2::new(x, y))
+            (0..=64)
+                .find_map(|i| {
+                    let t = 1.0 - i as f64 / 64.0;
+                    let p = Point2::new(k.cx + t * (x - k.cx), k.cy + t * (y - k.cy));
+                    self.unproject(&p)
+                })
                 .map(|r| r.xy().norm().atan2(r.z).to_degrees())
                 .unwrap_or(f64::NAN)
         };
