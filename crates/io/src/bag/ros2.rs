@@ -96,6 +96,13 @@ impl McapMessages {
     }
 }
 
+/// The longest record (a chunk decompressed, a message) an MCAP file of `file_len` bytes may
+/// hold: 256 times the file (zstd's ratio on camera frames is far below), between 64 MiB and
+/// 4 GiB.
+fn record_length_limit(file_len: usize) -> usize {
+    file_len.saturating_mul(256).clamp(64 << 20, 4 << 30)
+}
+
 /// Checks that `path` starts with MCAP's magic, for a clear error on anything else.
 fn check_magic(path: &Path) -> Result<(), IoError> {
     use std::io::Read;
@@ -128,7 +135,15 @@ impl Iterator for McapMessages {
                         return Some(Err(IoError::file(&path, e)));
                     }
                 };
-                let reader = mcap::io::MessageReader::new(BufReader::with_capacity(1 << 20, file));
+                // A record's length is only what the file claims: bounded, so that a damaged
+                // length is an error instead of an allocation that aborts the process.
+                let limit = file.metadata().map_or(0, |m| m.len() as usize);
+                let options = mcap::sans_io::linear_reader::LinearReaderOptions::default()
+                    .with_record_length_limit(record_length_limit(limit));
+                let reader = mcap::io::MessageReader::new_with_options(
+                    BufReader::with_capacity(1 << 20, file),
+                    options,
+                );
                 self.current = Some((path, reader));
             }
             let (path, reader) = self.current.as_mut().expect("a file is open");
