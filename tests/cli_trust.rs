@@ -243,3 +243,39 @@ fn commands_refuse_to_overwrite_their_inputs() {
     assert!(o.status.success(), "{}", text(&o).1);
     assert_eq!(std::fs::read_dir(seq.join("images")).unwrap().count(), 3);
 }
+
+/// `calibrate --out` naming a file is refused before a view is processed.
+#[test]
+fn calibrate_checks_its_output_folder_first() {
+    let dir = tempfile::tempdir().unwrap();
+    let views = dir.path().join("views");
+    let o = monocle(&[
+        "render",
+        "--board",
+        "9x6",
+        "--frames",
+        "4",
+        views.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let file = dir.path().join("calib.txt");
+    std::fs::write(&file, "mine").unwrap();
+    let o = monocle(&[
+        "calibrate",
+        views.join("images").to_str().unwrap(),
+        "--board",
+        "9x6",
+        "--square",
+        "0.04",
+        "--out",
+        file.to_str().unwrap(),
+    ]);
+    let (stdout, stderr) = text(&o);
+    assert!(!o.status.success());
+    assert!(
+        stderr.contains("calib.txt: exists and is not a folder"),
+        "{stderr}"
+    );
+    assert!(!stdout.contains("views"), "{stdout}");
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "mine");
+}
