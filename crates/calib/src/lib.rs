@@ -18,6 +18,7 @@ mod coverage;
 mod error;
 mod grid;
 mod homography;
+mod model_kind;
 mod refine;
 mod zhang;
 

@@ -12,7 +12,7 @@ use nalgebra::{
     DMatrix, DVector, Matrix2x3, Matrix3, Matrix6, Point2, Point3, Rotation3, Vector3, Vector6,
 };
 
-use crate::calibrate::CameraModelKind;
+use crate::model_kind::CameraModelKind;
 use crate::CalibError;
 
 /// What is refined: the camera's parameters and each view's pose.

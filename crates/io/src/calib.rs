@@ -73,7 +73,24 @@ pub fn parse_k_txt(path: &Path, text: &str) -> Result<Intrinsics, IoError> {
             format!("K needs 3 rows, found {rows}"),
         ));
     }
-    crate::calibration::intrinsics_from_matrix(path, &values)
+    intrinsics_from_matrix(path, &values)
+}
+
+/// Intrinsics from a row-major 3x3 camera matrix without skew.
+pub(crate) fn intrinsics_from_matrix(path: &Path, k: &[f64]) -> Result<Intrinsics, IoError> {
+    if k.len() != 9 {
+        return Err(IoError::layout(
+            path,
+            format!("the camera matrix has {} numbers, expected 9", k.len()),
+        ));
+    }
+    if k[1] != 0.0 || k[3] != 0.0 || k[6] != 0.0 || k[7] != 0.0 || k[8] != 1.0 {
+        return Err(IoError::layout(
+            path,
+            format!("the camera matrix must have the form [fx 0 cx; 0 fy cy; 0 0 1] (no skew), got {k:?}"),
+        ));
+    }
+    Intrinsics::new(k[0], k[4], k[2], k[5]).map_err(|e| IoError::layout(path, e.to_string()))
 }
 
 /// The text of a `K.txt` for `k` (the inverse of [`parse_k_txt`]).

@@ -24,6 +24,7 @@ pub mod run;
 mod state;
 mod stats;
 mod support;
+mod time_stats;
 mod tracking;
 mod vo;
 

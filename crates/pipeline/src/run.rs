@@ -12,7 +12,7 @@ use nalgebra::Point3;
 
 use crate::error::PipelineError;
 use crate::frame::{FrameResult, FrameStatus, StageTimes};
-use crate::stats::TimeStats;
+use crate::time_stats::TimeStats;
 use crate::vo::VisualOdometry;
 use crate::{PipelineConfig, WorldFromCamera};
 

@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 
 use monocle_camera::{Camera, Distortion, Intrinsics};
 
+pub(crate) use crate::calib::intrinsics_from_matrix;
 use crate::calib::{parse_camera_toml_file, parse_k_txt, read_text};
 use crate::IoError;
 
@@ -235,23 +236,6 @@ pub(crate) fn resolution(path: &Path, w: f64, h: f64) -> Result<(u32, u32), IoEr
         ));
     }
     Ok((w as u32, h as u32))
-}
-
-/// Intrinsics from a row-major 3x3 camera matrix without skew.
-pub(crate) fn intrinsics_from_matrix(path: &Path, k: &[f64]) -> Result<Intrinsics, IoError> {
-    if k.len() != 9 {
-        return Err(IoError::layout(
-            path,
-            format!("the camera matrix has {} numbers, expected 9", k.len()),
-        ));
-    }
-    if k[1] != 0.0 || k[3] != 0.0 || k[6] != 0.0 || k[7] != 0.0 || k[8] != 1.0 {
-        return Err(IoError::layout(
-            path,
-            format!("the camera matrix must have the form [fx 0 cx; 0 fy cy; 0 0 1] (no skew), got {k:?}"),
-        ));
-    }
-    Intrinsics::new(k[0], k[4], k[2], k[5]).map_err(|e| IoError::layout(path, e.to_string()))
 }
 
 #[cfg(test)]

@@ -17,7 +17,7 @@ use monocle_camera::{Camera, CameraModel};
 use monocle_geometry::WorldFromCamera;
 
 use super::camera_source::{camera_in, from_calibration};
-use super::sequence::optional_poses;
+use super::optional_files::optional_poses;
 use super::{Dataset, Frame, Layout};
 use crate::bag::messages::{
     decode_camera_info, decode_compressed_image, decode_image, header_stamp,

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use monocle_camera::{Camera, Distortion};
 
-use super::sequence::optional;
+use super::optional_files::optional;
 use crate::calib::{read_camera_toml, read_k_txt};
 use crate::calibration::{find_calibration, read_calibration, Calibration};
 use crate::IoError;

@@ -1,7 +1,8 @@
 use std::path::Path;
 
 use super::camera_source::camera_in;
-use super::sequence::{first_frame_size, list_images, optional, optional_poses, read_times};
+use super::optional_files::{optional, optional_poses};
+use super::sequence::{first_frame_size, list_images, read_times};
 use super::{ImageSequence, Layout};
 use crate::calib::read_text;
 use crate::calibration::{Calibration, CALIBRATION_NAMES};

@@ -3,11 +3,11 @@ use std::sync::Arc;
 
 use monocle_geometry::WorldFromCamera;
 
+use super::frame_names::{extension, last_number_width, natural_cmp, FRAME_EXTENSIONS};
 use super::zip_frames::ZipFrames;
 use super::{Dataset, Frame, Layout};
 use crate::calib::read_text;
 use crate::image_io::{read_dimensions, read_gray};
-use crate::trajectory::read_kitti;
 use monocle_camera::Camera;
 
 use crate::{IoError, Timestamp};
@@ -188,12 +188,6 @@ impl Dataset for ImageSequence {
     }
 }
 
-/// The extensions of the image files read as frames (any case): every format the `image`
-/// crate is built with here.
-pub const FRAME_EXTENSIONS: [&str; 10] = [
-    "png", "jpg", "jpeg", "pgm", "ppm", "pnm", "pbm", "bmp", "tif", "tiff",
-];
-
 /// The image files ([`FRAME_EXTENSIONS`]) directly in `dir` whose names pass `keep`, in
 /// natural order ([`natural_cmp`]: `2.png` before `10.png`). Hidden files (a leading dot, as
 /// macOS's `._x.png` resource forks) are not frames. Errors when there are none. Warns when
@@ -294,60 +288,6 @@ pub(crate) fn list_images(dir: &Path, keep: impl Fn(&str) -> bool) -> Result<Ima
     Ok(ImageList { files, warnings })
 }
 
-/// The lowercase extension of a path.
-fn extension(path: &Path) -> String {
-    path.extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default()
-}
-
-/// The number of digits of the last run of digits in a file name's stem.
-fn last_number_width(name: &str) -> Option<usize> {
-    let stem = name.rsplit_once('.').map_or(name, |(s, _)| s);
-    let end = stem.rfind(|c: char| c.is_ascii_digit())? + 1;
-    let start = stem[..end]
-        .rfind(|c: char| !c.is_ascii_digit())
-        .map_or(0, |i| i + 1);
-    Some(end - start)
-}
-
-/// Natural order of names: runs of digits compare as numbers, everything else as text, so
-/// that `img_2.png` comes before `img_10.png`. Equal numbers written with different widths
-/// (`7` and `007`) differ only where nothing else does: the shorter first, so the order is
-/// total.
-pub fn natural_cmp(a: &str, b: &str) -> std::cmp::Ordering {
-    use std::cmp::Ordering;
-    let (a, b) = (a.as_bytes(), b.as_bytes());
-    let (mut i, mut j) = (0, 0);
-    let mut width_tie = Ordering::Equal;
-    while i < a.len() && j < b.len() {
-        if a[i].is_ascii_digit() && b[j].is_ascii_digit() {
-            let run =
-                |s: &[u8], k: usize| k + s[k..].iter().take_while(|c| c.is_ascii_digit()).count();
-            let (ei, ej) = (run(a, i), run(b, j));
-            let strip = |s: &[u8]| {
-                let z = s.iter().take_while(|&&c| c == b'0').count();
-                s[z..].to_vec()
-            };
-            let (na, nb) = (strip(&a[i..ei]), strip(&b[j..ej]));
-            let by_value = na.len().cmp(&nb.len()).then_with(|| na.cmp(&nb));
-            if by_value != Ordering::Equal {
-                return by_value;
-            }
-            width_tie = width_tie.then((ei - i).cmp(&(ej - j)));
-            (i, j) = (ei, ej);
-        } else {
-            match a[i].cmp(&b[j]) {
-                Ordering::Equal => {}
-                o => return o,
-            }
-            i += 1;
-            j += 1;
-        }
-    }
-    (a.len() - i).cmp(&(b.len() - j)).then(width_tie)
-}
-
 /// The size of the first frame: the size of the sequence.
 pub(crate) fn first_frame_size(images: &ImageList) -> Result<(u32, u32), IoError> {
     read_dimensions(&images.files[0])
@@ -445,24 +385,4 @@ pub(crate) fn read_frame_list(
         return Err(IoError::layout(path, "lists no frames"));
     }
     Ok((files, stamps))
-}
-
-/// Reads an optional file with `read`, keeping its path for later messages.
-pub(crate) fn optional<T>(
-    path: PathBuf,
-    read: impl Fn(&Path) -> Result<T, IoError>,
-) -> Result<Option<(PathBuf, T)>, IoError> {
-    if path.is_file() {
-        let v = read(&path)?;
-        Ok(Some((path, v)))
-    } else {
-        Ok(None)
-    }
-}
-
-/// Ground truth from a KITTI-format poses file, if it exists.
-pub(crate) fn optional_poses(
-    path: PathBuf,
-) -> Result<Option<(PathBuf, Vec<WorldFromCamera>)>, IoError> {
-    optional(path, read_kitti)
 }

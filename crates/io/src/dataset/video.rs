@@ -19,7 +19,7 @@ use monocle_camera::Camera;
 use monocle_geometry::WorldFromCamera;
 
 use super::camera_source::camera_in;
-use super::sequence::optional_poses;
+use super::optional_files::optional_poses;
 use super::{Dataset, Frame, Layout};
 use crate::calibration::{Calibration, CALIBRATION_NAMES};
 use crate::{IoError, Timestamp};

@@ -9,7 +9,7 @@ use std::sync::Mutex;
 use image::GrayImage;
 use zip::ZipArchive;
 
-use super::sequence::{natural_cmp, FRAME_EXTENSIONS};
+use super::frame_names::{natural_cmp, FRAME_EXTENSIONS};
 use crate::image_io::decode_gray;
 use crate::IoError;
 
