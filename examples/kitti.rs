@@ -1,7 +1,9 @@
-//! Runs the visual odometry on a KITTI odometry sequence (default $MONOCLE_DATA/kitti06_first51) frame by frame, printing the
-//! pose every 50 frames, and its Sim(3)-aligned error against the ground truth.
+//! A KITTI odometry sequence through the library: the dataset opened by its layout, frames
+//! decoded ahead on a thread of their own (`prefetch`), the pipeline fed frame by frame, and
+//! the trajectory compared with KITTI's poses.
 //!
-//! `cargo run --release --example kitti -- [PATH]`
+//! `cargo run --release --example kitti -- PATH` (default `$MONOCLE_DATA/kitti06_first51`);
+//! `PATH` is `dataset/sequences/NN` of the KITTI odometry benchmark, or any folder monocle reads.
 
 #[path = "common.rs"]
 mod common;
