@@ -54,7 +54,7 @@ impl UndistortMap {
     }
 
     /// The valid region of the target image: 255 where a source pixel exists, 0 in the black
-    /// border. Detectors should skip the zeros (see [`erode_mask`] for a safety margin).
+    /// border. Detectors should skip the zeros (the pipeline keeps a margin from them, as from a user's mask).
     pub fn mask(&self) -> &GrayImage {
         &self.mask
     }
@@ -108,37 +108,6 @@ impl UndistortMap {
     }
 }
 
-/// Shrinks the valid (non-zero) region of a mask by `radius` pixels (a square min filter), so
-/// that a detector's window around a kept pixel lies wholly inside the valid region.
-pub fn erode_mask(mask: &GrayImage, radius: u32) -> GrayImage {
-    let (w, h) = (mask.width() as usize, mask.height() as usize);
-    let r = radius as usize;
-    let src = mask.as_raw();
-    let mut horizontal = vec![0u8; w * h];
-    for y in 0..h {
-        let row = &src[y * w..(y + 1) * w];
-        for x in 0..w {
-            let lo = x.saturating_sub(r);
-            let hi = (x + r).min(w - 1);
-            let inside = x >= r && x + r < w;
-            horizontal[y * w + x] = if inside && row[lo..=hi].iter().all(|&v| v != 0) {
-                255
-            } else {
-                0
-            };
-        }
-    }
-    let mut out = GrayImage::new(w as u32, h as u32);
-    for y in 0..h {
-        for x in 0..w {
-            let inside = y >= r && y + r < h;
-            let ok = inside && (y - r..=y + r).all(|yy| horizontal[yy * w + x] != 0);
-            out.put_pixel(x as u32, y as u32, image::Luma([if ok { 255 } else { 0 }]));
-        }
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use approx::assert_relative_eq;
@@ -174,9 +143,6 @@ mod tests {
             (got - expected).abs() <= 1.0,
             "got {got}, expected {expected}"
         );
-        let eroded = erode_mask(map.mask(), 3);
-        let count = |m: &GrayImage| m.iter().filter(|&&v| v != 0).count();
-        assert!(count(&eroded) < count(map.mask()));
         assert!(map.apply(&GrayImage::new(10, 10)).is_err());
         assert_relative_eq!(undistort_point(&target, &px).unwrap(), px, epsilon = 1e-9);
         // undistort_point lands where the remap samples from.

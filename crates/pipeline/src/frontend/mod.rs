@@ -3,6 +3,7 @@
 //! track (pixel and bearing, keyed by track id), and knows nothing of poses beyond the
 //! prediction it is handed.
 
+mod mask;
 mod tracks;
 
 use std::borrow::Cow;
@@ -15,6 +16,7 @@ use monocle_tracking::affine::{self, AffineParams, AffineScratch, Alignment};
 use monocle_tracking::{KltParams, Level, Pyramid, Track, TrackError, TrackStatus};
 use rayon::prelude::*;
 
+pub(crate) use mask::binary_mask;
 pub(crate) use tracks::{TrackChanges, Tracks, CANDIDATE};
 
 use crate::config::{Equalize, FeatureConfig, PipelineConfig, Realign};
