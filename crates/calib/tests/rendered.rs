@@ -93,17 +93,7 @@ fn assert_close(what: &str, got: &Camera, truth: &Camera, tol: f64) {
 /// The true corners of every view, moved by noise of 0.3 px standard deviation per axis
 /// (uniform of that spread), drawn from `seed`.
 fn noisy_corners(views: &BoardViews, seed: u64) -> Vec<Vec<Point2<f64>>> {
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let s = 0.3 * 3f64.sqrt();
-    (0..views.len())
-        .map(|v| {
-            views
-                .true_corners(v)
-                .iter()
-                .map(|p| Point2::new(p.x + rng.random_range(-s..s), p.y + rng.random_range(-s..s)))
-                .collect()
-        })
-        .collect()
+    corners_with_noise(views, 0.3, seed)
 }
 
 #[test]
