@@ -34,3 +34,23 @@ pub fn line<'a>(stdout: &'a str, key: &str) -> &'a str {
         .find(|l| l.starts_with(key))
         .unwrap_or_else(|| panic!("no '{key}' line in:\n{stdout}"))
 }
+
+/// Four rendered frames of sideways motion, `width` x `height`.
+pub fn sideways_frames(width: u32, height: u32) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let (width, height) = (width.to_string(), height.to_string());
+    let out = monocle(&[
+        "render",
+        "--motion",
+        "sideways",
+        "--frames",
+        "4",
+        "--width",
+        &width,
+        "--height",
+        &height,
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out).1);
+    dir
+}

@@ -7,6 +7,7 @@
 
 pub mod affine;
 mod klt;
+mod klt_params;
 mod pyramid;
 
 pub use klt::{track, track_into, KltParams, Track, TrackError, TrackStatus};

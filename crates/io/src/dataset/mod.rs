@@ -305,3 +305,5 @@ fn open_sequence(path: &Path, given: Option<&Calibration>) -> Result<ImageSequen
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod timed_tests;
