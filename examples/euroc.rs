@@ -10,7 +10,8 @@ use std::sync::Arc;
 use monocle_eval::{absolute_trajectory_error, Alignment};
 use monocle_io::dataset::{open_dataset, Dataset};
 use monocle_io::trajectory::{tum_string, StampedPose};
-use monocle_pipeline::{run_dataset, PipelineConfig};
+use monocle_pipeline::PipelineConfig;
+use monocle_run::run_dataset;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = std::env::args().nth(1).ok_or("usage: euroc PATH")?;

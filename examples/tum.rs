@@ -10,7 +10,8 @@ use std::sync::Arc;
 use monocle_eval::{absolute_trajectory_error, associate, Alignment};
 use monocle_io::dataset::{open_dataset, Dataset};
 use monocle_io::trajectory::read_tum;
-use monocle_pipeline::{run_dataset, PipelineConfig};
+use monocle_pipeline::PipelineConfig;
+use monocle_run::run_dataset;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = std::env::args().nth(1).ok_or("usage: tum PATH")?;

@@ -3,7 +3,7 @@ use std::sync::Arc;
 
 use clap::Args;
 use monocle_io::dataset::Dataset;
-use monocle_pipeline::FrameSource;
+use monocle_run::FrameSource;
 use monocle_sim::{Motion, SimConfig, SimSequence};
 
 use crate::output::{Keep, OutputDir};

@@ -10,7 +10,8 @@ use monocle_fusion::{
     OdometryGap, OdometryKind, OdometryLog, StepSource, VisualFrame,
 };
 use monocle_io::dataset::Dataset;
-use monocle_pipeline::{FrameStatus, RunOutput, WorldFromCamera};
+use monocle_pipeline::{FrameStatus, WorldFromCamera};
+use monocle_run::RunOutput;
 use plotters::style::RGBColor;
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;

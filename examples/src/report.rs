@@ -6,7 +6,8 @@ use std::path::Path;
 
 use base64::Engine as _;
 use monocle_io::dataset::Dataset;
-use monocle_pipeline::{PipelineConfig, RunOutput, RunStats, TimeStats};
+use monocle_pipeline::PipelineConfig;
+use monocle_run::{RunOutput, RunStats, TimeStats};
 use nalgebra::Point3;
 use plotters::style::RGBColor;
 

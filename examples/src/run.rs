@@ -16,9 +16,9 @@ use monocle_pipeline::WorldFromCamera;
 use crate::fusion::OdometryInput;
 use crate::opencv_bench::OpencvFrontend;
 use crate::output::Keep;
-use monocle_pipeline::{
-    run_dataset_from, AccuracyStats, FrameSource, KeyframeTimes, PipelineConfig, RunOutput,
-    RunStats, TimeStats,
+use monocle_pipeline::PipelineConfig;
+use monocle_run::{
+    run_dataset_from, AccuracyStats, FrameSource, KeyframeTimes, RunOutput, RunStats, TimeStats,
 };
 
 /// Arguments of `monocle run`.

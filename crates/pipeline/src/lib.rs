@@ -20,11 +20,8 @@ mod context;
 mod error;
 mod frame;
 mod frontend;
-pub mod run;
 mod state;
-mod stats;
 mod support;
-mod time_stats;
 mod tracking;
 mod vo;
 
@@ -33,6 +30,4 @@ pub use config::{ConfigError, PipelineConfig};
 pub use error::PipelineError;
 pub use frame::{FrameResult, FrameStatus, Stage, StageFailure, StageTimes};
 pub use monocle_geometry::WorldFromCamera;
-pub use run::{run_dataset, run_dataset_from, FrameSource, KeyframeTimes, RunError, RunOutput};
-pub use stats::{AccuracyStats, RunStats, StageStats, TimeStats};
 pub use vo::{TrackView, VisualOdometry};

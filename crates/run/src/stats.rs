@@ -4,9 +4,10 @@ use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
-use crate::frame::StageTimes;
+use monocle_pipeline::StageTimes;
+
 use crate::run::RunOutput;
-pub use crate::time_stats::TimeStats;
+use crate::time_stats::TimeStats;
 
 /// Time per frame of every stage.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]

@@ -10,9 +10,8 @@ use monocle_eval::{absolute_trajectory_error, Alignment, TrajectoryError};
 use monocle_io::dataset::{open_dataset, Dataset};
 use monocle_io::trajectory::tum_string;
 use monocle_pipeline::config::Realign;
-use monocle_pipeline::{
-    run_dataset, FrameStatus, PipelineConfig, PipelineError, RunOutput, VisualOdometry,
-};
+use monocle_pipeline::{FrameStatus, PipelineConfig, PipelineError, VisualOdometry};
+use monocle_run::{run_dataset, RunOutput};
 use monocle_sim::{Motion, SimConfig, SimSequence};
 
 fn run(ds: Arc<dyn Dataset>) -> (RunOutput, TrajectoryError) {
@@ -464,8 +463,8 @@ fn tracking_lost_in_a_blackout_recovers() {
 
 /// The Sim(3)-aligned ATE of `poses` against `truth` is at most `fraction` of the path length.
 fn assert_ate_within(
-    poses: &[monocle_geometry::WorldFromCamera],
-    truth: &[monocle_geometry::WorldFromCamera],
+    poses: &[monocle_pipeline::WorldFromCamera],
+    truth: &[monocle_pipeline::WorldFromCamera],
     fraction: f64,
     what: &str,
 ) {

@@ -10,11 +10,12 @@ use monocle_io::trajectory::StampedPose;
 use monocle_io::{IoError, Timestamp};
 use nalgebra::Point3;
 
-use crate::error::PipelineError;
-use crate::frame::{FrameResult, FrameStatus, StageTimes};
+use monocle_pipeline::{
+    FrameResult, FrameStatus, PipelineConfig, PipelineError, StageTimes, VisualOdometry,
+    WorldFromCamera,
+};
+
 use crate::time_stats::TimeStats;
-use crate::vo::VisualOdometry;
-use crate::{PipelineConfig, WorldFromCamera};
 
 /// What stops a run.
 #[derive(Debug, thiserror::Error)]

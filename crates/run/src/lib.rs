@@ -1,0 +1,14 @@
+//! A [`monocle_pipeline::VisualOdometry`] driven over a [`monocle_io::Dataset`]: the frames
+//! read ahead on a thread of their own or preloaded ([`FrameSource`]), every frame's result
+//! kept, the trajectory with the dataset's timestamps, and a way to stop after any frame
+//! ([`run_dataset_from`]); and what a run reports ([`RunStats`], `stats.json`'s schema).
+//!
+//! The pipeline knows no files; this crate is where frames come from files.
+
+pub mod run;
+mod stats;
+mod time_stats;
+
+pub use run::{run_dataset, run_dataset_from, FrameSource, KeyframeTimes, RunError, RunOutput};
+pub use stats::{AccuracyStats, RunStats, StageStats};
+pub use time_stats::TimeStats;
