@@ -283,6 +283,19 @@ fn parallel_views_and_too_few_views_are_errors() {
     ));
 }
 
+/// Each of fx, fy, cx, cy of `got` within `relative` of `truth`'s.
+fn assert_within_relative(what: &str, got: &Camera, truth: &Camera, relative: f64) {
+    let (a, b) = (got.intrinsics(), truth.intrinsics());
+    for (name, x, y) in [
+        ("fx", a.fx, b.fx),
+        ("fy", a.fy, b.fy),
+        ("cx", a.cx, b.cx),
+        ("cy", a.cy, b.cy),
+    ] {
+        assert!((x / y - 1.0).abs() < relative, "{what}: {name} {x} vs {y}");
+    }
+}
+
 /// Corners moved by uniform noise of `sigma` px standard deviation per axis, from `seed`.
 fn corners_with_noise(views: &BoardViews, sigma: f64, seed: u64) -> Vec<Vec<Point2<f64>>> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
@@ -338,18 +351,7 @@ fn k3_on_a_strongly_distorting_lens_finds_the_lens() {
             cal.rms,
             without.rms
         );
-        let (a, b) = (cal.camera.intrinsics(), truth.intrinsics());
-        for (name, x, y) in [
-            ("fx", a.fx, b.fx),
-            ("fy", a.fy, b.fy),
-            ("cx", a.cx, b.cx),
-            ("cy", a.cy, b.cy),
-        ] {
-            assert!(
-                (x / y - 1.0).abs() < 0.005,
-                "seed {seed}: {name} {x} vs {y}"
-            );
-        }
+        assert_within_relative(&format!("seed {seed}"), &cal.camera, &truth, 0.005);
     }
 }
 
@@ -394,17 +396,6 @@ fn a_k3_fit_of_a_wide_lens_finds_the_lens_and_nests_the_fit_without_k3() {
             cal.camera.covered_fraction() < 1.0,
             "the fit folds in the corners"
         );
-        let (a, b) = (cal.camera.intrinsics(), truth.intrinsics());
-        for (name, x, y) in [
-            ("fx", a.fx, b.fx),
-            ("fy", a.fy, b.fy),
-            ("cx", a.cx, b.cx),
-            ("cy", a.cy, b.cy),
-        ] {
-            assert!(
-                (x / y - 1.0).abs() < 0.005,
-                "f {f} seed {seed}: {name} {x} vs {y}"
-            );
-        }
+        assert_within_relative(&format!("f {f} seed {seed}"), &cal.camera, &truth, 0.005);
     }
 }
