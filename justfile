@@ -10,6 +10,10 @@ demo out="out/demo":
 test:
     MONOCLE_DATA={{data}} cargo test --workspace
 
+# Every example, once, on rendered data in its layout (as CI runs them).
+examples:
+    bash scripts/run_examples.sh
+
 # Benchmarks (criterion).
 bench:
     MONOCLE_DATA={{data}} cargo bench --workspace
