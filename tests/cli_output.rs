@@ -5,7 +5,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{data_dir, monocle, text};
+use common::{data_dir, monocle, spawn_run, text};
 
 fn names(dir: &Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(dir)
@@ -116,13 +116,7 @@ fn sigint_writes_the_frames_processed_so_far() {
         }
     };
     let out = dir.path().join("o");
-    let child = std::process::Command::new(env!("CARGO_BIN_EXE_monocle"))
-        .args(["run", seq.to_str().unwrap(), "--quiet", "--out"])
-        .arg(&out)
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = spawn_run(&seq, &out);
     std::thread::sleep(std::time::Duration::from_secs(3));
     // Twice in quick succession, as `timeout -s INT` (the process, then its group) and a
     // wrapper script's Ctrl-C send it: one request.

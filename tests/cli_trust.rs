@@ -5,7 +5,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{monocle, text};
+use common::{monocle, spawn_run, text};
 
 fn render(dir: &Path, frames: &str) {
     let out = monocle(&["render", "--frames", frames, dir.to_str().unwrap()]);
@@ -72,13 +72,7 @@ fn a_failed_or_killed_run_leaves_the_previous_results() {
     // SIGKILL in the middle of a longer run.
     let long = dir.path().join("long");
     render(&long, "150");
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_monocle"))
-        .args(["run", long.to_str().unwrap(), "--quiet", "--out"])
-        .arg(&out)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_run(&long, &out);
     std::thread::sleep(std::time::Duration::from_millis(1500));
     child.kill().unwrap();
     child.wait().unwrap();
@@ -102,13 +96,7 @@ fn a_second_run_into_a_busy_folder_is_refused() {
     let seq = dir.path().join("seq");
     render(&seq, "60");
     let out = dir.path().join("o");
-    let first = std::process::Command::new(env!("CARGO_BIN_EXE_monocle"))
-        .args(["run", seq.to_str().unwrap(), "--quiet", "--out"])
-        .arg(&out)
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let first = spawn_run(&seq, &out);
     let lock = dir.path().join(".o.monocle-lock");
     let start = std::time::Instant::now();
     while !std::fs::read_to_string(&lock).is_ok_and(|t| t.contains("pid")) {

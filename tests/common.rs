@@ -19,6 +19,19 @@ pub fn monocle(args: &[&str]) -> Output {
         .expect("the monocle binary runs")
 }
 
+/// Starts `monocle run SEQUENCE --quiet --out OUT` in the background, its output piped.
+pub fn spawn_run(sequence: &std::path::Path, out: &std::path::Path) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_monocle"))
+        .arg("run")
+        .arg(sequence)
+        .args(["--quiet", "--out"])
+        .arg(out)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the monocle binary starts")
+}
+
 /// Stdout and stderr as text.
 pub fn text(out: &Output) -> (String, String) {
     (
