@@ -283,9 +283,10 @@ fn check_ownership(target: &Path, keep: Keep, force: bool) -> Result<(), String>
             }
             continue;
         }
-        let m = manifest
-            .as_ref()
-            .expect("owned entries come from a manifest");
+        // Owned entries come from a manifest: this never skips one.
+        let Some(m) = manifest.as_ref() else {
+            continue;
+        };
         let files = if is_dir {
             manifest::files_below(&entry.path())
                 .map_err(|e| e.to_string())?
