@@ -142,11 +142,11 @@ fn render_board(
     use monocle_camera::CameraModel;
     monocle_io::atomic::write_atomic(
         &truth.join("K.txt"),
-        monocle_io::calib::k_txt_string(&camera.intrinsics()).as_bytes(),
+        monocle_io::calibration::k_txt_string(&camera.intrinsics()).as_bytes(),
     )?;
     monocle_io::atomic::write_atomic(
         &truth.join("camera.toml"),
-        monocle_io::calib::camera_toml_string(&camera.distortion()).as_bytes(),
+        monocle_io::calibration::camera_toml_string(&camera.distortion()).as_bytes(),
     )?;
     for v in 0..views.len() {
         let img = views.render(v, args.noise, args.blur, args.seed);

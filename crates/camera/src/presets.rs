@@ -54,3 +54,47 @@ pub fn vamr_exercise1() -> Camera {
         },
     )
 }
+
+/// The rectified left camera of the Malaga urban dataset extract (800x600, pinhole), as the
+/// VAMR course distributes it.
+pub const MALAGA_EXTRACT_INTRINSICS: Intrinsics = Intrinsics {
+    fx: 621.18428,
+    fy: 621.18428,
+    cx: 404.0076,
+    cy: 309.05989,
+};
+
+/// The Malaga extract's rectified left camera ([`MALAGA_EXTRACT_INTRINSICS`], 800x600).
+pub fn malaga_extract_left() -> Camera {
+    let k = MALAGA_EXTRACT_INTRINSICS;
+    camera(800, 600, [k.fx, k.fy, k.cx, k.cy], Distortion::None)
+}
+
+/// The TUM RGB-D benchmark's published calibration of a Freiburg colour camera (640x480,
+/// plumb bob): `sensor` 1, 2 or 3; `None` for another number.
+pub fn tum_freiburg(sensor: u8) -> Option<Camera> {
+    let (k, d): ([f64; 4], [f64; 5]) = match sensor {
+        1 => (
+            [517.3, 516.5, 318.6, 255.3],
+            [0.2624, -0.9531, -0.0054, 0.0026, 1.1633],
+        ),
+        2 => (
+            [520.9, 521.0, 325.1, 249.7],
+            [0.2312, -0.7849, -0.0033, -0.0001, 0.9172],
+        ),
+        3 => ([535.4, 539.2, 320.1, 247.6], [0.0; 5]),
+        _ => return None,
+    };
+    let distortion = if d.iter().all(|v| *v == 0.0) {
+        Distortion::None
+    } else {
+        Distortion::RadialTangential {
+            k1: d[0],
+            k2: d[1],
+            p1: d[2],
+            p2: d[3],
+            k3: d[4],
+        }
+    };
+    Some(camera(640, 480, k, distortion))
+}

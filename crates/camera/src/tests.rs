@@ -212,3 +212,20 @@ fn cameras_no_lens_can_be_are_refused() {
     };
     Camera::new(640, 480, k(150.0, 150.0, 320.0, 240.0), kb).unwrap();
 }
+
+#[test]
+fn every_published_calibration_is_a_camera() {
+    // Each preset builds its camera with `expect`: building them all is the test.
+    let cameras = [
+        presets::euroc_cam0(),
+        presets::realsense_t265_fisheye(),
+        presets::vamr_exercise1(),
+        presets::malaga_extract_left(),
+    ];
+    let freiburg: Vec<Camera> = (1..=3).filter_map(presets::tum_freiburg).collect();
+    assert_eq!(freiburg.len(), 3);
+    assert!(presets::tum_freiburg(4).is_none());
+    for camera in cameras.iter().chain(&freiburg) {
+        assert!(camera.width() > 0 && camera.intrinsics().fx > 0.0);
+    }
+}

@@ -1,10 +1,8 @@
 //! Input and output for monocular visual odometry.
 //!
-//! - [`calib`]: calibration files (`K.txt`, `camera.toml`, KITTI `calib.txt`) read into
-//!   `monocle_camera::Camera`s (the models live in `monocle-camera`);
-//! - [`calibration`]: the calibration files of other tools (OpenCV YAML / XML, Kalibr, ROS
-//!   `camera_info`) and monocle's own, read into one [`calibration::Calibration`];
-//! - [`undistort`]: an image undistortion remap with its valid-region mask.
+//! - [`calibration`]: camera calibration files, one module per format (monocle's `K.txt` and
+//!   `camera.toml`, KITTI `calib.txt`, TUM mono `camera.txt`, OpenCV YAML / XML, Kalibr, ROS
+//!   `camera_info`, EuRoC `sensor.yaml`), read into one [`calibration::Calibration`];
 //! - [`dataset`]: the [`dataset::Dataset`] trait and loaders for image folders, the official
 //!   KITTI odometry layout, the Malaga extract and the VAMR parking layout, auto-detected.
 //! - [`trajectory`]: TUM and KITTI trajectory files; [`ply`]: point clouds.
@@ -15,15 +13,14 @@
 
 pub mod atomic;
 pub mod bag;
-pub mod calib;
 pub mod calibration;
 pub mod dataset;
 mod error;
 pub mod image_io;
 pub mod ply;
+pub mod text;
 pub mod timestamp;
 pub mod trajectory;
-pub mod undistort;
 
 pub use dataset::{open_dataset, open_dataset_with, Dataset, Frame, Layout, OpenOptions};
 pub use error::IoError;

@@ -15,7 +15,7 @@ use monocle_geometry::pose::rotation_from_matrix;
 use monocle_geometry::WorldFromCamera;
 use nalgebra::{Matrix3x4, Quaternion, Rotation3, UnitQuaternion, Vector3};
 
-use crate::calib::{parse_numbers, read_text};
+use crate::text::{parse_numbers, read_text};
 use crate::{IoError, Timestamp};
 
 /// Tolerance on `RᵀR − I` when reading rotations from files printed with few digits.

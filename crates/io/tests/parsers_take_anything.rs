@@ -5,9 +5,10 @@
 use std::path::Path;
 
 use monocle_camera::{Camera, Intrinsics};
-use monocle_io::calib::{parse_camera_toml, parse_k_txt, parse_kitti_calib};
 use monocle_io::calibration::parse_calibration;
-use monocle_io::dataset::{parse_camera_txt, parse_times};
+use monocle_io::calibration::parse_camera_txt;
+use monocle_io::calibration::{parse_camera_toml, parse_k_txt, parse_kitti_calib};
+use monocle_io::dataset::parse_times;
 use monocle_io::ply::parse_ply;
 use monocle_io::trajectory::{parse_euroc, parse_kitti, parse_tum};
 use monocle_io::Timestamp;

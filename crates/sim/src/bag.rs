@@ -18,7 +18,7 @@ use monocle_io::bag::messages::{
 };
 use monocle_io::bag::ros1::Ros1Writer;
 use monocle_io::bag::ros2::Ros2Writer;
-use monocle_io::calib::{camera_toml_string, k_txt_string};
+use monocle_io::calibration::{camera_toml_string, k_txt_string};
 use monocle_io::trajectory::kitti_string;
 use monocle_io::{Dataset, IoError};
 use rayon::prelude::*;

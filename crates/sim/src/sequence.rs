@@ -4,7 +4,7 @@ use std::str::FromStr;
 use image::GrayImage;
 use monocle_camera::{Camera, CameraError, CameraModel, Distortion, Intrinsics};
 use monocle_geometry::WorldFromCamera;
-use monocle_io::calib::camera_toml_string;
+use monocle_io::calibration::camera_toml_string;
 use monocle_io::dataset::{Dataset, Frame, Layout};
 use monocle_io::image_io::write_png;
 use monocle_io::trajectory::kitti_string;
@@ -261,7 +261,7 @@ impl SimSequence {
         remove_stale_frames(&images, self.poses.len())?;
         write(
             &dir.join("K.txt"),
-            monocle_io::calib::k_txt_string(&self.camera.intrinsics()),
+            monocle_io::calibration::k_txt_string(&self.camera.intrinsics()),
         )?;
         write(&dir.join("poses.txt"), kitti_string(&self.poses))?;
         write(

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use monocle_camera::{CameraModel, Distortion};
 use monocle_io::atomic::write_atomic;
-use monocle_io::calib::{camera_toml_string, k_txt_string};
+use monocle_io::calibration::{camera_toml_string, k_txt_string};
 use monocle_io::image_io::write_png;
 use monocle_io::trajectory::{tum_string, StampedPose};
 use monocle_io::{Dataset, IoError, Timestamp};

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use monocle_camera::CameraModel;
 use monocle_io::atomic::write_atomic;
-use monocle_io::calib::{camera_toml_string, k_txt_string};
+use monocle_io::calibration::{camera_toml_string, k_txt_string};
 use monocle_io::dataset::write_ffv1_video;
 use monocle_io::trajectory::kitti_string;
 use monocle_io::{Dataset, IoError};

@@ -11,7 +11,7 @@ use std::sync::Arc;
 
 use super::messages::Wire;
 use super::RawMessage;
-use crate::calibration::load_yaml;
+use crate::calibration::yaml::load_yaml;
 use crate::IoError;
 
 /// The `.mcap` files of a ROS 2 bag folder, in recording order: those `metadata.yaml` lists,

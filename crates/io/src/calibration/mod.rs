@@ -7,19 +7,32 @@
 //! or 8 coefficients with the rational terms zero), equidistant (Kannala–Brandt, 4) and, from
 //! Kalibr, the FOV model.
 
-mod xml;
-mod yaml;
+pub mod camera_toml;
+mod euroc_sensor;
+pub mod k_txt;
+mod kalibr;
+pub mod kitti_calib;
+pub mod named;
+mod opencv_xml;
+mod opencv_yaml;
+pub mod tum_camera_txt;
+pub mod yaml;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
 
 use monocle_camera::{Camera, Distortion, Intrinsics};
 
-pub(crate) use crate::calib::intrinsics_from_matrix;
-use crate::calib::{parse_camera_toml_file, parse_k_txt, read_text};
-use crate::IoError;
+pub use camera_toml::{
+    camera_toml_string, parse_camera_toml, parse_camera_toml_file, read_camera_toml, CameraTomlFile,
+};
+pub use euroc_sensor::euroc_sensor;
+pub use k_txt::{k_txt_string, parse_k_txt, read_k_txt};
+pub use kitti_calib::{parse_kitti_calib, read_kitti_calib};
+pub use tum_camera_txt::{parse_camera_txt, TumMonoCamera};
 
-pub(crate) use yaml::{euroc_sensor, load_yaml, numbers};
+use crate::text::read_text;
+use crate::IoError;
 
 /// The file formats [`read_calibration`] reads.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -155,7 +168,7 @@ pub fn parse_calibration(path: &Path, text: &str) -> Result<Calibration, IoError
                 t.resolution,
             ))
         }
-        "xml" => xml::parse_opencv_xml(path, text),
+        "xml" => opencv_xml::parse_opencv_xml(path, text),
         "txt" if name == "k.txt" || text.trim_start().starts_with(|c: char| c.is_ascii_digit()) => {
             Ok(calibration(
                 CalibrationFormat::KTxt,
@@ -170,72 +183,6 @@ pub fn parse_calibration(path: &Path, text: &str) -> Result<Calibration, IoError
             "not a calibration file monocle reads: expected K.txt, camera.toml, OpenCV .yaml/.xml, a Kalibr camchain.yaml or a ROS camera_info .yaml",
         )),
     }
-}
-
-/// The distortion a tool names `model` with `coefficients`, in the tools' common spellings.
-/// All-zero coefficients are no distortion, and so are none.
-pub(crate) fn named_distortion(model: &str, coefficients: &[f64]) -> Result<Distortion, String> {
-    let model = model.trim().to_ascii_lowercase();
-    if coefficients.iter().all(|v| *v == 0.0) {
-        return Ok(Distortion::None);
-    }
-    let radtan = |k: &[f64]| -> Result<Distortion, String> {
-        // OpenCV's order: k1 k2 p1 p2 [k3 [k4 k5 k6 [s1..s4 [τx τy]]]]; only the plumb-bob
-        // terms are modelled, the rest must be zero.
-        let get = |i: usize| k.get(i).copied().unwrap_or(0.0);
-        if let Some(i) = (5..k.len()).find(|&i| k[i] != 0.0) {
-            return Err(format!(
-                "coefficient {} of {} is not zero: only the plumb-bob terms k1 k2 p1 p2 k3 are supported (no rational, thin-prism or tilt terms)",
-                i + 1,
-                k.len()
-            ));
-        }
-        Ok(Distortion::RadialTangential {
-            k1: get(0),
-            k2: get(1),
-            p1: get(2),
-            p2: get(3),
-            k3: get(4),
-        })
-    };
-    match (model.as_str(), coefficients.len()) {
-        (
-            "plumb_bob" | "plumb-bob" | "radtan" | "radial-tangential" | "radial_tangential"
-            | "rational_polynomial" | "brown" | "opencv",
-            4 | 5 | 8 | 12 | 14,
-        ) => radtan(coefficients),
-        ("equidistant" | "equi" | "fisheye" | "kannala-brandt" | "kannala_brandt", 4) => {
-            Ok(Distortion::KannalaBrandt {
-                k1: coefficients[0],
-                k2: coefficients[1],
-                k3: coefficients[2],
-                k4: coefficients[3],
-            })
-        }
-        ("fov", 1) => Ok(Distortion::Fov {
-            omega: coefficients[0],
-        }),
-        (m, n) => Err(format!(
-            "distortion model `{m}` with {n} coefficients is not supported (plumb_bob / radtan: 4, 5, 8, 12 or 14; equidistant / fisheye: 4; fov: 1)"
-        )),
-    }
-}
-
-/// An image size from two numbers, checked.
-pub(crate) fn resolution(path: &Path, w: f64, h: f64) -> Result<(u32, u32), IoError> {
-    if !(w >= 1.0
-        && h >= 1.0
-        && w <= 65535.0
-        && h <= 65535.0
-        && w.fract() == 0.0
-        && h.fract() == 0.0)
-    {
-        return Err(IoError::layout(
-            path,
-            format!("resolution {w}x{h} is not an image size"),
-        ));
-    }
-    Ok((w as u32, h as u32))
 }
 
 #[cfg(test)]

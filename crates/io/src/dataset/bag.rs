@@ -25,9 +25,8 @@ use crate::bag::messages::{
 use crate::bag::{
     namespace, BagKind, CameraInfo, CameraMessage, MessageStream, RawMessage, TopicSummary,
 };
-use crate::calibration::{
-    find_calibration, intrinsics_from_matrix, named_distortion, read_calibration, Calibration,
-};
+use crate::calibration::named::{intrinsics_from_matrix, named_distortion};
+use crate::calibration::{find_calibration, read_calibration, Calibration};
 use crate::{IoError, Timestamp};
 
 /// The frames of one image topic of a bag.

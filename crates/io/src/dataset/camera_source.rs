@@ -6,8 +6,8 @@ use std::path::Path;
 use monocle_camera::{Camera, Distortion};
 
 use super::optional_files::optional;
-use crate::calib::{read_camera_toml, read_k_txt};
 use crate::calibration::{find_calibration, read_calibration, Calibration};
+use crate::calibration::{read_camera_toml, read_k_txt};
 use crate::IoError;
 
 /// A camera and a line saying where it came from (for `monocle info`).

@@ -17,9 +17,10 @@ use yaml_rust2::Yaml;
 use super::ground_truth::{attach, gap_threshold, interpolate};
 use super::sequence::{read_frame_list, ImageList};
 use super::{ImageSequence, Layout};
-use crate::calib::read_text;
-use crate::calibration::{euroc_sensor, load_yaml, numbers};
+use crate::calibration::euroc_sensor;
+use crate::calibration::yaml::{load_yaml, numbers};
 use crate::image_io::read_dimensions;
+use crate::text::read_text;
 use crate::trajectory::{parse_euroc, ROTATION_TOLERANCE};
 use crate::{IoError, Timestamp};
 

@@ -4,8 +4,8 @@ use super::camera_source::camera_in;
 use super::optional_files::{optional, optional_poses};
 use super::sequence::{first_frame_size, list_images, read_times};
 use super::{ImageSequence, Layout};
-use crate::calib::read_text;
 use crate::calibration::{Calibration, CALIBRATION_NAMES};
+use crate::text::read_text;
 
 use crate::IoError;
 

@@ -3,7 +3,7 @@ use std::path::Path;
 use super::optional_files::{optional, optional_poses};
 use super::sequence::{first_frame_size, list_images, read_times};
 use super::{ImageSequence, Layout};
-use crate::calib::read_kitti_calib;
+use crate::calibration::read_kitti_calib;
 use monocle_camera::Camera;
 
 use crate::IoError;

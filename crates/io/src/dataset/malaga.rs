@@ -2,19 +2,10 @@ use std::path::{Path, PathBuf};
 
 use super::sequence::{first_frame_size, list_images};
 use super::{ImageSequence, Layout};
+use monocle_camera::presets::MALAGA_EXTRACT_INTRINSICS;
 use monocle_camera::Camera;
-use monocle_camera::Intrinsics;
 
 use crate::{IoError, Timestamp};
-
-/// The published intrinsics of the rectified 800x600 Malaga extract (left camera), as the VAMR
-/// course distributes them: fx = fy = 621.18428, cx = 404.00760, cy = 309.05989.
-pub const MALAGA_INTRINSICS: Intrinsics = Intrinsics {
-    fx: 621.18428,
-    fy: 621.18428,
-    cx: 404.0076,
-    cy: 309.05989,
-};
 
 fn is_images_dir(p: &Path) -> bool {
     p.is_dir()
@@ -51,7 +42,7 @@ fn timestamp_of(path: &Path) -> Option<Timestamp> {
     Timestamp::parse(parts.next()?)
 }
 
-/// Opens the Malaga extract (left images only) with [`MALAGA_INTRINSICS`]; it has no ground
+/// Opens the Malaga extract (left images only) with the published rectified intrinsics ([`MALAGA_EXTRACT_INTRINSICS`]); it has no ground
 /// truth (the extract ships GPS only).
 pub fn open_malaga(root: &Path) -> Result<ImageSequence, IoError> {
     let dir = images_dir(root)
@@ -60,7 +51,7 @@ pub fn open_malaga(root: &Path) -> Result<ImageSequence, IoError> {
         name.ends_with("_left.jpg") || name.ends_with("_left.png")
     })?;
     let (w, h) = first_frame_size(&files)?;
-    let camera = Camera::pinhole(w, h, MALAGA_INTRINSICS)?;
+    let camera = Camera::pinhole(w, h, MALAGA_EXTRACT_INTRINSICS)?;
     let stamps: Option<Vec<Timestamp>> = files.files.iter().map(|f| timestamp_of(f)).collect();
     Ok(ImageSequence::new(
         Layout::Malaga,

@@ -38,11 +38,11 @@ pub use euroc::open_euroc;
 pub use folder::open_image_folder;
 pub use frame_names::{natural_cmp, FRAME_EXTENSIONS};
 pub use kitti::open_kitti;
-pub use malaga::{open_malaga, MALAGA_INTRINSICS};
+pub use malaga::open_malaga;
 pub use prefetch::{frames, prefetch, Frames, Prefetch};
 pub use sequence::{parse_times, read_times, ImageSequence};
-pub use tum_mono::{open_tum_mono, parse_camera_txt, TumMonoCamera};
-pub use tum_rgbd::{freiburg_calibration, open_tum_rgbd};
+pub use tum_mono::open_tum_mono;
+pub use tum_rgbd::open_tum_rgbd;
 pub use video::{open_video, write_ffv1_video, VideoSequence, VIDEO_EXTENSIONS};
 
 use monocle_camera::Camera;

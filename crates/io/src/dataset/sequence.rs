@@ -6,8 +6,8 @@ use monocle_geometry::WorldFromCamera;
 use super::frame_names::{extension, last_number_width, natural_cmp, FRAME_EXTENSIONS};
 use super::zip_frames::ZipFrames;
 use super::{Dataset, Frame, Layout};
-use crate::calib::read_text;
 use crate::image_io::{read_dimensions, read_gray};
+use crate::text::read_text;
 use monocle_camera::Camera;
 
 use crate::{IoError, Timestamp};

@@ -8,15 +8,9 @@
 //! 640 480
 //! ```
 //!
-//! Line 1 is the lens: `fx fy cx cy ω` of the FOV model (legacy, no name), or a model name
-//! first: `FOV`, `Pinhole fx fy cx cy 0`, `RadTan fx fy cx cy k1 k2 p1 p2`, `EquiDistant` /
-//! `KannalaBrandt fx fy cx cy k1 k2 k3 k4`. When cx and cy are both below 1 the numbers are
-//! relative to the image size, and, as DSO does, `fx·w, fy·h, cx·w − 0.5, cy·h − 0.5` are the
-//! pixel intrinsics (the half pixel moves the origin from a pixel's corner to its centre).
-//! Line 2 is the input size, checked against the frames. Lines 3 and 4 are the rectification
-//! DSO would apply (`crop`, `full`, `none` or output intrinsics) and its output size: monocle
-//! tracks on the original pixels through the lens model, so they are read, checked and shown,
-//! but not used. The photometric calibration (`pcalib.txt`, `vignette.png`) and the exposure
+//! `camera.txt` is read by [`crate::calibration::tum_camera_txt`]; lines 3 and 4 of it, the
+//! rectification DSO would apply, are shown but not used (monocle tracks through the lens model).
+//! The photometric calibration (`pcalib.txt`, `vignette.png`) and the exposure
 //! times are not used either (monocle's KLT works on raw intensities), with a note saying so.
 //! The dataset has no per-frame ground truth (only the start and end segments of
 //! `groundtruthSync.txt`), so none is read.
@@ -25,14 +19,14 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use monocle_camera::{Camera, Distortion, Intrinsics};
+use monocle_camera::Camera;
 
 use super::sequence::{check_increasing, list_images, ImageList};
 use super::zip_frames::ZipFrames;
 use super::{ImageSequence, Layout};
-use crate::calib::{parse_numbers, read_text};
-use crate::calibration::{named_distortion, resolution};
+use crate::calibration::tum_camera_txt::parse_camera_txt;
 use crate::image_io::read_dimensions;
+use crate::text::read_text;
 use crate::{IoError, Timestamp};
 
 /// Whether `root` looks like a TUM mono VO sequence.
@@ -41,146 +35,6 @@ pub(super) fn looks_like_tum_mono(root: &Path) -> bool {
         && !root.join("K.txt").is_file()
         && root.join("times.txt").is_file()
         && (root.join("images").is_dir() || root.join("images.zip").is_file())
-}
-
-/// What a TUM mono `camera.txt` says.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TumMonoCamera {
-    /// The model's name as written (`FOV` for the legacy line without one).
-    pub model: String,
-    /// Pixel intrinsics (converted from relative units when the file uses them).
-    pub intrinsics: Intrinsics,
-    /// The lens.
-    pub distortion: Distortion,
-    /// Whether line 1 was in relative units.
-    pub relative: bool,
-    /// Line 2: the input size.
-    pub size: (u32, u32),
-    /// Lines 3 and 4, as written (the rectification DSO would do), when present.
-    pub rectification: Option<String>,
-}
-
-/// Parses a TUM mono / DSO `camera.txt` (see the module's documentation).
-pub fn parse_camera_txt(path: &Path, text: &str) -> Result<TumMonoCamera, IoError> {
-    let lines: Vec<(usize, &str)> = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim()))
-        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'))
-        .collect();
-    let Some(&(n1, first)) = lines.first() else {
-        return Err(IoError::layout(path, "empty file"));
-    };
-    let (name, rest) = match first.split_once(char::is_whitespace) {
-        Some((w, rest)) if w.chars().next().is_some_and(|c| c.is_ascii_alphabetic()) => {
-            (Some(w), rest)
-        }
-        _ => (None, first),
-    };
-    let p = parse_numbers(path, n1, rest)?;
-    let model = name.unwrap_or("FOV").to_string();
-    let expected = match model.as_str() {
-        "FOV" | "Pinhole" => 5,
-        "RadTan" | "EquiDistant" | "KannalaBrandt" => 8,
-        other => {
-            return Err(IoError::parse(
-                path,
-                n1,
-                format!("camera model `{other}` is not supported (FOV, Pinhole, RadTan, EquiDistant, KannalaBrandt)"),
-            ))
-        }
-    };
-    if p.len() != expected {
-        return Err(IoError::parse(
-            path,
-            n1,
-            format!(
-                "{model} needs {expected} numbers (fx fy cx cy and its parameters), found {}",
-                p.len()
-            ),
-        ));
-    }
-    let Some(&(n2, size_line)) = lines.get(1) else {
-        return Err(IoError::layout(
-            path,
-            "line 2 (the image size, `width height`) is missing",
-        ));
-    };
-    let size = match parse_numbers(path, n2, size_line)?.as_slice() {
-        [w, h] => resolution(path, *w, *h)?,
-        _ => return Err(IoError::parse(path, n2, "expected `width height`")),
-    };
-    let relative = p[2] < 1.0 && p[3] < 1.0;
-    let (w, h) = (f64::from(size.0), f64::from(size.1));
-    let (fx, fy, cx, cy) = if relative {
-        (p[0] * w, p[1] * h, p[2] * w - 0.5, p[3] * h - 0.5)
-    } else {
-        (p[0], p[1], p[2], p[3])
-    };
-    let intrinsics =
-        Intrinsics::new(fx, fy, cx, cy).map_err(|e| IoError::parse(path, n1, e.to_string()))?;
-    let distortion = match model.as_str() {
-        "FOV" if p[4] != 0.0 => Distortion::Fov { omega: p[4] },
-        "FOV" => Distortion::None,
-        "Pinhole" if p[4] != 0.0 => {
-            return Err(IoError::parse(
-                path,
-                n1,
-                "Pinhole takes a fifth number of 0",
-            ))
-        }
-        "Pinhole" => Distortion::None,
-        "RadTan" => named_distortion("radtan", &p[4..]).map_err(|m| IoError::parse(path, n1, m))?,
-        _ => named_distortion("equidistant", &p[4..]).map_err(|m| IoError::parse(path, n1, m))?,
-    };
-    let rectification = match (lines.get(2), lines.get(3)) {
-        (None, _) => None,
-        (Some(&(n3, mode)), out) => {
-            let named = ["crop", "full", "none"].contains(&mode);
-            if !named {
-                let v = parse_numbers(path, n3, mode).unwrap_or_default();
-                if v.len() != 5 {
-                    return Err(IoError::parse(
-                        path,
-                        n3,
-                        "expected `crop`, `full`, `none` or the output intrinsics `fx fy cx cy 0`",
-                    ));
-                }
-            }
-            let out = match out {
-                Some(&(n4, out)) => {
-                    match parse_numbers(path, n4, out)?.as_slice() {
-                        [w, h] => resolution(path, *w, *h)?,
-                        _ => {
-                            return Err(IoError::parse(
-                                path,
-                                n4,
-                                "expected the output size `width height`",
-                            ))
-                        }
-                    };
-                    format!(", output {out}")
-                }
-                None => String::new(),
-            };
-            Some(format!("{mode}{out}"))
-        }
-    };
-    if let Some(&(n, _)) = lines.get(4) {
-        return Err(IoError::parse(
-            path,
-            n,
-            "camera.txt has 4 lines; this is a fifth",
-        ));
-    }
-    Ok(TumMonoCamera {
-        model,
-        intrinsics,
-        distortion,
-        relative,
-        size,
-        rectification,
-    })
 }
 
 /// The rows of `times.txt`: each frame's id (its image's file stem) and time, in order.

@@ -8,15 +8,15 @@
 
 use std::path::{Path, PathBuf};
 
-use monocle_camera::{Camera, Distortion, Intrinsics};
+use monocle_camera::{presets, Camera, CameraModel};
 
 use super::camera_source::{camera_in, SourcedCamera};
 use super::ground_truth::{attach, gap_threshold, interpolate};
 use super::sequence::{read_frame_list, ImageList};
 use super::{ImageSequence, Layout};
-use crate::calib::read_text;
 use crate::calibration::Calibration;
 use crate::image_io::read_dimensions;
+use crate::text::read_text;
 use crate::trajectory::parse_tum;
 use crate::{IoError, Timestamp};
 
@@ -28,37 +28,9 @@ pub(super) fn looks_like_tum_rgbd(root: &Path) -> bool {
     root.join("rgb.txt").is_file() && root.join("rgb").is_dir()
 }
 
-/// The benchmark's published calibration of the Freiburg 1, 2 and 3 colour cameras
-/// (fx, fy, cx, cy and the plumb-bob k1, k2, p1, p2, k3), for a folder named after one.
-pub fn freiburg_calibration(folder_name: &str) -> Option<(Intrinsics, Distortion)> {
-    let (k, d): ([f64; 4], [f64; 5]) = if folder_name.contains("freiburg1") {
-        (
-            [517.3, 516.5, 318.6, 255.3],
-            [0.2624, -0.9531, -0.0054, 0.0026, 1.1633],
-        )
-    } else if folder_name.contains("freiburg2") {
-        (
-            [520.9, 521.0, 325.1, 249.7],
-            [0.2312, -0.7849, -0.0033, -0.0001, 0.9172],
-        )
-    } else if folder_name.contains("freiburg3") {
-        ([535.4, 539.2, 320.1, 247.6], [0.0; 5])
-    } else {
-        return None;
-    };
-    let intrinsics = Intrinsics::new(k[0], k[1], k[2], k[3]).ok()?;
-    let distortion = if d.iter().all(|v| *v == 0.0) {
-        Distortion::None
-    } else {
-        Distortion::RadialTangential {
-            k1: d[0],
-            k2: d[1],
-            p1: d[2],
-            p2: d[3],
-            k3: d[4],
-        }
-    };
-    Some((intrinsics, distortion))
+/// Which Freiburg sensor (1, 2, 3) a folder is named after (`rgbd_dataset_freiburg1_xyz`).
+fn freiburg_sensor(folder_name: &str) -> Option<u8> {
+    (1..=3).find(|n| folder_name.contains(&format!("freiburg{n}")))
 }
 
 /// The frames listed in `rgb.txt` (`timestamp filename`, relative to the sequence folder).
@@ -89,14 +61,15 @@ pub fn open_tum_rgbd(root: &Path, given: Option<&Calibration>) -> Result<ImageSe
                 .ok()
                 .and_then(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
                 .unwrap_or_default();
-            let (intrinsics, distortion) = freiburg_calibration(&name).ok_or_else(|| {
+            let published = freiburg_sensor(&name).and_then(presets::tum_freiburg);
+            let published = published.ok_or_else(|| {
                 IoError::layout(
                     root,
                     "no intrinsics: put a K.txt (and camera.toml) or another calibration file beside rgb.txt, pass --camera FILE, or keep the sequence's folder name (…freiburg1/2/3…)",
                 )
             })?;
             SourcedCamera {
-                camera: Camera::new(w, h, intrinsics, distortion)?,
+                camera: Camera::new(w, h, published.intrinsics(), published.distortion())?,
                 source: format!("the published calibration of {name}"),
             }
         }

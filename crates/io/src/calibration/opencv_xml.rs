@@ -6,7 +6,8 @@ use std::path::Path;
 
 use roxmltree::{Document, Node};
 
-use super::{intrinsics_from_matrix, named_distortion, resolution, Calibration, CalibrationFormat};
+use super::named::{intrinsics_from_matrix, named_distortion, resolution};
+use super::{Calibration, CalibrationFormat};
 use crate::IoError;
 
 /// The text of the child element `name` of `node`.

@@ -1,134 +1,13 @@
-//! Calibration files: `K.txt` (3x3 intrinsics, whitespace- or comma-separated), KITTI
-//! `calib.txt` (the `P0:` projection matrix) and `camera.toml` (a distortion model).
+//! monocle's `camera.toml`: a distortion model and, optionally, the intrinsics and image size.
 
 use std::path::Path;
 
 use serde::Deserialize;
 
-use crate::IoError;
 use monocle_camera::{Distortion, Intrinsics};
 
-/// Reads a text file, naming it in the error.
-/// A text file, without the byte-order mark some editors write at its start.
-pub(crate) fn read_text(path: &Path) -> Result<String, IoError> {
-    let text = std::fs::read_to_string(path).map_err(|e| IoError::file(path, e))?;
-    Ok(match text.strip_prefix('\u{feff}') {
-        Some(rest) => rest.to_string(),
-        None => text,
-    })
-}
-
-/// Splits a line into numbers separated by whitespace and/or commas; names the line on error.
-pub(crate) fn parse_numbers(path: &Path, line_no: usize, line: &str) -> Result<Vec<f64>, IoError> {
-    line.split(|c: char| c.is_whitespace() || c == ',')
-        .filter(|s| !s.is_empty())
-        .map(|s| {
-            let v: f64 = s
-                .parse()
-                .map_err(|_| IoError::parse(path, line_no, format!("'{s}' is not a number")))?;
-            if v.is_finite() {
-                Ok(v)
-            } else {
-                Err(IoError::parse(
-                    path,
-                    line_no,
-                    format!("'{s}' is not finite"),
-                ))
-            }
-        })
-        .collect()
-}
-
-/// Parses a `K.txt`: three rows of three numbers (the VAMR files separate them with commas).
-pub fn read_k_txt(path: &Path) -> Result<Intrinsics, IoError> {
-    parse_k_txt(path, &read_text(path)?)
-}
-
-/// Parses the text of a `K.txt` (see [`read_k_txt`]); `path` only names the file in errors.
-pub fn parse_k_txt(path: &Path, text: &str) -> Result<Intrinsics, IoError> {
-    let mut values = Vec::with_capacity(9);
-    let mut rows = 0;
-    for (i, line) in text.lines().enumerate() {
-        let nums = parse_numbers(path, i + 1, line)?;
-        if nums.is_empty() {
-            continue;
-        }
-        if nums.len() != 3 {
-            return Err(IoError::parse(
-                path,
-                i + 1,
-                format!("expected 3 numbers per row of K, found {}", nums.len()),
-            ));
-        }
-        rows += 1;
-        if rows > 3 {
-            return Err(IoError::parse(path, i + 1, "K has more than 3 rows"));
-        }
-        values.extend(nums);
-    }
-    if rows != 3 {
-        return Err(IoError::parse(
-            path,
-            text.lines().count().max(1),
-            format!("K needs 3 rows, found {rows}"),
-        ));
-    }
-    intrinsics_from_matrix(path, &values)
-}
-
-/// Intrinsics from a row-major 3x3 camera matrix without skew.
-pub(crate) fn intrinsics_from_matrix(path: &Path, k: &[f64]) -> Result<Intrinsics, IoError> {
-    if k.len() != 9 {
-        return Err(IoError::layout(
-            path,
-            format!("the camera matrix has {} numbers, expected 9", k.len()),
-        ));
-    }
-    if k[1] != 0.0 || k[3] != 0.0 || k[6] != 0.0 || k[7] != 0.0 || k[8] != 1.0 {
-        return Err(IoError::layout(
-            path,
-            format!("the camera matrix must have the form [fx 0 cx; 0 fy cy; 0 0 1] (no skew), got {k:?}"),
-        ));
-    }
-    Intrinsics::new(k[0], k[4], k[2], k[5]).map_err(|e| IoError::layout(path, e.to_string()))
-}
-
-/// The text of a `K.txt` for `k` (the inverse of [`parse_k_txt`]).
-pub fn k_txt_string(k: &Intrinsics) -> String {
-    format!("{} 0 {}\n0 {} {}\n0 0 1\n", k.fx, k.cx, k.fy, k.cy)
-}
-
-/// Reads the intrinsics of the left camera from a KITTI `calib.txt` (its `P0:` line).
-pub fn read_kitti_calib(path: &Path) -> Result<Intrinsics, IoError> {
-    parse_kitti_calib(path, &read_text(path)?)
-}
-
-/// Parses the text of a KITTI `calib.txt` (see [`read_kitti_calib`]).
-pub fn parse_kitti_calib(path: &Path, text: &str) -> Result<Intrinsics, IoError> {
-    for (i, line) in text.lines().enumerate() {
-        let Some(rest) = line.trim_start().strip_prefix("P0:") else {
-            continue;
-        };
-        let p = parse_numbers(path, i + 1, rest)?;
-        if p.len() != 12 {
-            return Err(IoError::parse(
-                path,
-                i + 1,
-                format!("P0 needs 12 numbers, found {}", p.len()),
-            ));
-        }
-        if p[1] != 0.0 || p[4] != 0.0 || p[8] != 0.0 || p[9] != 0.0 || p[10] != 1.0 {
-            return Err(IoError::parse(
-                path,
-                i + 1,
-                "P0 is not of the form K [I | t]",
-            ));
-        }
-        return Intrinsics::new(p[0], p[5], p[2], p[6])
-            .map_err(|e| IoError::parse(path, i + 1, e.to_string()));
-    }
-    Err(IoError::layout(path, "no 'P0:' line"))
-}
+use crate::text::read_text;
+use crate::IoError;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -316,28 +195,6 @@ pub fn camera_toml_string(distortion: &Distortion) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn k_txt_accepts_spaces_and_commas() {
-        let p = Path::new("K.txt");
-        let a = parse_k_txt(p, "331.37 0 320\n0 369.568 240\n0 0 1\n").unwrap();
-        let b = parse_k_txt(p, "331.37,0,320\n0,369.568,240\n0,0,1").unwrap();
-        assert_eq!(a, b);
-        assert_eq!((a.fx, a.fy, a.cx, a.cy), (331.37, 369.568, 320.0, 240.0));
-    }
-
-    #[test]
-    fn malformed_k_txt_names_the_line() {
-        let p = Path::new("K.txt");
-        let e = parse_k_txt(p, "1 0 2\n0 1 NaN\n0 0 1")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("K.txt:2"), "{e}");
-        let e = parse_k_txt(p, "1 0 2\n0 1\n0 0 1").unwrap_err().to_string();
-        assert!(e.contains("K.txt:2") && e.contains("3 numbers"), "{e}");
-        assert!(parse_k_txt(p, "1 0 2\n0 1 3").is_err());
-        assert!(parse_k_txt(p, "-1 0 2\n0 1 3\n0 0 1").is_err());
-    }
 
     #[test]
     fn camera_toml_round_trips_and_rejects_unknown_keys() {
