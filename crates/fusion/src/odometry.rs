@@ -102,18 +102,30 @@ impl OdometryLog {
             line,
             message,
         };
-        let mut rows = text
-            .lines()
-            .enumerate()
-            .map(|(i, l)| (i + 1, l.trim().trim_start_matches('\u{feff}')))
-            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+        // The csv crate reads the fields (quoted or not, any line ending, a byte-order
+        // mark); `#` lines are comments and blank lines are skipped.
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .comment(Some(b'#'))
+            // Records end at `\n` only (a CRLF's `\r` is trimmed): the CRLF terminator would
+            // number lines wrongly (measured: a CRLF file's third line reported as its second).
+            .terminator(csv::Terminator::Any(b'\n'))
+            .from_reader(text.as_bytes());
+        let mut rows = reader.records().map(|record| {
+            let line = |e: &csv::Error| e.position().map_or(1, |p| p.line() as usize);
+            match record {
+                Ok(r) => Ok((r.position().map_or(1, |p| p.line() as usize), r)),
+                Err(e) => Err(parse_err(line(&e), format!("not CSV: {e}"))),
+            }
+        });
         let (header_line, header) = rows
             .next()
+            .transpose()?
             .ok_or_else(|| parse_err(1, "empty odometry file".into()))?;
-        let columns: Vec<String> = header
-            .split(',')
-            .map(|c| c.trim().to_ascii_lowercase())
-            .collect();
+        let columns: Vec<String> = header.iter().map(str::to_ascii_lowercase).collect();
+        let header = columns.join(",");
         let kind = match columns.iter().map(String::as_str).collect::<Vec<_>>()[..] {
             ["timestamp", "x", "y", "yaw"] => OdometryKind::Pose,
             ["timestamp", "speed"] => OdometryKind::Speed,
@@ -127,8 +139,8 @@ impl OdometryLog {
         let width = columns.len();
         let mut times: Vec<f64> = Vec::new();
         let mut values = Vec::new();
-        for (line, row) in rows {
-            let fields: Vec<&str> = row.split(',').map(str::trim).collect();
+        for row in rows {
+            let (line, fields) = row?;
             if fields.len() != width {
                 return Err(parse_err(
                     line,
@@ -136,7 +148,7 @@ impl OdometryLog {
                 ));
             }
             let mut v = [0.0; 4];
-            for (slot, field) in v.iter_mut().zip(&fields) {
+            for (slot, field) in v.iter_mut().zip(fields.iter()) {
                 *slot = field
                     .parse::<f64>()
                     .ok()
@@ -462,6 +474,17 @@ mod tests {
         assert!(e.contains("does not overlap"), "{e}");
         // Scientific notation is fine.
         assert!(OdometryLog::parse("o.csv", "timestamp,speed\n1.037359e-01,1\n2e-1,1\n").is_ok());
+        // As spreadsheets export it: a byte-order mark, CRLF line ends, quoted fields.
+        let exported = "\u{feff}\"timestamp\",\"speed\"\r\n\"0.1\",\"1\"\r\n0.2,\"1.5\"\r\n";
+        let log = OdometryLog::parse("o.csv", exported).unwrap();
+        assert_eq!(
+            (log.times.as_slice(), log.values[1][0]),
+            ([0.1, 0.2].as_slice(), 1.5)
+        );
+        let e = OdometryLog::parse("o.csv", "timestamp,speed\r\n0.1,1\r\n0.2,x\r\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("o.csv:3:"), "{e}");
     }
 }
 
