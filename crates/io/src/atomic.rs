@@ -1,7 +1,7 @@
 //! Writing files so that no reader ever sees half of one.
 //!
-//! Each file is written under a temporary name in its own folder, flushed to disk, and renamed
-//! into place: a rename within a folder is atomic, so the file at `path` is either the previous
+//! Each file is written under a temporary name in its own folder (a `tempfile`), flushed to
+//! disk, and renamed into place: a rename within a folder is atomic, so the file at `path` is either the previous
 //! one or the new one, whole. A full disk or a crash leaves at most the temporary file, whose
 //! name starts with [`TEMP_PREFIX`].
 
@@ -22,22 +22,28 @@ pub fn temp_path(path: &Path) -> PathBuf {
     path.with_file_name(format!("{TEMP_PREFIX}{name}"))
 }
 
-/// Writes `bytes` to `path` atomically; the error names `path`.
+/// Writes `bytes` to `path` atomically; the error names `path`. The temporary file (named
+/// [`TEMP_PREFIX`] + the file name + a random suffix, so that two writers never share one) is
+/// removed on any failure.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
-    let temp = temp_path(path);
-    let written = (|| {
-        let mut file = std::fs::File::create(&temp)?;
-        file.write_all(bytes)?;
-        file.sync_all()
-    })();
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&temp);
-        return Err(IoError::file(path, e));
-    }
-    std::fs::rename(&temp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&temp);
-        IoError::file(path, e)
-    })
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut file = tempfile::Builder::new()
+        .prefix(&format!("{TEMP_PREFIX}{name}."))
+        .tempfile_in(dir)
+        .map_err(|e| IoError::file(path, e))?;
+    file.write_all(bytes)
+        .and_then(|()| file.as_file().sync_all())
+        .map_err(|e| IoError::file(path, e))?;
+    file.persist(path)
+        .map_err(|e| IoError::file(path, e.error))?;
+    Ok(())
 }
 
 #[cfg(test)]
@@ -63,10 +69,18 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("t.txt");
         write_atomic(&path, b"old").unwrap();
-        // A folder where the temporary file would go: the write fails before the rename.
-        std::fs::create_dir(temp_path(&path)).unwrap();
-        let e = write_atomic(&path, b"new").unwrap_err().to_string();
-        assert!(e.contains("t.txt"), "{e}");
+        // A folder (not empty) in the file's place: the rename fails, and nothing is left.
+        let blocked = dir.path().join("blocked");
+        std::fs::create_dir_all(blocked.join("inside")).unwrap();
+        let e = write_atomic(&blocked, b"new").unwrap_err().to_string();
+        assert!(e.contains("blocked"), "{e}");
+        assert!(blocked.join("inside").is_dir());
+        let mut names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["blocked", "t.txt"]);
         assert_eq!(std::fs::read(&path).unwrap(), b"old");
         let missing = dir.path().join("no/such/folder/x.txt");
         assert!(write_atomic(&missing, b"x")
