@@ -2,12 +2,13 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use clap::Args;
-use monocle_io::dataset::Dataset;
+use monocle_datasets::Dataset;
 use monocle_run::FrameSource;
 use monocle_sim::{Motion, SimConfig, SimSequence};
 
+use crate::config_file::load_config;
 use crate::output::{Keep, OutputDir};
-use crate::run::{load_config, run_and_write, Job};
+use crate::run::{run_and_write, Job};
 
 /// Arguments of `monocle demo`.
 #[derive(Debug, Args)]
@@ -87,7 +88,7 @@ pub fn run(args: &DemoArgs, progress: bool) -> Result<(), Box<dyn std::error::Er
         }
         None => dataset_dir,
     };
-    let ds: Arc<dyn Dataset> = Arc::from(monocle_io::open_dataset(&dataset_dir)?);
+    let ds: Arc<dyn Dataset> = Arc::from(monocle_datasets::open_dataset(&dataset_dir)?);
     let label = format!("rendered {} sequence ({} frames)", sim.motion, sim.frames);
     let (line, output) = run_and_write(Job {
         ds,

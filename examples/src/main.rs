@@ -2,6 +2,7 @@
 
 mod ba;
 mod calibrate;
+mod config_file;
 mod demo;
 mod eval;
 mod fusion;

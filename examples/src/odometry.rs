@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
+use monocle_datasets::{open_dataset, Dataset};
 use monocle_fusion::simulate::{odometry_csv, simulate_wheel_odometry, WheelNoise};
 use monocle_fusion::FusionConfig;
-use monocle_io::dataset::{open_dataset, Dataset};
 use monocle_pipeline::WorldFromCamera;
 use rand::SeedableRng;
 
@@ -97,7 +97,7 @@ pub fn write_simulated(
 
 /// `monocle simulate-odometry`.
 pub fn run(args: &SimulateArgs) -> Res<()> {
-    let (_, mounting) = crate::run::load_configs(args.config.as_deref(), None)?;
+    let (_, mounting) = crate::config_file::load_configs(args.config.as_deref(), None)?;
     check_single_file(
         &args.out,
         "--out",

@@ -31,6 +31,11 @@ pub use k_txt::{k_txt_string, parse_k_txt, read_k_txt};
 pub use kitti_calib::{parse_kitti_calib, read_kitti_calib};
 pub use tum_camera_txt::{parse_camera_txt, TumMonoCamera};
 
+use euroc_sensor::euroc_sensor as read_euroc_sensor;
+use kalibr::{kalibr, kalibr_camera};
+use opencv_yaml::{opencv_or_ros, CAMERA_MATRIX_KEYS};
+use yaml::{first_key, load_yaml};
+
 use crate::text::read_text;
 use crate::IoError;
 
@@ -177,12 +182,35 @@ pub fn parse_calibration(path: &Path, text: &str) -> Result<Calibration, IoError
                 None,
             ))
         }
-        "yaml" | "yml" => yaml::parse_yaml_calibration(path, text),
+        "yaml" | "yml" => parse_yaml_calibration(path, text),
         _ => Err(IoError::layout(
             path,
             "not a calibration file monocle reads: expected K.txt, camera.toml, OpenCV .yaml/.xml, a Kalibr camchain.yaml or a ROS camera_info .yaml",
         )),
     }
+}
+
+/// Parses a YAML calibration of any of the supported tools.
+fn parse_yaml_calibration(path: &Path, text: &str) -> Result<Calibration, IoError> {
+    let doc = load_yaml(path, text)?;
+    if let Some(cam) = kalibr_camera(&doc) {
+        return kalibr(path, &doc[cam.as_str()], cam);
+    }
+    if !doc["intrinsics"].is_badvalue() && !doc["resolution"].is_badvalue() {
+        return read_euroc_sensor(path, &doc);
+    }
+    if first_key(&doc, &CAMERA_MATRIX_KEYS).is_some() {
+        let format = if text.contains("!!opencv-matrix") || text.starts_with("%YAML") {
+            CalibrationFormat::OpencvYaml
+        } else {
+            CalibrationFormat::RosCameraInfo
+        };
+        return opencv_or_ros(path, &doc, format);
+    }
+    Err(IoError::layout(
+        path,
+        "a YAML file, but not a calibration monocle reads: expected OpenCV's camera_matrix + distortion_coefficients, ROS camera_info, a Kalibr camchain (cam0: intrinsics, …) or a EuRoC sensor.yaml",
+    ))
 }
 
 #[cfg(test)]

@@ -1,15 +1,10 @@
-//! YAML as the calibration tools write it, and the dispatch between their formats (OpenCV
-//! `FileStorage`, ROS `camera_info`, Kalibr `camchain.yaml`, EuRoC `sensor.yaml`), told
-//! apart by their keys.
+//! YAML as the calibration tools write it (OpenCV `FileStorage`, ROS `camera_info`, Kalibr
+//! `camchain.yaml`, EuRoC `sensor.yaml`): loading, numbers, matrices and lists.
 
 use std::path::Path;
 
 use yaml_rust2::{Yaml, YamlLoader};
 
-use super::euroc_sensor::euroc_sensor;
-use super::kalibr::{kalibr, kalibr_camera};
-use super::opencv_yaml::{opencv_or_ros, CAMERA_MATRIX_KEYS};
-use super::{Calibration, CalibrationFormat};
 use crate::IoError;
 
 /// The first document of a YAML text. OpenCV starts its files with `%YAML:1.0`, which is not a
@@ -90,27 +85,4 @@ pub(super) fn list(path: &Path, doc: &Yaml, key: &str, len: usize) -> Result<Vec
         ));
     }
     Ok(v)
-}
-
-/// Parses a YAML calibration of any of the supported tools.
-pub(super) fn parse_yaml_calibration(path: &Path, text: &str) -> Result<Calibration, IoError> {
-    let doc = load_yaml(path, text)?;
-    if let Some(cam) = kalibr_camera(&doc) {
-        return kalibr(path, &doc[cam.as_str()], cam);
-    }
-    if !doc["intrinsics"].is_badvalue() && !doc["resolution"].is_badvalue() {
-        return euroc_sensor(path, &doc);
-    }
-    if first_key(&doc, &CAMERA_MATRIX_KEYS).is_some() {
-        let format = if text.contains("!!opencv-matrix") || text.starts_with("%YAML") {
-            CalibrationFormat::OpencvYaml
-        } else {
-            CalibrationFormat::RosCameraInfo
-        };
-        return opencv_or_ros(path, &doc, format);
-    }
-    Err(IoError::layout(
-        path,
-        "a YAML file, but not a calibration monocle reads: expected OpenCV's camera_matrix + distortion_coefficients, ROS camera_info, a Kalibr camchain (cam0: intrinsics, …) or a EuRoC sensor.yaml",
-    ))
 }
