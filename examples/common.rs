@@ -5,8 +5,8 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use monocle_datasets::{open_dataset, prefetch, Dataset};
 use monocle_eval::{absolute_trajectory_error, Alignment};
-use monocle_io::dataset::{open_dataset, prefetch, Dataset};
 use monocle_pipeline::{FrameStatus, PipelineConfig, VisualOdometry};
 
 pub fn run_example(default_name: &str) -> Result<(), Box<dyn std::error::Error>> {

@@ -7,8 +7,8 @@
 
 use std::sync::Arc;
 
+use monocle_datasets::{open_dataset, Dataset};
 use monocle_eval::{absolute_trajectory_error, Alignment};
-use monocle_io::dataset::{open_dataset, Dataset};
 use monocle_io::trajectory::{tum_string, StampedPose};
 use monocle_pipeline::PipelineConfig;
 use monocle_run::run_dataset;

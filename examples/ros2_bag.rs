@@ -7,7 +7,7 @@
 
 use std::sync::Arc;
 
-use monocle_io::dataset::{open_dataset_with, Dataset, OpenOptions};
+use monocle_datasets::{open_dataset_with, Dataset, OpenOptions};
 use monocle_pipeline::{FrameStatus, VisualOdometry};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -7,8 +7,8 @@
 
 use std::sync::Arc;
 
+use monocle_datasets::{open_dataset, Dataset};
 use monocle_eval::{absolute_trajectory_error, associate, Alignment};
-use monocle_io::dataset::{open_dataset, Dataset};
 use monocle_io::trajectory::read_tum;
 use monocle_pipeline::PipelineConfig;
 use monocle_run::run_dataset;

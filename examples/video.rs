@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use monocle_io::dataset::{open_dataset_with, prefetch, Dataset, OpenOptions};
+use monocle_datasets::{open_dataset_with, prefetch, Dataset, OpenOptions};
 use monocle_pipeline::VisualOdometry;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -12,8 +12,8 @@ use monocle_camera::CameraModel;
 use monocle_io::atomic::write_atomic;
 
 use crate::output::{Keep, OutputDir};
+use monocle_datasets::open_frames;
 use monocle_io::calibration::{camera_toml_string, k_txt_string};
-use monocle_io::dataset::open_frames;
 use rayon::prelude::*;
 
 /// Arguments of `monocle calibrate`.

@@ -4,12 +4,12 @@
 
 use std::path::{Path, PathBuf};
 
+use monocle_datasets::Dataset;
 use monocle_eval::{absolute_trajectory_error, Alignment};
 use monocle_fusion::{
     camera_poses_of_vehicle, check_consistency, fuse, Consistency, Fused, FusionConfig, GapBridge,
     OdometryGap, OdometryKind, OdometryLog, StepSource, VisualFrame,
 };
-use monocle_io::dataset::Dataset;
 use monocle_pipeline::{FrameStatus, WorldFromCamera};
 use monocle_run::RunOutput;
 use plotters::style::RGBColor;

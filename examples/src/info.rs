@@ -3,7 +3,7 @@ use std::sync::Arc;
 
 use clap::Args;
 use monocle_camera::CameraModel;
-use monocle_io::dataset::{open_dataset_with, prefetch, Dataset, OpenOptions};
+use monocle_datasets::{open_dataset_with, prefetch, Dataset, OpenOptions};
 
 /// Arguments of `monocle info`.
 #[derive(Debug, Args)]

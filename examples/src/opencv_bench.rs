@@ -7,7 +7,7 @@ use std::io::{BufWriter, Write};
 use std::ops::Range;
 use std::process::{Command, Stdio};
 
-use monocle_io::dataset::Dataset;
+use monocle_datasets::Dataset;
 
 /// The script, carried by the binary so that `--bench` works wherever monocle is installed.
 const SCRIPT: &str = include_str!("../../scripts/bench_opencv_frontend.py");

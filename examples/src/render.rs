@@ -3,7 +3,8 @@ use std::time::Instant;
 
 use crate::output::{Keep, OutputDir};
 use clap::Args;
-use monocle_sim::{BagFormat, BagImages, CameraPreset, Motion, SimConfig, SimSequence};
+use monocle_datasets::{BagFormat, BagImages};
+use monocle_sim::{CameraPreset, Motion, SimConfig, SimSequence};
 
 /// Arguments of `monocle render`.
 #[derive(Debug, Args)]
@@ -197,12 +198,20 @@ fn render_sequence(args: &RenderArgs, out_dir: &Path) -> Result<(), Box<dyn std:
     }
     match args.layout {
         RenderLayout::Folder => seq.write_dataset(out_dir)?,
-        RenderLayout::Euroc => seq.write_euroc(out_dir, &euroc_body_from_camera())?,
-        RenderLayout::TumRgbd => seq.write_tum_rgbd(out_dir)?,
-        RenderLayout::TumMono => seq.write_tum_mono(out_dir)?,
-        RenderLayout::Video => seq.write_video(out_dir)?,
-        RenderLayout::Ros1 => seq.write_bag(out_dir, BagFormat::Ros1, args.bag_images.into())?,
-        RenderLayout::Ros2 => seq.write_bag(out_dir, BagFormat::Ros2, args.bag_images.into())?,
+        RenderLayout::Euroc => {
+            monocle_datasets::write_euroc(&seq, out_dir, &euroc_body_from_camera())?
+        }
+        RenderLayout::TumRgbd => monocle_datasets::write_tum_rgbd(&seq, out_dir)?,
+        RenderLayout::TumMono => monocle_datasets::write_tum_mono(&seq, out_dir)?,
+        RenderLayout::Video => monocle_datasets::write_video(&seq, out_dir, config.fps)?,
+        RenderLayout::Ros1 => {
+            let images = args.bag_images.into();
+            monocle_datasets::write_bag(&seq, out_dir, BagFormat::Ros1, images)?
+        }
+        RenderLayout::Ros2 => {
+            let images = args.bag_images.into();
+            monocle_datasets::write_bag(&seq, out_dir, BagFormat::Ros2, images)?
+        }
     }
     if args.odometry {
         let times = crate::odometry::frame_times(&seq);

@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use base64::Engine as _;
-use monocle_io::dataset::Dataset;
+use monocle_datasets::Dataset;
 use monocle_pipeline::PipelineConfig;
 use monocle_run::{RunOutput, RunStats, TimeStats};
 use nalgebra::Point3;

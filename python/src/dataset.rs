@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use monocle_io::dataset::{open_dataset_with, OpenOptions};
+use monocle_datasets::{open_dataset_with, OpenOptions};
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
 use pyo3::exceptions::{PyIndexError, PyStopIteration};
 use pyo3::prelude::*;
@@ -16,7 +16,7 @@ use crate::convert::{poses_array, value_error};
 /// frame is decoded when it is asked for.
 #[pyclass(module = "monocle", frozen)]
 pub struct Dataset {
-    pub inner: Arc<dyn monocle_io::Dataset>,
+    pub inner: Arc<dyn monocle_datasets::Dataset>,
     path: PathBuf,
 }
 
@@ -48,12 +48,12 @@ impl Frame {
 /// Iterates over a dataset's frames in order.
 #[pyclass(module = "monocle")]
 pub struct DatasetIter {
-    inner: Arc<dyn monocle_io::Dataset>,
+    inner: Arc<dyn monocle_datasets::Dataset>,
     next: usize,
 }
 
 /// Decodes frame `index` without the GIL.
-fn decode(py: Python<'_>, ds: &Arc<dyn monocle_io::Dataset>, index: usize) -> PyResult<Frame> {
+fn decode(py: Python<'_>, ds: &Arc<dyn monocle_datasets::Dataset>, index: usize) -> PyResult<Frame> {
     let ds = ds.clone();
     let frame = py.detach(move || ds.frame(index)).map_err(value_error)?;
     let (w, h) = frame.image.dimensions();

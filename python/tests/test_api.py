@@ -222,7 +222,7 @@ def test_a_mask_keeps_tracks_off_its_black_pixels(rendered):
 
 
 def test_a_bag_opens_with_its_topic_and_exact_stamps():
-    bag = REPO / "crates/io/tests/fixtures/bags/lz4.bag"
+    bag = REPO / "crates/datasets/tests/fixtures/bags/lz4.bag"
     with pytest.raises(ValueError, match="--topic"):
         monocle.open_dataset(bag)
     ds = monocle.open_dataset(bag, topic="/cam0/image_raw")

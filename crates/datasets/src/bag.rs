@@ -16,18 +16,27 @@ use image::GrayImage;
 use monocle_camera::{Camera, CameraModel};
 use monocle_geometry::WorldFromCamera;
 
-use super::camera_source::{camera_in, from_calibration};
-use super::optional_files::optional_poses;
-use super::{Dataset, Frame, Layout};
-use crate::bag::messages::{
+use crate::camera_source::{camera_in, from_calibration};
+use crate::optional_files::optional_poses;
+use crate::{Dataset, Frame, Layout};
+use monocle_io::calibration::named::{intrinsics_from_matrix, named_distortion};
+use monocle_io::calibration::{find_calibration, read_calibration, Calibration};
+use monocle_io::{IoError, Timestamp};
+use monocle_rosbag::messages::{
     decode_camera_info, decode_compressed_image, decode_image, header_stamp,
 };
-use crate::bag::{
+use monocle_rosbag::{
     namespace, BagKind, CameraInfo, CameraMessage, MessageStream, RawMessage, TopicSummary,
 };
-use crate::calibration::named::{intrinsics_from_matrix, named_distortion};
-use crate::calibration::{find_calibration, read_calibration, Calibration};
-use crate::{IoError, Timestamp};
+
+use monocle_camera::Distortion;
+use monocle_io::atomic::write_atomic;
+use monocle_io::calibration::{camera_toml_string, k_txt_string};
+use monocle_io::trajectory::kitti_string;
+use monocle_rosbag::{BagFormat, BagImages, CameraBagWriter, Stamp};
+use rayon::prelude::*;
+
+use crate::write::seconds_since_first;
 
 /// The frames of one image topic of a bag.
 pub struct BagSequence {
@@ -87,7 +96,7 @@ pub fn open_bag(
         scan.msg_type = m.msg_type.clone();
         scan.count += 1;
         let bad = |e: String| {
-            let logged = crate::bag::Stamp::from_nanos(m.log_time).to_text();
+            let logged = monocle_rosbag::Stamp::from_nanos(m.log_time).to_text();
             IoError::layout(
                 &path,
                 format!("the {} logged at {logged} on {}: {e}", m.msg_type, m.topic),
@@ -368,5 +377,126 @@ impl Dataset for BagSequence {
 
     fn frame_name(&self, index: usize) -> String {
         format!("{} {} #{index}", self.bag.path().display(), self.topic)
+    }
+}
+
+/// The first frame's stamp [`write_bag`] writes (ns): a EuRoC-sized epoch.
+const BAG_FIRST_STAMP_NS: u64 = crate::euroc::EUROC_FIRST_STAMP_NS;
+
+/// Frames encoded in parallel before they are written, in order.
+const BATCH: usize = 16;
+
+/// The camera info ROS can state for `camera`, if its model has a ROS name (`plumb_bob`,
+/// `equidistant`, none).
+fn ros_camera_info(camera: &Camera, stamp: Stamp) -> Option<CameraInfo> {
+    let (model, d) = match camera.distortion() {
+        Distortion::None => ("plumb_bob", vec![0.0; 5]),
+        Distortion::RadialTangential { k1, k2, p1, p2, k3 } => {
+            ("plumb_bob", vec![k1, k2, p1, p2, k3])
+        }
+        Distortion::KannalaBrandt { k1, k2, k3, k4 } => ("equidistant", vec![k1, k2, k3, k4]),
+        _ => return None,
+    };
+    let k = camera.intrinsics();
+    Some(CameraInfo {
+        stamp,
+        width: camera.width(),
+        height: camera.height(),
+        distortion_model: model.into(),
+        d,
+        k: [k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0],
+    })
+}
+
+/// Writes `dataset` as a ROS bag into `dir` (ROS 1: `dir/sequence.bag`; ROS 2: `dir` is the
+/// bag folder), its frames stamped from a EuRoC-sized epoch in exact nanoseconds. The camera
+/// goes on `/camera/camera_info` when ROS names its model; otherwise a `K.txt` and
+/// `camera.toml` beside the bag hold it. `poses.txt` (KITTI) beside it holds the ground truth,
+/// when the dataset has one.
+pub fn write_bag(
+    dataset: &dyn Dataset,
+    dir: &Path,
+    format: BagFormat,
+    images: BagImages,
+) -> Result<(), IoError> {
+    std::fs::create_dir_all(dir).map_err(|e| IoError::file(dir, e))?;
+    if let Some(poses) = dataset.ground_truth() {
+        write_atomic(&dir.join("poses.txt"), kitti_string(poses).as_bytes())?;
+    }
+    let stamps: Vec<u64> = seconds_since_first(dataset)
+        .iter()
+        .map(|t| BAG_FIRST_STAMP_NS + (t * 1e9).round() as u64)
+        .collect();
+    let camera = dataset.camera();
+    let info = ros_camera_info(
+        camera,
+        Stamp::from_nanos(stamps.first().copied().unwrap_or(0)),
+    );
+    if info.is_none() {
+        write_atomic(
+            &dir.join("K.txt"),
+            k_txt_string(&camera.intrinsics()).as_bytes(),
+        )?;
+        let toml = camera_toml_string(&camera.distortion());
+        write_atomic(&dir.join("camera.toml"), toml.as_bytes())?;
+    }
+    let mut writer = CameraBagWriter::create(dir, format, images)?;
+    for start in (0..dataset.len()).step_by(BATCH) {
+        let end = (start + BATCH).min(dataset.len());
+        let encoder = writer.frame_encoder();
+        let payloads: Vec<Result<Vec<u8>, IoError>> = (start..end)
+            .into_par_iter()
+            .map(|i| {
+                let frame = dataset.frame(i)?;
+                encoder.encode(i as u32, Stamp::from_nanos(stamps[i]), &frame.image)
+            })
+            .collect();
+        for (i, payload) in (start..end).zip(payloads) {
+            if let (Some(info), 0) = (&info, i) {
+                writer.write_camera_info(info)?;
+            }
+            writer.write_frame(stamps[i], &payload?)?;
+        }
+    }
+    writer.finish()
+}
+
+#[cfg(test)]
+mod round_trip_tests {
+    use monocle_camera::Distortion;
+
+    use crate::round_trip::{assert_round_trip, Keeps};
+    use crate::Layout;
+    use monocle_rosbag::{BagFormat, BagImages};
+
+    #[test]
+    fn bags_read_back_what_was_written() {
+        // ROS names plumb bob and equidistant (camera_info in the bag); the FOV model goes
+        // beside the bag as K.txt + camera.toml.
+        for (format, layout, inner) in [
+            (BagFormat::Ros1, Layout::Ros1Bag, "bag1"),
+            (BagFormat::Ros2, Layout::Ros2Bag, "bag2"),
+        ] {
+            for images in [BagImages::Mono8, BagImages::Png] {
+                for distortion in [
+                    Distortion::RadialTangential {
+                        k1: -0.05,
+                        k2: 0.01,
+                        p1: 0.001,
+                        p2: -0.0005,
+                        k3: 0.0,
+                    },
+                    Distortion::Fov { omega: 0.8 },
+                ] {
+                    let keeps = Keeps {
+                        layout,
+                        ground_truth: true,
+                    };
+                    assert_round_trip(distortion, inner, keeps, |d, dir| {
+                        super::write_bag(d, dir, format, images)
+                    });
+                }
+            }
+        }
     }
 }

@@ -5,10 +5,10 @@ use std::path::Path;
 
 use monocle_camera::{Camera, Distortion};
 
-use super::optional_files::optional;
-use crate::calibration::{find_calibration, read_calibration, Calibration};
-use crate::calibration::{read_camera_toml, read_k_txt};
-use crate::IoError;
+use crate::optional_files::optional;
+use monocle_io::calibration::{find_calibration, read_calibration, Calibration};
+use monocle_io::calibration::{read_camera_toml, read_k_txt};
+use monocle_io::IoError;
 
 /// A camera and a line saying where it came from (for `monocle info`).
 #[derive(Debug, Clone)]
@@ -19,7 +19,7 @@ pub(crate) struct SourcedCamera {
 
 /// The camera of `width` x `height` frames: `given` (the user's calibration) when there is one,
 /// else `dir/K.txt` with the distortion of `dir/camera.toml`, else the first calibration file of
-/// [`crate::calibration::CALIBRATION_NAMES`] in `dir`. `None` when `dir` has none of them.
+/// [`monocle_io::calibration::CALIBRATION_NAMES`] in `dir`. `None` when `dir` has none of them.
 pub(crate) fn camera_in(
     dir: &Path,
     width: u32,

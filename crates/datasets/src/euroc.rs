@@ -14,15 +14,24 @@ use monocle_geometry::{Camera as CameraFrame, WorldFromCamera};
 use nalgebra::{Matrix4, Vector3};
 use yaml_rust2::Yaml;
 
-use super::ground_truth::{attach, gap_threshold, interpolate};
-use super::sequence::{read_frame_list, ImageList};
-use super::{ImageSequence, Layout};
-use crate::calibration::euroc_sensor;
-use crate::calibration::yaml::{load_yaml, numbers};
-use crate::image_io::read_dimensions;
-use crate::text::read_text;
-use crate::trajectory::{parse_euroc, ROTATION_TOLERANCE};
-use crate::{IoError, Timestamp};
+use crate::ground_truth::{attach, gap_threshold, interpolate};
+use crate::sequence::{read_frame_list, ImageList};
+use crate::{ImageSequence, Layout};
+use monocle_io::calibration::euroc_sensor;
+use monocle_io::calibration::yaml::{load_yaml, numbers};
+use monocle_io::image_io::read_dimensions;
+use monocle_io::text::read_text;
+use monocle_io::trajectory::{parse_euroc, ROTATION_TOLERANCE};
+use monocle_io::{IoError, Timestamp};
+use std::fmt::Write as _;
+
+use monocle_camera::{CameraModel, Distortion};
+use monocle_io::atomic::write_atomic;
+use monocle_io::image_io::write_png;
+use nalgebra::UnitQuaternion;
+
+use crate::write::{seconds_since_first, write_frames};
+use crate::Dataset;
 
 /// Largest distance in time (seconds) from a frame to a ground-truth sample for the two to be
 /// interpolated between (EuRoC's ground truth is at 200 Hz: 5 ms apart).
@@ -139,4 +148,141 @@ pub fn open_euroc(cam: &Path) -> Result<ImageSequence, IoError> {
         ground_truth,
     )?
     .with_camera_source("sensor.yaml"))
+}
+
+/// The first frame's timestamp (ns) [`write_euroc`] writes: a EuRoC-sized epoch, beyond what an
+/// f64 holds exactly.
+pub const EUROC_FIRST_STAMP_NS: u64 = 1_403_636_579_763_555_584;
+
+/// Writes `dataset` in the EuRoC layout into `dir`, its first frame at
+/// [`EUROC_FIRST_STAMP_NS`], with `body_from_camera` as `T_BS` (the ground truth, when the
+/// dataset has one, is the body's pose, `T_W_B = T_W_C · T_BS⁻¹`). The VAMR radial and FOV
+/// models have no EuRoC form: an error.
+pub fn write_euroc(
+    dataset: &dyn Dataset,
+    dir: &Path,
+    body_from_camera: &WorldFromCamera,
+) -> Result<(), IoError> {
+    let camera = dataset.camera();
+    let (model, coefficients) = match camera.distortion() {
+        Distortion::None => ("radial-tangential", vec![0.0; 4]),
+        Distortion::RadialTangential { k1, k2, p1, p2, k3 } => {
+            ("radial-tangential", vec![k1, k2, p1, p2, k3])
+        }
+        Distortion::KannalaBrandt { k1, k2, k3, k4 } => ("equidistant", vec![k1, k2, k3, k4]),
+        Distortion::VamrRadial { .. } | Distortion::Fov { .. } => {
+            return Err(IoError::layout(
+                dir,
+                "the VAMR radial and FOV models have no EuRoC form",
+            ))
+        }
+    };
+    let cam = dir.join("mav0/cam0");
+    let data = cam.join("data");
+    std::fs::create_dir_all(&data).map_err(|e| IoError::file(&data, e))?;
+    let stamps: Vec<u64> = seconds_since_first(dataset)
+        .iter()
+        .map(|t| EUROC_FIRST_STAMP_NS + (t * 1e9).round() as u64)
+        .collect();
+    let k = camera.intrinsics();
+    let m = body_from_camera.isometry().to_homogeneous();
+    let join = |v: &[f64]| {
+        v.iter()
+            .map(|x| x.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let t_bs: Vec<f64> = (0..4)
+        .flat_map(|r| (0..4).map(move |c| (r, c)))
+        .map(|(r, c)| m[(r, c)])
+        .collect();
+    let fps = if stamps.len() > 1 {
+        1e9 / (stamps[1] - stamps[0]) as f64
+    } else {
+        20.0
+    };
+    let yaml = format!(
+        "%YAML:1.0\nsensor_type: camera\ncomment: written by monocle\nT_BS:\n  cols: 4\n  rows: 4\n  data: [{}]\nrate_hz: {}\nresolution: [{}, {}]\ncamera_model: pinhole\nintrinsics: [{}, {}, {}, {}]\ndistortion_model: {model}\ndistortion_coefficients: [{}]\n",
+        join(&t_bs),
+        fps.round(),
+        camera.width(),
+        camera.height(),
+        k.fx,
+        k.fy,
+        k.cx,
+        k.cy,
+        join(&coefficients)
+    );
+    write_atomic(&cam.join("sensor.yaml"), yaml.as_bytes())?;
+    let mut csv = String::from("#timestamp [ns],filename\n");
+    for stamp in &stamps {
+        let _ = writeln!(csv, "{stamp},{stamp}.png");
+    }
+    write_atomic(&cam.join("data.csv"), csv.as_bytes())?;
+    if let Some(poses) = dataset.ground_truth() {
+        let gt_dir = dir.join("mav0/state_groundtruth_estimate0");
+        std::fs::create_dir_all(&gt_dir).map_err(|e| IoError::file(&gt_dir, e))?;
+        let mut gt = String::from(
+            "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z []\n",
+        );
+        let camera_from_body = body_from_camera.inverse();
+        for (stamp, pose) in stamps.iter().zip(poses) {
+            let body: WorldFromCamera = (*pose * camera_from_body).cast();
+            let (t, q) = (
+                body.translation(),
+                UnitQuaternion::from_rotation_matrix(body.rotation()),
+            );
+            let _ = writeln!(
+                gt,
+                "{stamp},{},{},{},{},{},{},{}",
+                t.x, t.y, t.z, q.w, q.i, q.j, q.k
+            );
+        }
+        write_atomic(&gt_dir.join("data.csv"), gt.as_bytes())?;
+    }
+    write_frames(dataset, |i, image| {
+        write_png(&data.join(format!("{}.png", stamps[i])), image)
+    })
+}
+
+#[cfg(test)]
+mod round_trip_tests {
+    use monocle_camera::Distortion;
+
+    use crate::round_trip::{assert_round_trip, Keeps};
+    use crate::Layout;
+    use monocle_geometry::WorldFromCamera;
+    use nalgebra::{IsometryMatrix3, Rotation3, Translation3};
+
+    #[test]
+    fn a_euroc_folder_reads_back_what_was_written() {
+        // A camera mounted off the body's origin: the ground truth goes through T_BS and back.
+        let body_from_camera = WorldFromCamera::from_isometry(IsometryMatrix3::from_parts(
+            Translation3::new(-0.02, 0.07, 0.01),
+            Rotation3::from_euler_angles(0.0, 0.0, 1.5),
+        ));
+        for distortion in [
+            Distortion::RadialTangential {
+                k1: -0.05,
+                k2: 0.01,
+                p1: 0.001,
+                p2: -0.0005,
+                k3: 0.0,
+            },
+            Distortion::KannalaBrandt {
+                k1: 0.01,
+                k2: -0.002,
+                k3: 0.0005,
+                k4: 0.0,
+            },
+        ] {
+            let keeps = Keeps {
+                layout: Layout::Euroc,
+                ground_truth: true,
+            };
+            assert_round_trip(distortion, "MH_01", keeps, |d, dir| {
+                super::write_euroc(d, dir, &body_from_camera)
+            });
+        }
+    }
 }

@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use monocle_geometry::WorldFromCamera;
 use nalgebra::UnitQuaternion;
 
-use crate::trajectory::StampedPose;
-use crate::Timestamp;
+use monocle_io::trajectory::StampedPose;
+use monocle_io::Timestamp;
 
 /// The spacing of samples (seconds) above which two samples are a gap in the ground truth:
 /// `floor` (the layout's), or 2.5 times the samples' median spacing for a reference sampled

@@ -1,12 +1,13 @@
 use std::path::Path;
 
-use super::optional_files::{optional, optional_poses};
-use super::sequence::{first_frame_size, list_images, read_times};
-use super::{ImageSequence, Layout};
-use crate::calibration::read_kitti_calib;
+use crate::optional_files::{optional, optional_poses};
+use crate::sequence::{first_frame_size, list_images};
+use crate::{ImageSequence, Layout};
 use monocle_camera::Camera;
+use monocle_io::calibration::read_kitti_calib;
+use monocle_io::timestamp::read_times;
 
-use crate::IoError;
+use monocle_io::IoError;
 
 /// Opens a KITTI odometry sequence folder (`sequences/NN`): left grayscale camera `image_0/`,
 /// intrinsics from `P0` in `calib.txt`, `times.txt`, and ground truth from `../../poses/NN.txt`

@@ -21,10 +21,13 @@ mod malaga;
 mod masked;
 mod optional_files;
 mod prefetch;
+#[cfg(test)]
+mod round_trip;
 mod sequence;
 mod tum_mono;
 mod tum_rgbd;
 mod video;
+mod write;
 mod zip_frames;
 
 use std::fmt;
@@ -33,22 +36,23 @@ use std::path::{Path, PathBuf};
 use image::GrayImage;
 use monocle_geometry::WorldFromCamera;
 
-pub use bag::{open_bag, BagSequence};
-pub use euroc::open_euroc;
-pub use folder::open_image_folder;
+pub use bag::{open_bag, write_bag, BagSequence};
+pub use euroc::{open_euroc, write_euroc, EUROC_FIRST_STAMP_NS};
+pub use folder::{open_image_folder, write_image_folder};
 pub use frame_names::{natural_cmp, FRAME_EXTENSIONS};
 pub use kitti::open_kitti;
 pub use malaga::open_malaga;
+pub use monocle_rosbag::{BagFormat, BagImages};
 pub use prefetch::{frames, prefetch, Frames, Prefetch};
-pub use sequence::{parse_times, read_times, ImageSequence};
-pub use tum_mono::open_tum_mono;
-pub use tum_rgbd::open_tum_rgbd;
-pub use video::{open_video, write_ffv1_video, VideoSequence, VIDEO_EXTENSIONS};
+pub use sequence::ImageSequence;
+pub use tum_mono::{open_tum_mono, write_tum_mono};
+pub use tum_rgbd::{open_tum_rgbd, write_tum_rgbd};
+pub use video::{open_video, write_ffv1_video, write_video, VideoSequence, VIDEO_EXTENSIONS};
 
 use monocle_camera::Camera;
 
-use crate::calibration::{read_calibration, Calibration};
-use crate::{IoError, Timestamp};
+use monocle_io::calibration::{read_calibration, Calibration};
+use monocle_io::{IoError, Timestamp};
 
 /// One frame of a sequence.
 #[derive(Debug, Clone)]
@@ -135,7 +139,7 @@ pub trait Dataset: Send + Sync {
     }
     /// A ROS bag's topics with their types and counts, as read when it was opened (empty for
     /// other layouts), for `monocle info`.
-    fn bag_topics(&self) -> &[crate::bag::TopicSummary] {
+    fn bag_topics(&self) -> &[monocle_rosbag::TopicSummary] {
         &[]
     }
     /// Ground truth, one camera-to-world pose per frame, if the dataset has it.
@@ -154,7 +158,7 @@ pub trait Dataset: Send + Sync {
 /// How to open a dataset beyond its own files.
 #[derive(Debug, Clone, Default)]
 pub struct OpenOptions {
-    /// A calibration file (any format of [`crate::calibration`]) that replaces the dataset's
+    /// A calibration file (any format of [`monocle_io::calibration`]) that replaces the dataset's
     /// own camera: `monocle run --camera FILE`. It must fit the frames' size.
     pub camera: Option<PathBuf>,
     /// A mask image replacing the dataset's `mask.png`: `monocle run --mask FILE`.
@@ -174,7 +178,7 @@ pub fn open_dataset_with(path: &Path, options: &OpenOptions) -> Result<Box<dyn D
         Some(p) => Some(read_calibration(p)?),
         None => None,
     };
-    let bag = crate::bag::bag_kind(path)?;
+    let bag = monocle_rosbag::bag_kind(path)?;
     if bag.is_none() {
         if let Some(t) = &options.topic {
             return Err(IoError::layout(
@@ -221,7 +225,7 @@ pub fn open_frames(path: &Path, topic: Option<&str>) -> Result<Box<dyn Dataset>,
     let placeholder = |w: u32, h: u32| -> Result<Calibration, IoError> {
         Ok(Calibration {
             path: PathBuf::from("(placeholder camera, to be calibrated)"),
-            format: crate::calibration::CalibrationFormat::KTxt,
+            format: monocle_io::calibration::CalibrationFormat::KTxt,
             intrinsics: Some(Intrinsics::new(
                 f64::from(w),
                 f64::from(w),
@@ -232,7 +236,7 @@ pub fn open_frames(path: &Path, topic: Option<&str>) -> Result<Box<dyn Dataset>,
             resolution: None,
         })
     };
-    if let Some(bag) = crate::bag::bag_kind(path)? {
+    if let Some(bag) = monocle_rosbag::bag_kind(path)? {
         // A bag's CameraInfo (or none): its size is known once it is read, so read it with
         // any camera and keep the frames.
         let any = placeholder(1, 1)?;

@@ -1,11 +1,11 @@
 use std::path::{Path, PathBuf};
 
-use super::sequence::{first_frame_size, list_images};
-use super::{ImageSequence, Layout};
+use crate::sequence::{first_frame_size, list_images};
+use crate::{ImageSequence, Layout};
 use monocle_camera::presets::MALAGA_EXTRACT_INTRINSICS;
 use monocle_camera::Camera;
 
-use crate::{IoError, Timestamp};
+use monocle_io::{IoError, Timestamp};
 
 fn is_images_dir(p: &Path) -> bool {
     p.is_dir()

@@ -6,9 +6,9 @@ use image::GrayImage;
 use monocle_camera::Camera;
 use monocle_geometry::WorldFromCamera;
 
-use super::{Dataset, Frame, Layout};
-use crate::image_io::read_gray;
-use crate::{IoError, Timestamp};
+use crate::{Dataset, Frame, Layout};
+use monocle_io::image_io::read_gray;
+use monocle_io::{IoError, Timestamp};
 
 /// `inner` with the mask read from a file.
 pub(super) struct Masked {
@@ -69,7 +69,7 @@ impl Dataset for Masked {
     fn warnings(&self) -> Vec<String> {
         self.inner.warnings()
     }
-    fn bag_topics(&self) -> &[crate::bag::TopicSummary] {
+    fn bag_topics(&self) -> &[monocle_rosbag::TopicSummary] {
         self.inner.bag_topics()
     }
     fn camera_source(&self) -> String {

@@ -4,8 +4,8 @@ use std::path::{Path, PathBuf};
 
 use monocle_geometry::WorldFromCamera;
 
-use crate::trajectory::read_kitti;
-use crate::IoError;
+use monocle_io::trajectory::read_kitti;
+use monocle_io::IoError;
 
 /// Reads an optional file with `read`, keeping its path for later messages.
 pub(crate) fn optional<T>(

@@ -3,8 +3,8 @@ use std::sync::mpsc::{sync_channel, Receiver};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 
-use super::{Dataset, Frame};
-use crate::IoError;
+use crate::{Dataset, Frame};
+use monocle_io::IoError;
 
 /// Frames of a dataset decoded in order on the calling thread.
 pub struct Frames<'a> {

@@ -3,14 +3,15 @@ use std::sync::Arc;
 
 use monocle_geometry::WorldFromCamera;
 
-use super::frame_names::{extension, last_number_width, natural_cmp, FRAME_EXTENSIONS};
-use super::zip_frames::ZipFrames;
-use super::{Dataset, Frame, Layout};
-use crate::image_io::{read_dimensions, read_gray};
-use crate::text::read_text;
+use crate::frame_names::{extension, last_number_width, natural_cmp, FRAME_EXTENSIONS};
+use crate::zip_frames::ZipFrames;
+use crate::{Dataset, Frame, Layout};
 use monocle_camera::Camera;
+use monocle_io::image_io::{read_dimensions, read_gray};
+use monocle_io::text::read_text;
+use monocle_io::timestamp::check_increasing;
 
-use crate::{IoError, Timestamp};
+use monocle_io::{IoError, Timestamp};
 
 /// A dataset of image files on disk: every loader builds one of these.
 #[derive(Debug, Clone)]
@@ -111,10 +112,10 @@ impl ImageSequence {
     /// Replaces the camera by the user's calibration (`--camera`), which must fit the frames.
     pub(crate) fn with_calibration(
         self,
-        calibration: &crate::calibration::Calibration,
+        calibration: &monocle_io::calibration::Calibration,
     ) -> Result<Self, IoError> {
         let (w, h) = (self.camera.width(), self.camera.height());
-        let sourced = super::camera_source::from_calibration(calibration, w, h)?;
+        let sourced = crate::camera_source::from_calibration(calibration, w, h)?;
         Ok(Self {
             camera: sourced.camera,
             ..self
@@ -291,62 +292,6 @@ pub(crate) fn list_images(dir: &Path, keep: impl Fn(&str) -> bool) -> Result<Ima
 /// The size of the first frame: the size of the sequence.
 pub(crate) fn first_frame_size(images: &ImageList) -> Result<(u32, u32), IoError> {
     read_dimensions(&images.files[0])
-}
-
-/// Reads a `times.txt`: one timestamp per non-empty line, kept exactly as written, strictly
-/// increasing (compared exactly: nanosecond stamps an f64 cannot tell apart still count).
-pub fn read_times(path: &Path) -> Result<Vec<Timestamp>, IoError> {
-    parse_times(path, &read_text(path)?)
-}
-
-/// Parses the text of a `times.txt` (see [`read_times`]); `path` names it in errors.
-pub fn parse_times(path: &Path, text: &str) -> Result<Vec<Timestamp>, IoError> {
-    let mut out: Vec<Timestamp> = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let fields: Vec<&str> = line
-            .split(|c: char| c.is_whitespace() || c == ',')
-            .filter(|s| !s.is_empty())
-            .collect();
-        let field = match fields.as_slice() {
-            [] => continue,
-            [one] => *one,
-            more => {
-                return Err(IoError::parse(
-                    path,
-                    i + 1,
-                    format!("expected 1 timestamp, found {} fields", more.len()),
-                ))
-            }
-        };
-        let t = Timestamp::parse(field).ok_or_else(|| {
-            IoError::parse(
-                path,
-                i + 1,
-                format!("'{field}' is not a finite decimal number"),
-            )
-        })?;
-        check_increasing(&out, &t, path, i + 1)?;
-        out.push(t);
-    }
-    Ok(out)
-}
-
-/// Checks that `t` comes strictly after the last of `stamps` (exactly: see [`Timestamp`]);
-/// `path` and `line` name it in the error.
-pub(crate) fn check_increasing(
-    stamps: &[Timestamp],
-    t: &Timestamp,
-    path: &Path,
-    line: usize,
-) -> Result<(), IoError> {
-    match stamps.last() {
-        Some(last) if t <= last => Err(IoError::parse(
-            path,
-            line,
-            format!("timestamps must increase: {t} follows {last}"),
-        )),
-        _ => Ok(()),
-    }
 }
 
 /// A frame list with one `timestamp filename` per line and `#` comments (EuRoC's `data.csv`,

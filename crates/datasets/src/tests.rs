@@ -4,8 +4,8 @@ use std::sync::Arc;
 use image::GrayImage;
 
 use super::*;
-use crate::image_io::write_png;
 use monocle_camera::CameraModel;
+use monocle_io::image_io::write_png;
 
 pub(super) fn gradient(w: u32, h: u32, seed: u8) -> GrayImage {
     GrayImage::from_fn(w, h, |x, y| image::Luma([(x * 7 + y * 3) as u8 ^ seed]))

@@ -5,8 +5,8 @@ use std::path::Path;
 
 use super::tests::gradient;
 use super::*;
-use crate::image_io::write_png;
 use monocle_camera::CameraModel;
+use monocle_io::image_io::write_png;
 use nalgebra::Vector3;
 
 /// A 3-frame EuRoC folder of 32x24 frames, with `T_BS` a 90° turn about z and a shift, and the

@@ -8,7 +8,7 @@
 //! 640 480
 //! ```
 //!
-//! `camera.txt` is read by [`crate::calibration::tum_camera_txt`]; lines 3 and 4 of it, the
+//! `camera.txt` is read by [`monocle_io::calibration::tum_camera_txt`]; lines 3 and 4 of it, the
 //! rectification DSO would apply, are shown but not used (monocle tracks through the lens model).
 //! The photometric calibration (`pcalib.txt`, `vignette.png`) and the exposure
 //! times are not used either (monocle's KLT works on raw intensities), with a note saying so.
@@ -21,13 +21,22 @@ use std::sync::Arc;
 
 use monocle_camera::Camera;
 
-use super::sequence::{check_increasing, list_images, ImageList};
-use super::zip_frames::ZipFrames;
-use super::{ImageSequence, Layout};
-use crate::calibration::tum_camera_txt::parse_camera_txt;
-use crate::image_io::read_dimensions;
-use crate::text::read_text;
-use crate::{IoError, Timestamp};
+use crate::sequence::{list_images, ImageList};
+use crate::zip_frames::ZipFrames;
+use crate::{ImageSequence, Layout};
+use monocle_io::calibration::tum_camera_txt::parse_camera_txt;
+use monocle_io::image_io::read_dimensions;
+use monocle_io::text::read_text;
+use monocle_io::timestamp::check_increasing;
+use monocle_io::{IoError, Timestamp};
+use std::fmt::Write as _;
+
+use monocle_camera::{CameraModel, Distortion};
+use monocle_io::atomic::write_atomic;
+use monocle_io::image_io::write_png;
+
+use crate::write::write_frames;
+use crate::Dataset;
 
 /// Whether `root` looks like a TUM mono VO sequence.
 pub(super) fn looks_like_tum_mono(root: &Path) -> bool {
@@ -210,6 +219,89 @@ pub fn open_tum_mono(root: &Path) -> Result<ImageSequence, IoError> {
     Ok(seq.with_camera_source(source))
 }
 
+/// The exposure [`write_tum_mono`] writes for every frame (milliseconds; monocle reads none).
+const EXPOSURE_MS: &str = "10.0";
+
+/// The first line of a TUM mono `camera.txt` for `camera` (absolute units).
+fn camera_txt_line(camera: &Camera, dir: &Path) -> Result<String, IoError> {
+    let k = camera.intrinsics();
+    let base = format!("{} {} {} {}", k.fx, k.fy, k.cx, k.cy);
+    Ok(match camera.distortion() {
+        Distortion::None => format!("Pinhole {base} 0"),
+        Distortion::Fov { omega } => format!("FOV {base} {omega}"),
+        Distortion::RadialTangential {
+            k1,
+            k2,
+            p1,
+            p2,
+            k3: 0.0,
+        } => format!("RadTan {base} {k1} {k2} {p1} {p2}"),
+        Distortion::KannalaBrandt { k1, k2, k3, k4 } => {
+            format!("KannalaBrandt {base} {k1} {k2} {k3} {k4}")
+        }
+        d => {
+            return Err(IoError::layout(
+                dir,
+                format!("the TUM mono camera.txt cannot hold the {d:?} model (pinhole, FOV, radial-tangential without k3, Kannala-Brandt)"),
+            ))
+        }
+    })
+}
+
+/// Writes `dataset` in the TUM mono VO layout into `dir`: `images/<id>.png`, `times.txt`
+/// (`id time exposure`) and `camera.txt` (absolute units, no rectification). TUM mono has no
+/// per-frame ground truth, so none is written.
+pub fn write_tum_mono(dataset: &dyn Dataset, dir: &Path) -> Result<(), IoError> {
+    let cam = dataset.camera();
+    let camera = format!(
+        "{}\n{} {}\nnone\n{} {}\n",
+        camera_txt_line(cam, dir)?,
+        cam.width(),
+        cam.height(),
+        cam.width(),
+        cam.height()
+    );
+    let images = dir.join("images");
+    std::fs::create_dir_all(&images).map_err(|e| IoError::file(&images, e))?;
+    write_atomic(&dir.join("camera.txt"), camera.as_bytes())?;
+    let mut times = String::new();
+    for (i, t) in dataset.timestamps().iter().enumerate() {
+        let _ = writeln!(times, "{i:05} {t} {EXPOSURE_MS}");
+    }
+    write_atomic(&dir.join("times.txt"), times.as_bytes())?;
+    write_frames(dataset, |i, image| {
+        write_png(&images.join(format!("{i:05}.png")), image)
+    })
+}
+
 #[cfg(test)]
 #[path = "tum_mono_tests.rs"]
 mod tests;
+
+#[cfg(test)]
+mod round_trip_tests {
+    use monocle_camera::Distortion;
+
+    use crate::round_trip::{assert_round_trip, Keeps};
+    use crate::Layout;
+
+    #[test]
+    fn a_tum_mono_folder_reads_back_what_was_written() {
+        for distortion in [
+            Distortion::None,
+            Distortion::Fov { omega: 0.9 },
+            Distortion::KannalaBrandt {
+                k1: 0.01,
+                k2: -0.002,
+                k3: 0.0005,
+                k4: 0.0,
+            },
+        ] {
+            let keeps = Keeps {
+                layout: Layout::TumMono,
+                ground_truth: false,
+            };
+            assert_round_trip(distortion, "sequence_01", keeps, super::write_tum_mono);
+        }
+    }
+}

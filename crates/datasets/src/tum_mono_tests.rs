@@ -5,8 +5,8 @@ use image::GrayImage;
 use monocle_camera::CameraModel;
 
 use super::*;
-use crate::dataset::open_dataset;
-use crate::image_io::write_png;
+use crate::open_dataset;
+use monocle_io::image_io::write_png;
 
 fn frame(seed: u8) -> GrayImage {
     GrayImage::from_fn(40, 30, |x, y| image::Luma([(x * 5 + y * 11) as u8 ^ seed]))

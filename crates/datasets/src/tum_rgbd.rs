@@ -10,15 +10,24 @@ use std::path::{Path, PathBuf};
 
 use monocle_camera::{presets, Camera, CameraModel};
 
-use super::camera_source::{camera_in, SourcedCamera};
-use super::ground_truth::{attach, gap_threshold, interpolate};
-use super::sequence::{read_frame_list, ImageList};
-use super::{ImageSequence, Layout};
-use crate::calibration::Calibration;
-use crate::image_io::read_dimensions;
-use crate::text::read_text;
-use crate::trajectory::parse_tum;
-use crate::{IoError, Timestamp};
+use crate::camera_source::{camera_in, SourcedCamera};
+use crate::ground_truth::{attach, gap_threshold, interpolate};
+use crate::sequence::{read_frame_list, ImageList};
+use crate::{ImageSequence, Layout};
+use monocle_io::calibration::Calibration;
+use monocle_io::image_io::read_dimensions;
+use monocle_io::text::read_text;
+use monocle_io::trajectory::parse_tum;
+use monocle_io::{IoError, Timestamp};
+use std::fmt::Write as _;
+
+use monocle_io::atomic::write_atomic;
+use monocle_io::calibration::{camera_toml_string, k_txt_string};
+use monocle_io::image_io::write_png;
+use monocle_io::trajectory::{tum_string, StampedPose};
+
+use crate::write::{seconds_since_first, write_frames};
+use crate::Dataset;
 
 /// Largest spacing (seconds) of ground-truth samples to interpolate between (it is ~100 Hz).
 const MAX_GROUND_TRUTH_GAP: f64 = 0.05;
@@ -101,4 +110,87 @@ pub fn open_tum_rgbd(root: &Path, given: Option<&Calibration>) -> Result<ImageSe
         ground_truth,
     )?
     .with_camera_source(sourced.source))
+}
+
+/// The first frame's time (seconds) [`write_tum_rgbd`] writes, as in the benchmark's sequences.
+const FIRST_STAMP_S: f64 = 1_305_031_102.0;
+
+/// Writes `dataset` in the TUM RGB-D layout into `dir`: `rgb.txt`, `rgb/<time>.png`,
+/// `groundtruth.txt` when it has ground truth, `K.txt` and, for a distorted camera,
+/// `camera.toml`.
+pub fn write_tum_rgbd(dataset: &dyn Dataset, dir: &Path) -> Result<(), IoError> {
+    let rgb = dir.join("rgb");
+    std::fs::create_dir_all(&rgb).map_err(|e| IoError::file(&rgb, e))?;
+    // Microsecond stamps written with six decimals, as the benchmark writes them.
+    let stamps: Vec<String> = seconds_since_first(dataset)
+        .iter()
+        .map(|t| format!("{:.6}", FIRST_STAMP_S + t))
+        .collect();
+    let mut list =
+        String::from("# color images\n# file: written by monocle\n# timestamp filename\n");
+    for s in &stamps {
+        let _ = writeln!(list, "{s} rgb/{s}.png");
+    }
+    write_atomic(&dir.join("rgb.txt"), list.as_bytes())?;
+    if let Some(poses) = dataset.ground_truth() {
+        let mut stamped = Vec::with_capacity(poses.len());
+        for (s, p) in stamps.iter().zip(poses) {
+            let timestamp = Timestamp::parse(s)
+                .ok_or_else(|| IoError::layout(dir, format!("time {s} is not a timestamp")))?;
+            stamped.push(StampedPose {
+                timestamp,
+                pose: *p,
+            });
+        }
+        let gt = format!(
+            "# ground truth trajectory\n# timestamp tx ty tz qx qy qz qw\n{}",
+            tum_string(&stamped)
+        );
+        write_atomic(&dir.join("groundtruth.txt"), gt.as_bytes())?;
+    }
+    let camera = dataset.camera();
+    write_atomic(
+        &dir.join("K.txt"),
+        k_txt_string(&camera.intrinsics()).as_bytes(),
+    )?;
+    if camera.is_distorted() {
+        let toml = camera_toml_string(&camera.distortion());
+        write_atomic(&dir.join("camera.toml"), toml.as_bytes())?;
+    }
+    write_frames(dataset, |i, image| {
+        write_png(&rgb.join(format!("{}.png", stamps[i])), image)
+    })
+}
+
+#[cfg(test)]
+mod round_trip_tests {
+    use monocle_camera::Distortion;
+
+    use crate::round_trip::{assert_round_trip, Keeps};
+    use crate::Layout;
+
+    #[test]
+    fn a_tum_rgbd_folder_reads_back_what_was_written() {
+        for distortion in [
+            Distortion::None,
+            Distortion::RadialTangential {
+                k1: -0.05,
+                k2: 0.01,
+                p1: 0.001,
+                p2: -0.0005,
+                k3: 0.0,
+            },
+        ] {
+            let keeps = Keeps {
+                layout: Layout::TumRgbd,
+                ground_truth: true,
+            };
+            assert_round_trip(
+                distortion,
+                "rgbd_dataset_freiburg1_xyz",
+                keeps,
+                super::write_tum_rgbd,
+            );
+        }
+    }
 }

@@ -18,11 +18,18 @@ use image::GrayImage;
 use monocle_camera::Camera;
 use monocle_geometry::WorldFromCamera;
 
-use super::camera_source::camera_in;
-use super::optional_files::optional_poses;
-use super::{Dataset, Frame, Layout};
-use crate::calibration::{Calibration, CALIBRATION_NAMES};
-use crate::{IoError, Timestamp};
+use crate::camera_source::camera_in;
+use crate::optional_files::optional_poses;
+use crate::{Dataset, Frame, Layout};
+use monocle_io::calibration::{Calibration, CALIBRATION_NAMES};
+use monocle_io::{IoError, Timestamp};
+use std::collections::VecDeque;
+
+use monocle_camera::CameraModel;
+use monocle_io::atomic::write_atomic;
+use monocle_io::calibration::{camera_toml_string, k_txt_string};
+use monocle_io::trajectory::kitti_string;
+use rayon::prelude::*;
 
 /// File extensions taken for a video when a folder is searched for one (a file given directly
 /// is tried whatever its name).
@@ -473,4 +480,85 @@ pub fn write_ffv1_video(
         ));
     }
     std::fs::rename(&tmp, path).map_err(|e| IoError::file(path, e))
+}
+
+/// Frames read in parallel before they are handed to the encoder, in order.
+const BATCH: usize = 16;
+
+/// Writes `dataset` as a video folder into `dir` (needs ffmpeg): `clip.mkv` (lossless FFV1 at
+/// `fps`), `K.txt`, `poses.txt` (KITTI) when it has ground truth and, for a distorted camera,
+/// `camera.toml`.
+pub fn write_video(dataset: &dyn Dataset, dir: &Path, fps: f64) -> Result<(), IoError> {
+    std::fs::create_dir_all(dir).map_err(|e| IoError::file(dir, e))?;
+    let camera = dataset.camera();
+    write_atomic(
+        &dir.join("K.txt"),
+        k_txt_string(&camera.intrinsics()).as_bytes(),
+    )?;
+    if let Some(poses) = dataset.ground_truth() {
+        write_atomic(&dir.join("poses.txt"), kitti_string(poses).as_bytes())?;
+    }
+    if camera.is_distorted() {
+        let toml = camera_toml_string(&camera.distortion());
+        write_atomic(&dir.join("camera.toml"), toml.as_bytes())?;
+    }
+    let mut batch: VecDeque<Result<GrayImage, IoError>> = VecDeque::new();
+    let mut next_index = 0;
+    let mut failed = None;
+    let clip = dir.join("clip.mkv");
+    write_ffv1_video(&clip, camera.width(), camera.height(), fps, || {
+        if batch.is_empty() && next_index < dataset.len() {
+            let end = (next_index + BATCH).min(dataset.len());
+            let frames: Vec<_> = (next_index..end)
+                .into_par_iter()
+                .map(|i| dataset.frame(i).map(|f| f.image))
+                .collect();
+            next_index = end;
+            batch.extend(frames);
+        }
+        match batch.pop_front()? {
+            Ok(image) => Some(Ok(image)),
+            Err(e) => {
+                failed = Some(e);
+                None
+            }
+        }
+    })?;
+    match failed {
+        Some(e) => {
+            // The encoder finished a clip cut short: do not leave it looking whole.
+            let _ = std::fs::remove_file(&clip);
+            Err(e)
+        }
+        None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod round_trip_tests {
+    use monocle_camera::Distortion;
+
+    use crate::round_trip::{assert_round_trip, Keeps};
+    use crate::Layout;
+
+    #[test]
+    fn a_video_folder_reads_back_what_was_written() {
+        // Needs ffmpeg, as reading a video does (CI installs it).
+        let keeps = Keeps {
+            layout: Layout::Video,
+            ground_truth: true,
+        };
+        assert_round_trip(
+            Distortion::RadialTangential {
+                k1: -0.05,
+                k2: 0.01,
+                p1: 0.001,
+                p2: -0.0005,
+                k3: 0.0,
+            },
+            "clip",
+            keeps,
+            |d, dir| super::write_video(d, dir, 20.0),
+        );
+    }
 }

@@ -9,9 +9,9 @@ use std::sync::Mutex;
 use image::GrayImage;
 use zip::ZipArchive;
 
-use super::frame_names::{natural_cmp, FRAME_EXTENSIONS};
-use crate::image_io::decode_gray;
-use crate::IoError;
+use crate::frame_names::{natural_cmp, FRAME_EXTENSIONS};
+use monocle_io::image_io::decode_gray;
+use monocle_io::IoError;
 
 /// An open archive and the names of its image entries, in natural order.
 pub(crate) struct ZipFrames {

@@ -5,9 +5,9 @@
 use std::path::{Path, PathBuf};
 
 use monocle_camera::{CameraModel, Distortion};
-use monocle_io::bag::messages::{encode_mono8, Stamp, Wire};
-use monocle_io::bag::ros1::Ros1Writer;
-use monocle_io::{open_dataset_with, Dataset, OpenOptions};
+use monocle_datasets::{open_dataset_with, Dataset, OpenOptions};
+use monocle_rosbag::messages::{encode_mono8, Stamp, Wire};
+use monocle_rosbag::ros1::Ros1Writer;
 
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -64,7 +64,7 @@ fn ros1_bz2_and_lz4_chunks_give_the_frames_stamps_and_fisheye_camera() {
                 ..OpenOptions::default()
             };
             let ds = open_dataset_with(&fixture(bag), &options).unwrap();
-            assert_eq!(ds.layout(), monocle_io::Layout::Ros1Bag);
+            assert_eq!(ds.layout(), monocle_datasets::Layout::Ros1Bag);
             assert_frames(ds.as_ref());
             if topic == "/cam0/image_raw" {
                 let cam = ds.camera();
@@ -89,7 +89,7 @@ fn ros1_bz2_and_lz4_chunks_give_the_frames_stamps_and_fisheye_camera() {
 fn ros2_mcap_gives_mono16_and_png_frames_with_the_plumb_bob_camera() {
     let bag = fixture("ros2_mcap");
     let ds = open(&bag, Some("/cam0/image_raw")).unwrap();
-    assert_eq!(ds.layout(), monocle_io::Layout::Ros2Bag);
+    assert_eq!(ds.layout(), monocle_datasets::Layout::Ros2Bag);
     assert_frames(ds.as_ref());
     match ds.camera().distortion() {
         Distortion::RadialTangential { k1, p2, .. } => assert_eq!((k1, p2), (-0.1, -0.002)),

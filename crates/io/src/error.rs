@@ -76,7 +76,8 @@ impl IoError {
         }
     }
 
-    pub(crate) fn parse(path: impl Into<PathBuf>, line: usize, message: impl Into<String>) -> Self {
+    /// A malformed line `line` (1-based) of `path`.
+    pub fn parse(path: impl Into<PathBuf>, line: usize, message: impl Into<String>) -> Self {
         IoError::Parse {
             path: path.into(),
             line,
@@ -84,7 +85,8 @@ impl IoError {
         }
     }
 
-    pub(crate) fn layout(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
+    /// A file or folder whose content does not fit what it should hold.
+    pub fn layout(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
         IoError::Layout {
             path: path.into(),
             message: message.into(),

@@ -8,6 +8,10 @@
 
 use std::cmp::Ordering;
 use std::fmt;
+use std::path::Path;
+
+use crate::text::read_text;
+use crate::IoError;
 
 /// Longest timestamp text accepted: far more digits than any clock has.
 pub const MAX_TIMESTAMP_TEXT: usize = 64;
@@ -202,6 +206,62 @@ impl Ord for Timestamp {
 impl fmt::Display for Timestamp {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(&self.text)
+    }
+}
+
+/// Reads a `times.txt`: one timestamp per non-empty line, kept exactly as written, strictly
+/// increasing (compared exactly: nanosecond stamps an f64 cannot tell apart still count).
+pub fn read_times(path: &Path) -> Result<Vec<Timestamp>, IoError> {
+    parse_times(path, &read_text(path)?)
+}
+
+/// Parses the text of a `times.txt` (see [`read_times`]); `path` names it in errors.
+pub fn parse_times(path: &Path, text: &str) -> Result<Vec<Timestamp>, IoError> {
+    let mut out: Vec<Timestamp> = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let fields: Vec<&str> = line
+            .split(|c: char| c.is_whitespace() || c == ',')
+            .filter(|s| !s.is_empty())
+            .collect();
+        let field = match fields.as_slice() {
+            [] => continue,
+            [one] => *one,
+            more => {
+                return Err(IoError::parse(
+                    path,
+                    i + 1,
+                    format!("expected 1 timestamp, found {} fields", more.len()),
+                ))
+            }
+        };
+        let t = Timestamp::parse(field).ok_or_else(|| {
+            IoError::parse(
+                path,
+                i + 1,
+                format!("'{field}' is not a finite decimal number"),
+            )
+        })?;
+        check_increasing(&out, &t, path, i + 1)?;
+        out.push(t);
+    }
+    Ok(out)
+}
+
+/// Checks that `t` comes strictly after the last of `stamps` (exactly: see [`Timestamp`]);
+/// `path` and `line` name it in the error.
+pub fn check_increasing(
+    stamps: &[Timestamp],
+    t: &Timestamp,
+    path: &Path,
+    line: usize,
+) -> Result<(), IoError> {
+    match stamps.last() {
+        Some(last) if t <= last => Err(IoError::parse(
+            path,
+            line,
+            format!("timestamps must increase: {t} follows {last}"),
+        )),
+        _ => Ok(()),
     }
 }
 

@@ -8,8 +8,8 @@ use monocle_camera::{Camera, Intrinsics};
 use monocle_io::calibration::parse_calibration;
 use monocle_io::calibration::parse_camera_txt;
 use monocle_io::calibration::{parse_camera_toml, parse_k_txt, parse_kitti_calib};
-use monocle_io::dataset::parse_times;
 use monocle_io::ply::parse_ply;
+use monocle_io::timestamp::parse_times;
 use monocle_io::trajectory::{parse_euroc, parse_kitti, parse_tum};
 use monocle_io::Timestamp;
 use proptest::prelude::*;
@@ -199,53 +199,6 @@ proptest! {
             if let Ok(intrinsics) = Intrinsics::new(k[0], k[1], k[2], k[3]) {
                 let _ = Camera::new(w, h, intrinsics, d);
             }
-        }
-    }
-}
-
-/// The dataset files read through `open_dataset` (EuRoC's sensor.yaml and data.csv, TUM's
-/// rgb.txt and groundtruth.txt): arbitrary content gives a dataset or an error, never a panic.
-mod layouts {
-    use super::*;
-    use monocle_io::image_io::write_png;
-
-    fn soup_or_yaml() -> impl Strategy<Value = String> {
-        prop_oneof![
-            number_soup(),
-            (prop::collection::vec(token(), 0..40)).prop_map(|t| {
-                format!(
-                    "%YAML:1.0\nT_BS:\n  data: [{}]\nresolution: [{}]\nintrinsics: [{}]\ndistortion_model: {}\ndistortion_coefficients: [{}]\n",
-                    t.get(..16.min(t.len())).unwrap_or_default().join(", "),
-                    t.get(16..18.min(t.len())).unwrap_or_default().join(", "),
-                    t.get(18..22.min(t.len())).unwrap_or_default().join(", "),
-                    t.get(22).map(String::as_str).unwrap_or("radial-tangential"),
-                    t.get(23..).unwrap_or_default().join(", "),
-                )
-            }),
-        ]
-    }
-
-    proptest! {
-        #![proptest_config(ProptestConfig::with_cases(128))]
-
-        #[test]
-        fn euroc_and_tum_files(sensor in soup_or_yaml(), csv in number_soup(), gt in number_soup()) {
-            let dir = tempfile::tempdir().unwrap();
-            let cam = dir.path().join("mav0/cam0");
-            std::fs::create_dir_all(cam.join("data")).unwrap();
-            write_png(&cam.join("data/1.png"), &image::GrayImage::new(8, 6)).unwrap();
-            std::fs::write(cam.join("sensor.yaml"), &sensor).unwrap();
-            std::fs::write(cam.join("data.csv"), format!("1,1.png\n{csv}")).unwrap();
-            std::fs::create_dir_all(dir.path().join("mav0/state_groundtruth_estimate0")).unwrap();
-            std::fs::write(dir.path().join("mav0/state_groundtruth_estimate0/data.csv"), &gt).unwrap();
-            let _ = monocle_io::open_dataset(dir.path());
-
-            let tum = dir.path().join("rgbd_dataset_freiburg3_x");
-            std::fs::create_dir_all(tum.join("rgb")).unwrap();
-            write_png(&tum.join("rgb/1.png"), &image::GrayImage::new(640, 480)).unwrap();
-            std::fs::write(tum.join("rgb.txt"), format!("1 rgb/1.png\n{csv}")).unwrap();
-            std::fs::write(tum.join("groundtruth.txt"), &gt).unwrap();
-            let _ = monocle_io::open_dataset(&tum);
         }
     }
 }

@@ -6,7 +6,7 @@ use std::sync::OnceLock;
 
 use image::GrayImage;
 use monocle_camera::Camera;
-use monocle_io::Dataset;
+use monocle_datasets::Dataset;
 use monocle_pipeline::{PipelineConfig, VisualOdometry};
 use monocle_sim::{Motion, SimConfig, SimSequence};
 use proptest::prelude::*;

@@ -2,7 +2,7 @@
 //! nothing, is an error.
 
 use image::GrayImage;
-use monocle_io::Dataset;
+use monocle_datasets::Dataset;
 use monocle_pipeline::{FrameStatus, PipelineConfig, PipelineError, VisualOdometry};
 use monocle_sim::{Motion, SimConfig, SimSequence};
 

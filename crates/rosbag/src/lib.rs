@@ -1,7 +1,8 @@
 //! ROS bags: ROS 1 `.bag` files ([`ros1`]) and ROS 2 MCAP bags ([`ros2`]), read as streams of
 //! raw messages, with the camera messages decoded by [`messages`]. The dataset over a bag's
-//! image topic is `crate::dataset::open_bag`.
+//! image topic is `monocle_datasets::open_bag`.
 
+pub mod camera_bag;
 pub mod messages;
 pub mod ros1;
 pub mod ros2;
@@ -9,9 +10,10 @@ pub mod ros2;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+pub use camera_bag::{BagFormat, BagImages, CameraBagWriter};
 pub use messages::{CameraInfo, Stamp, Wire};
 
-use crate::IoError;
+use monocle_io::IoError;
 
 /// One message as a bag stores it.
 #[derive(Debug, Clone)]

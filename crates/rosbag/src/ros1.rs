@@ -12,9 +12,9 @@ use std::io::{BufReader, BufWriter, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use super::messages::Wire;
-use super::RawMessage;
-use crate::IoError;
+use crate::messages::Wire;
+use crate::RawMessage;
+use monocle_io::IoError;
 
 /// The first bytes of every ROS 1 bag.
 pub const MAGIC: &[u8] = b"#ROSBAG V2.0\n";

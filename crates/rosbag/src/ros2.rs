@@ -9,10 +9,10 @@ use std::io::{BufReader, BufWriter};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use super::messages::Wire;
-use super::RawMessage;
-use crate::calibration::yaml::load_yaml;
-use crate::IoError;
+use crate::messages::Wire;
+use crate::RawMessage;
+use monocle_io::calibration::yaml::load_yaml;
+use monocle_io::IoError;
 
 /// The `.mcap` files of a ROS 2 bag folder, in recording order: those `metadata.yaml` lists,
 /// or every `.mcap` file in the folder (sorted) when it has no `metadata.yaml`.
@@ -287,7 +287,7 @@ impl Ros2Writer {
             self.file_name,
             end - start
         );
-        crate::atomic::write_atomic(&self.dir.join("metadata.yaml"), yaml.as_bytes())
+        monocle_io::atomic::write_atomic(&self.dir.join("metadata.yaml"), yaml.as_bytes())
     }
 }
 

@@ -2,12 +2,12 @@
 //! allocating beyond what their input holds: arbitrary payloads, valid messages cut short or
 //! with bytes changed, and whole bag files of arbitrary or damaged bytes.
 
-use monocle_io::bag::messages::{
+use monocle_rosbag::messages::{
     decode_camera_info, decode_compressed_image, decode_image, encode_camera_info,
     encode_compressed, encode_mono8, header_stamp, CameraInfo, Stamp, Wire,
 };
-use monocle_io::bag::ros1::{Ros1Messages, Ros1Writer};
-use monocle_io::bag::ros2::McapMessages;
+use monocle_rosbag::ros1::{Ros1Messages, Ros1Writer};
+use monocle_rosbag::ros2::McapMessages;
 use proptest::prelude::*;
 
 const WIRES: [Wire; 3] = [Wire::Ros1, Wire::Cdr, Wire::Other];

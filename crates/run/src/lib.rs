@@ -1,4 +1,4 @@
-//! A [`monocle_pipeline::VisualOdometry`] driven over a [`monocle_io::Dataset`]: the frames
+//! A [`monocle_pipeline::VisualOdometry`] driven over a [`monocle_datasets::Dataset`]: the frames
 //! read ahead on a thread of their own or preloaded ([`FrameSource`]), every frame's result
 //! kept, the trajectory with the dataset's timestamps, and a way to stop after any frame
 //! ([`run_dataset_from`]); and what a run reports ([`RunStats`], `stats.json`'s schema).

@@ -5,7 +5,7 @@ use std::ops::{ControlFlow, Range};
 use std::sync::Arc;
 use std::time::Duration;
 
-use monocle_io::dataset::{prefetch, Dataset};
+use monocle_datasets::{prefetch, Dataset};
 use monocle_io::trajectory::StampedPose;
 use monocle_io::{IoError, Timestamp};
 use nalgebra::Point3;

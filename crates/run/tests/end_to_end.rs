@@ -6,8 +6,8 @@ use std::sync::Arc;
 
 use image::GrayImage;
 use monocle_camera::{Camera, CameraModel, Distortion};
+use monocle_datasets::{open_dataset, Dataset};
 use monocle_eval::{absolute_trajectory_error, Alignment, TrajectoryError};
-use monocle_io::dataset::{open_dataset, Dataset};
 use monocle_io::trajectory::tum_string;
 use monocle_pipeline::config::Realign;
 use monocle_pipeline::{FrameStatus, PipelineConfig, PipelineError, VisualOdometry};

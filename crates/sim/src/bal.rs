@@ -4,8 +4,8 @@
 use std::fmt::Write;
 
 use monocle_camera::CameraModel;
+use monocle_datasets::Dataset;
 use monocle_geometry::lie::so3_log;
-use monocle_io::Dataset;
 use nalgebra::{Point2, Point3, Rotation3, Vector3};
 use rand::{RngExt, SeedableRng};
 

@@ -11,23 +11,16 @@
 //! seq.write_dataset(std::path::Path::new("out/forward")).unwrap();
 //! ```
 
-mod bag;
 mod bal;
 mod board;
 pub mod data;
-mod euroc;
 mod motion;
 mod render;
 mod scene;
 mod sequence;
 mod texture;
-mod tum_mono;
-mod tum_rgbd;
-mod video;
 
-pub use bag::{BagFormat, BagImages};
 pub use board::{BoardSpec, BoardViews};
-pub use euroc::EUROC_FIRST_STAMP_NS;
 pub use motion::{trajectory, Motion};
 pub use render::Renderer;
 pub use scene::{Scene, SceneBox};

@@ -2,15 +2,11 @@ use std::path::Path;
 use std::str::FromStr;
 
 use image::GrayImage;
-use monocle_camera::{Camera, CameraError, CameraModel, Distortion, Intrinsics};
+use monocle_camera::{Camera, CameraError, Distortion, Intrinsics};
+use monocle_datasets::{Dataset, Frame, Layout};
 use monocle_geometry::WorldFromCamera;
-use monocle_io::calibration::camera_toml_string;
-use monocle_io::dataset::{Dataset, Frame, Layout};
-use monocle_io::image_io::write_png;
-use monocle_io::trajectory::kitti_string;
 use monocle_io::{IoError, Timestamp};
 use rand::SeedableRng;
-use rayon::prelude::*;
 
 use crate::motion::{trajectory, Motion};
 use crate::render::Renderer;
@@ -239,8 +235,9 @@ impl SimSequence {
         ))
     }
 
-    /// Writes the image-folder layout: `images/NNNNNN.png`, `K.txt`, `poses.txt` (KITTI,
-    /// camera-to-world), `times.txt` and, for distorted cameras, `camera.toml`.
+    /// Writes the image-folder layout ([`monocle_datasets::write_image_folder`]):
+    /// `images/NNNNNN.png`, `K.txt`, `poses.txt` (KITTI, camera-to-world), `times.txt` and,
+    /// for distorted cameras, `camera.toml`.
     pub fn write_dataset(&self, dir: &Path) -> Result<(), SimError> {
         self.write_dataset_with_progress(dir, |_| {})
     }
@@ -251,61 +248,8 @@ impl SimSequence {
         dir: &Path,
         progress: impl Fn(usize) + Sync,
     ) -> Result<(), SimError> {
-        let images = dir.join("images");
-        std::fs::create_dir_all(&images).map_err(|e| IoError::File {
-            path: images.clone(),
-            source: e,
-        })?;
-        let write =
-            |path: &Path, text: String| monocle_io::atomic::write_atomic(path, text.as_bytes());
-        remove_stale_frames(&images, self.poses.len())?;
-        write(
-            &dir.join("K.txt"),
-            monocle_io::calibration::k_txt_string(&self.camera.intrinsics()),
-        )?;
-        write(&dir.join("poses.txt"), kitti_string(&self.poses))?;
-        write(
-            &dir.join("times.txt"),
-            self.timestamps.iter().map(|t| format!("{t}\n")).collect(),
-        )?;
-        let toml = dir.join("camera.toml");
-        if self.camera.is_distorted() {
-            write(&toml, camera_toml_string(&self.camera.distortion()))?;
-        } else if toml.exists() {
-            std::fs::remove_file(&toml).map_err(|e| IoError::File {
-                path: toml.clone(),
-                source: e,
-            })?;
-        }
-        let done = std::sync::atomic::AtomicUsize::new(0);
-        // Frames in parallel too: rows alone leave cores idle while PNGs are encoded.
-        (0..self.poses.len())
-            .into_par_iter()
-            .try_for_each(|i| -> Result<(), SimError> {
-                let img = self.render(i)?;
-                write_png(&images.join(format!("{i:06}.png")), &img)?;
-                progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
-                Ok(())
-            })
+        Ok(monocle_datasets::write_image_folder(self, dir, progress)?)
     }
-}
-
-/// Removes `NNNNNN.png` frames at index `frames` or above, left by a longer earlier render
-/// into the same folder (they would become frames of this dataset).
-fn remove_stale_frames(images: &Path, frames: usize) -> Result<(), IoError> {
-    let entries = std::fs::read_dir(images).map_err(|e| IoError::file(images, e))?;
-    for entry in entries {
-        let path = entry.map_err(|e| IoError::file(images, e))?.path();
-        let index = path
-            .file_name()
-            .and_then(|n| n.to_str())
-            .and_then(|n| n.strip_suffix(".png"))
-            .and_then(|n| n.parse::<usize>().ok());
-        if index.is_some_and(|i| i >= frames) {
-            std::fs::remove_file(&path).map_err(|e| IoError::file(&path, e))?;
-        }
-    }
-    Ok(())
 }
 
 impl Dataset for SimSequence {

@@ -4,7 +4,7 @@
 
 use image::GrayImage;
 use monocle_camera::CameraModel;
-use monocle_io::Dataset;
+use monocle_datasets::Dataset;
 use monocle_sim::{CameraPreset, Motion, SimConfig, SimSequence};
 use nalgebra::{Point2, Point3};
 
@@ -146,7 +146,7 @@ fn written_sequences_read_back_identically() {
     let seq = SimSequence::new(&cfg).unwrap();
     let dir = tempfile::tempdir().unwrap();
     seq.write_dataset(dir.path()).unwrap();
-    let ds = monocle_io::open_dataset(dir.path()).unwrap();
+    let ds = monocle_datasets::open_dataset(dir.path()).unwrap();
     assert_eq!(ds.len(), 5);
     assert_eq!(ds.camera(), seq.camera());
     assert_eq!(ds.ground_truth().unwrap(), seq.poses());
@@ -186,7 +186,7 @@ fn frames_are_textured_everywhere() {
 
 #[test]
 fn bags_read_back_the_rendered_frames_and_camera() {
-    use monocle_sim::{BagFormat, BagImages};
+    use monocle_datasets::{BagFormat, BagImages};
     for (camera, format, images) in [
         (
             CameraPreset::RadialTangential,
@@ -207,8 +207,8 @@ fn bags_read_back_the_rendered_frames_and_camera() {
         };
         let seq = SimSequence::new(&cfg).unwrap();
         let dir = tempfile::tempdir().unwrap();
-        seq.write_bag(dir.path(), format, images).unwrap();
-        let ds = monocle_io::open_dataset(dir.path()).unwrap();
+        monocle_datasets::write_bag(&seq, dir.path(), format, images).unwrap();
+        let ds = monocle_datasets::open_dataset(dir.path()).unwrap();
         let what = format!("{camera:?} {format:?} {images:?}");
         assert_eq!(ds.len(), 4, "{what}");
         // The camera info (or, for the VAMR model ROS has no name for, K.txt + camera.toml).

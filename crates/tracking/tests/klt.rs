@@ -190,7 +190,7 @@ fn similarity(c: (f32, f32), s: f32, theta: f32) -> impl Fn([f32; 2]) -> [f32; 2
 #[test]
 fn recovers_exact_shifts_and_similarity_warps_of_rendered_frames() {
     use monocle_camera::{Camera, CameraModel, Intrinsics};
-    use monocle_io::Dataset;
+    use monocle_datasets::Dataset;
     // A subpixel image shift is rendered exactly by moving the principal point; a scale and an
     // in-plane rotation about it by a longer focal length and a camera roll.
     let seq = sim_sequence();
