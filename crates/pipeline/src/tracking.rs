@@ -49,7 +49,7 @@ pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
         let t = Instant::now();
         finish_ba(step, index.saturating_sub(1), &mut result);
         step.times.ba = t.elapsed();
-        step.backend.poses.push(predicted);
+        step.backend.push_pose(predicted);
         let speed = step.backend.recent_speed(index);
         let bootstrap = Bootstrap::begin(step, predicted, &mut result);
         return (result, Event::Lost { bootstrap, speed });
@@ -58,7 +58,7 @@ pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
         result.fail(Stage::Localisation, e);
     }
     step.frontend.apply(&located.changes);
-    step.backend.poses.push(located.camera_from_world.inverse());
+    step.backend.push_pose(located.camera_from_world.inverse());
 
     let t2 = Instant::now();
     // Mapping happens on keyframes only, so that every landmark is born with at least two
@@ -82,7 +82,7 @@ pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
                     .localise(step.frontend.tracks(), &config.localisation, step.rng)
             {
                 step.frontend.apply(&again.changes);
-                step.backend.poses[index] = again.camera_from_world.inverse();
+                step.backend.set_pose(index, again.camera_from_world.inverse());
             }
         }
         waited = t.elapsed();
@@ -90,7 +90,7 @@ pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
             // Tracks drift frame to frame; their keyframe observations are taken against the
             // patch each was born with. A keypoint moves only toward its landmark's
             // projection: the map arbitrates where the template and the track disagree.
-            let camera_from_world = step.backend.poses[index].inverse();
+            let camera_from_world = step.backend.poses()[index].inverse();
             let backend = &*step.backend;
             let closer = |r: &Realignment| {
                 if r.landmark == CANDIDATE {
@@ -114,7 +114,7 @@ pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
         result.new_landmarks = promoted;
         step.frontend.apply(&changes);
         let thinned = thin_keypoints(
-            &step.backend.camera,
+            step.backend.camera(),
             step.frontend.tracks(),
             &config.mapping,
         );
@@ -130,23 +130,20 @@ pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
 
     let t3 = Instant::now();
     if keyframe {
-        step.backend.keyframes_since_ba += 1;
-        if config.ba.enabled && step.backend.keyframes_since_ba >= config.ba.period {
-            step.backend.keyframes_since_ba = 0;
-            match step
-                .backend
-                .windowed_ba(index, step.frontend.tracks(), &config.ba)
-            {
-                Ok(changes) => step.frontend.apply(&changes),
-                Err(e) => result.fail(Stage::BundleAdjustment, &e),
-            }
+        let adjusted = step
+            .backend
+            .adjust_if_due(index, step.frontend.tracks(), &config.ba);
+        match adjusted {
+            Some(Ok(changes)) => step.frontend.apply(&changes),
+            Some(Err(e)) => result.fail(Stage::BundleAdjustment, &e),
+            None => {}
         }
     }
     step.times.ba = t3.elapsed() + waited;
 
     let tracks = step.frontend.tracks();
     result.keyframe = keyframe;
-    result.pose = step.backend.poses[index];
+    result.pose = step.backend.poses()[index];
     result.inliers = located.inliers;
     result.keypoints = tracks.count_landmarks();
     result.candidates = tracks.count_candidates();

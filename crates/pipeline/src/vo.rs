@@ -99,7 +99,7 @@ impl VisualOdometry {
     /// as [`crate::FrameStatus::Lost`] and the pipeline re-initialises by itself.
     pub fn process(&mut self, image: &GrayImage) -> Result<FrameResult, PipelineError> {
         let start = Instant::now();
-        let index = self.backend.poses.len();
+        let index = self.backend.frames();
         if image.width() != self.camera.width() || image.height() != self.camera.height() {
             return Err(PipelineError::ImageSize {
                 index,
@@ -145,15 +145,15 @@ impl VisualOdometry {
 
     /// Hands the backend's self-calibrated camera to the frontend when it changed.
     fn sync_camera(&mut self) {
-        if self.frontend.camera() != &self.backend.camera {
-            self.frontend.set_camera(self.backend.camera.clone());
+        if self.frontend.camera() != self.backend.camera() {
+            self.frontend.set_camera(self.backend.camera().clone());
         }
     }
 
     /// The camera as the pipeline models it now: the one it was given, or with the radial k1
     /// that self-calibration (`ba.self_calibrate`) estimated.
     pub fn camera(&self) -> &Camera {
-        &self.backend.camera
+        self.backend.camera()
     }
 
     /// Applies the bundle adjustment still running in the background (`ba.background`), if
@@ -162,7 +162,7 @@ impl VisualOdometry {
     /// flight; an adjustment that fails leaves the poses as they were, as in
     /// [`Self::process`].)
     pub fn finish(&mut self) {
-        let current = self.backend.poses.len().saturating_sub(1);
+        let current = self.backend.frames().saturating_sub(1);
         if let Ok(changes) = self.backend.finish_ba(current, self.frontend.tracks()) {
             self.frontend.apply(&changes);
         }
@@ -173,12 +173,12 @@ impl VisualOdometry {
     /// refinements of bundle adjustment after the frame was reported (with `ba.background`,
     /// those applied so far: see [`Self::finish`]).
     pub fn trajectory(&self) -> &[WorldFromCamera] {
-        &self.backend.poses
+        self.backend.poses()
     }
 
     /// Every landmark triangulated so far that bundle adjustment did not reject.
     pub fn landmarks(&self) -> impl Iterator<Item = &MapPoint> {
-        self.backend.map.points.iter().filter(|p| !p.bad)
+        self.backend.landmarks().iter().filter(|p| !p.bad)
     }
 
     /// The current tracks, for display: pixel, pixel in the previous frame, and the
@@ -190,7 +190,7 @@ impl VisualOdometry {
             TrackView {
                 pixel: pixel(p),
                 previous: pixel([p[0] - f[0], p[1] - f[1]]),
-                landmark: (l != CANDIDATE).then(|| self.backend.map.points[l as usize].position),
+                landmark: (l != CANDIDATE).then(|| self.backend.landmarks()[l as usize].position),
             }
         })
     }

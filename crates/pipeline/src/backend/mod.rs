@@ -9,6 +9,7 @@ mod map;
 mod mapping;
 mod marginalisation;
 mod self_calibration;
+mod state;
 mod triangulation;
 
 use monocle_camera::{Camera, CameraModel};
@@ -29,19 +30,19 @@ use crate::support::{focal, pixel, upper_median};
 /// The map, the poses and the keyframe window.
 #[derive(Debug)]
 pub(crate) struct Backend {
-    pub camera: Camera,
+    camera: Camera,
     /// Pixels per radian, for thresholds on bearings.
-    pub focal: f64,
+    focal: f64,
     /// Every frame's pose so far, refined in place by bundle adjustment.
-    pub poses: Vec<WorldFromCamera>,
-    pub map: Map,
-    pub window: Window,
+    poses: Vec<WorldFromCamera>,
+    map: Map,
+    window: Window,
     /// Keyframes since the last windowed adjustment.
-    pub keyframes_since_ba: usize,
+    keyframes_since_ba: usize,
     /// Keypoints when the last keyframe was recorded.
     keyframe_keypoints: usize,
     /// What the keyframes that left the window left on those in it.
-    pub prior: Option<marginalisation::WindowPrior>,
+    prior: Option<marginalisation::WindowPrior>,
     /// The windowed adjustment in flight (`ba.background`).
     pending_ba: Option<ba::PendingBa>,
     /// Self-calibration of the radial k1 (`ba.self_calibrate`).

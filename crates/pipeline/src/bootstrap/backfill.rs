@@ -82,7 +82,7 @@ pub(super) fn backfill(
     let mut pixels: Vec<Point2<f64>> = Vec::new();
     let mut posed = 0;
     let mut earliest = reference;
-    let mut placeholder = backend.poses[reference];
+    let mut placeholder = backend.poses()[reference];
     for j in (first..reference).rev() {
         let Some(image) = backlog.image(j) else { break };
         let to = frontend.pyramid_of(image);
@@ -105,14 +105,14 @@ pub(super) fn backfill(
             if t.status != TrackStatus::Tracked {
                 continue;
             }
-            let Some(b) = bearing(&backend.camera, &pixel(t.position)) else {
+            let Some(b) = bearing(backend.camera(), &pixel(t.position)) else {
                 continue;
             };
             flow[n] = [t.position[0] - px[k][0], t.position[1] - px[k][1]];
             px[n] = t.position;
             ids[n] = ids[k];
             bearings.push(b);
-            points.push(backend.map.points[ids[k] as usize].position);
+            points.push(backend.landmarks()[ids[k] as usize].position);
             pixels.push(pixel(t.position));
             n += 1;
         }
@@ -123,8 +123,8 @@ pub(super) fn backfill(
         let Some(fit) = backend.fit_pose(&bearings, &points, &pixels, cfg, step.rng) else {
             break;
         };
-        placeholder = backend.poses[j];
-        backend.poses[j] = fit.camera_from_world.inverse();
+        placeholder = backend.poses()[j];
+        backend.set_pose(j, fit.camera_from_world.inverse());
         posed += 1;
         earliest = j;
         // Only the inliers walk on.
@@ -144,13 +144,8 @@ pub(super) fn backfill(
     }
     if posed > 0 {
         // world_placeholder_from_world_map, on the earliest frame posed.
-        let anchor: Pose<World, World> = placeholder * backend.poses[earliest].inverse();
-        for pose in &mut backend.poses[earliest..] {
-            *pose = anchor * *pose;
-        }
-        for point in &mut backend.map.points[new_landmarks] {
-            point.position = anchor.transform_point(&point.position);
-        }
+        let anchor: Pose<World, World> = placeholder * backend.poses()[earliest].inverse();
+        backend.move_world(earliest, new_landmarks, anchor);
     }
     tracing::debug!(reference, posed, left = earliest - first, "backfill");
     posed

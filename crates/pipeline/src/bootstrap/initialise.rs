@@ -52,12 +52,12 @@ impl Bootstrap {
         for j in 1..k {
             let bearings: Vec<Vector3<f64>> = corners
                 .iter()
-                .filter_map(|&c| bearing(&backend.camera, &pixel(self.history[j][c])))
+                .filter_map(|&c| bearing(backend.camera(), &pixel(self.history[j][c])))
                 .collect();
-            let fallback = backend.poses[self.ref_index + j].inverse();
+            let fallback = backend.poses()[self.ref_index + j].inverse();
             let pose = if bearings.len() == corners.len() {
                 let params = config.bootstrap.pnp_ransac();
-                solve_pnp_ransac(&bearings, &points, backend.focal, &params, step.rng)
+                solve_pnp_ransac(&bearings, &points, backend.focal(), &params, step.rng)
                     .map(|p| p.camera_from_world)
                     .unwrap_or(fallback)
             } else {
@@ -101,7 +101,7 @@ impl Bootstrap {
             bad[p as usize] = false;
             point_index[p as usize] = i;
         }
-        match bundle_adjust(&mut job.problem, &backend.camera, &options) {
+        match bundle_adjust(&mut job.problem, backend.camera(), &options) {
             Ok(summary) => {
                 for (o, &out) in job.problem.observations.iter().zip(&summary.outliers) {
                     bad[job.keys[o.point] as usize] |= out;
@@ -110,18 +110,18 @@ impl Bootstrap {
             Err(e) => result.fail(Stage::BundleAdjustment, &e),
         }
         for (j, cam) in job.problem.cameras.iter().enumerate() {
-            backend.poses[self.ref_index + j] = cam.inverse();
+            backend.set_pose(self.ref_index + j, cam.inverse());
         }
 
         // The good corners become keypoints with landmarks; the rest are dropped.
         let tracks = step.frontend.tracks();
         let mut changes = TrackChanges::keep(vec![false; tracks.len()]);
         let mut in_reference = Vec::new();
-        let first_landmark = backend.map.points.len();
+        let first_landmark = backend.landmarks().len();
         for (p, &c) in corners.iter().enumerate() {
             if !bad[p] {
                 let point = job.problem.points[point_index[p]];
-                let landmark = backend.map.push(point, tracks.id[c]);
+                let landmark = backend.add_landmark(point, tracks.id[c]);
                 changes.keep[c] = true;
                 changes.promoted.push((c, landmark));
                 in_reference.push((landmark, self.history[0][c]));
@@ -143,7 +143,7 @@ impl Bootstrap {
         if let Err(e) = step.frontend.detect_candidates(step.image, step.index, cap) {
             result.fail(Stage::Detection, &e);
         }
-        let new_landmarks = first_landmark..step.backend.map.points.len();
+        let new_landmarks = first_landmark..step.backend.landmarks().len();
         backfill::backfill(
             step,
             &self.backlog,
@@ -153,7 +153,7 @@ impl Bootstrap {
         );
         let backend = &*step.backend;
         let tracks = step.frontend.tracks();
-        result.pose = backend.poses[step.index];
+        result.pose = backend.poses()[step.index];
         result.inliers = keypoints;
         result.keypoints = keypoints;
         result.new_landmarks = keypoints;

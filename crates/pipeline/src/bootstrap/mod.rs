@@ -112,7 +112,7 @@ impl Bootstrap {
         let mut result = FrameResult::new(step.index, self.ref_pose, FrameStatus::Bootstrapping);
         if self.history.is_empty() {
             self.seed(step, &mut result);
-            step.backend.poses.push(result.pose);
+            step.backend.push_pose(result.pose);
             return (result, Outcome::Waiting);
         }
         // Track the corners into this frame.
@@ -136,7 +136,7 @@ impl Bootstrap {
             result.pose = step.backend.predict(step.index);
         }
         let (f1, f2) = (&tracks.first_bearing, &tracks.bearing);
-        let focal = step.backend.focal;
+        let focal = step.backend.focal();
         let mut parallax = 0.0;
         if let Ok(rot) = estimate_rotation(f1, f2, focal, &cfg.ransac(), step.rng) {
             // world_from_ref · ref_from_current.
@@ -155,12 +155,12 @@ impl Bootstrap {
         let two_view = if worth_trying && f2.len() >= cfg.min_inliers {
             let kept = f2.len() as f64 / self.seeded.max(1) as f64;
             let required = cfg.required_baseline_ratio(kept);
-            two_view::two_view(&step.backend.camera, focal, cfg, required, tracks, step.rng)
+            two_view::two_view(step.backend.camera(), focal, cfg, required, tracks, step.rng)
         } else {
             None
         };
         step.times.localisation = t1.elapsed();
-        step.backend.poses.push(result.pose);
+        step.backend.push_pose(result.pose);
         if let Some(tv) = two_view {
             let t2 = Instant::now();
             self.initialise(step, tv, speed, &mut result);
