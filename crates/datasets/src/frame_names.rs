@@ -61,3 +61,29 @@ pub fn natural_cmp(a: &str, b: &str) -> std::cmp::Ordering {
     }
     (a.len() - i).cmp(&(b.len() - j)).then(width_tie)
 }
+
+#[cfg(test)]
+mod order_is_total {
+    use std::cmp::Ordering;
+
+    use proptest::prelude::*;
+
+    use super::natural_cmp;
+
+    fn name() -> impl Strategy<Value = String> {
+        "[a0-9_.]{0,8}"
+    }
+
+    proptest! {
+        // A sort needs a total order: equal only for equal names, antisymmetric, transitive.
+        #[test]
+        fn natural_order_is_a_total_order(a in name(), b in name(), c in name()) {
+            let ab = natural_cmp(&a, &b);
+            prop_assert_eq!(ab == Ordering::Equal, a == b);
+            prop_assert_eq!(ab, natural_cmp(&b, &a).reverse());
+            if ab != Ordering::Greater && natural_cmp(&b, &c) != Ordering::Greater {
+                prop_assert_ne!(natural_cmp(&a, &c), Ordering::Greater);
+            }
+        }
+    }
+}

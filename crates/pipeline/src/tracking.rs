@@ -82,7 +82,8 @@ pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
                     .localise(step.frontend.tracks(), &config.localisation, step.rng)
             {
                 step.frontend.apply(&again.changes);
-                step.backend.set_pose(index, again.camera_from_world.inverse());
+                step.backend
+                    .set_pose(index, again.camera_from_world.inverse());
             }
         }
         waited = t.elapsed();

@@ -155,7 +155,14 @@ impl Bootstrap {
         let two_view = if worth_trying && f2.len() >= cfg.min_inliers {
             let kept = f2.len() as f64 / self.seeded.max(1) as f64;
             let required = cfg.required_baseline_ratio(kept);
-            two_view::two_view(step.backend.camera(), focal, cfg, required, tracks, step.rng)
+            two_view::two_view(
+                step.backend.camera(),
+                focal,
+                cfg,
+                required,
+                tracks,
+                step.rng,
+            )
         } else {
             None
         };
