@@ -465,7 +465,7 @@ pub fn write_bag(
 mod round_trip_tests {
     use monocle_camera::Distortion;
 
-    use crate::round_trip::{assert_round_trip, Keeps};
+    use crate::round_trip::{assert_round_trip, radial_tangential, Keeps};
     use crate::Layout;
     use monocle_rosbag::{BagFormat, BagImages};
 
@@ -478,16 +478,7 @@ mod round_trip_tests {
             (BagFormat::Ros2, Layout::Ros2Bag, "bag2"),
         ] {
             for images in [BagImages::Mono8, BagImages::Png] {
-                for distortion in [
-                    Distortion::RadialTangential {
-                        k1: -0.05,
-                        k2: 0.01,
-                        p1: 0.001,
-                        p2: -0.0005,
-                        k3: 0.0,
-                    },
-                    Distortion::Fov { omega: 0.8 },
-                ] {
+                for distortion in [radial_tangential(), Distortion::Fov { omega: 0.8 }] {
                     let keeps = Keeps {
                         layout,
                         ground_truth: true,

@@ -247,9 +247,8 @@ pub fn write_euroc(
 
 #[cfg(test)]
 mod round_trip_tests {
-    use monocle_camera::Distortion;
 
-    use crate::round_trip::{assert_round_trip, Keeps};
+    use crate::round_trip::{assert_round_trip, kannala_brandt, radial_tangential, Keeps};
     use crate::Layout;
     use monocle_geometry::WorldFromCamera;
     use nalgebra::{IsometryMatrix3, Rotation3, Translation3};
@@ -261,21 +260,7 @@ mod round_trip_tests {
             Translation3::new(-0.02, 0.07, 0.01),
             Rotation3::from_euler_angles(0.0, 0.0, 1.5),
         ));
-        for distortion in [
-            Distortion::RadialTangential {
-                k1: -0.05,
-                k2: 0.01,
-                p1: 0.001,
-                p2: -0.0005,
-                k3: 0.0,
-            },
-            Distortion::KannalaBrandt {
-                k1: 0.01,
-                k2: -0.002,
-                k3: 0.0005,
-                k4: 0.0,
-            },
-        ] {
+        for distortion in [radial_tangential(), kannala_brandt()] {
             let keeps = Keeps {
                 layout: Layout::Euroc,
                 ground_truth: true,

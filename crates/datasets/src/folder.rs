@@ -114,21 +114,12 @@ fn remove_stale_frames(images: &Path, frames: usize) -> Result<(), IoError> {
 mod round_trip_tests {
     use monocle_camera::Distortion;
 
-    use crate::round_trip::{assert_round_trip, Keeps};
+    use crate::round_trip::{assert_round_trip, radial_tangential, Keeps};
     use crate::Layout;
 
     #[test]
     fn an_image_folder_reads_back_what_was_written() {
-        for distortion in [
-            Distortion::None,
-            Distortion::RadialTangential {
-                k1: -0.05,
-                k2: 0.01,
-                p1: 0.001,
-                p2: -0.0005,
-                k3: 0.0,
-            },
-        ] {
+        for distortion in [Distortion::None, radial_tangential()] {
             let keeps = Keeps {
                 layout: Layout::ImageFolder,
                 ground_truth: true,

@@ -81,6 +81,27 @@ impl Dataset for MemoryDataset {
     }
 }
 
+/// A radial-tangential lens the round trips write.
+pub(crate) fn radial_tangential() -> Distortion {
+    Distortion::RadialTangential {
+        k1: -0.05,
+        k2: 0.01,
+        p1: 0.001,
+        p2: -0.0005,
+        k3: 0.0,
+    }
+}
+
+/// A Kannala–Brandt lens the round trips write.
+pub(crate) fn kannala_brandt() -> Distortion {
+    Distortion::KannalaBrandt {
+        k1: 0.01,
+        k2: -0.002,
+        k3: 0.0005,
+        k4: 0.0,
+    }
+}
+
 /// What a layout keeps of a dataset.
 pub(crate) struct Keeps {
     /// The layout `open_dataset` must detect.

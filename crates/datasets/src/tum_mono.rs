@@ -282,7 +282,7 @@ mod tests;
 mod round_trip_tests {
     use monocle_camera::Distortion;
 
-    use crate::round_trip::{assert_round_trip, Keeps};
+    use crate::round_trip::{assert_round_trip, kannala_brandt, Keeps};
     use crate::Layout;
 
     #[test]
@@ -290,12 +290,7 @@ mod round_trip_tests {
         for distortion in [
             Distortion::None,
             Distortion::Fov { omega: 0.9 },
-            Distortion::KannalaBrandt {
-                k1: 0.01,
-                k2: -0.002,
-                k3: 0.0005,
-                k4: 0.0,
-            },
+            kannala_brandt(),
         ] {
             let keeps = Keeps {
                 layout: Layout::TumMono,

@@ -536,9 +536,8 @@ pub fn write_video(dataset: &dyn Dataset, dir: &Path, fps: f64) -> Result<(), Io
 
 #[cfg(test)]
 mod round_trip_tests {
-    use monocle_camera::Distortion;
 
-    use crate::round_trip::{assert_round_trip, Keeps};
+    use crate::round_trip::{assert_round_trip, radial_tangential, Keeps};
     use crate::Layout;
 
     #[test]
@@ -548,17 +547,8 @@ mod round_trip_tests {
             layout: Layout::Video,
             ground_truth: true,
         };
-        assert_round_trip(
-            Distortion::RadialTangential {
-                k1: -0.05,
-                k2: 0.01,
-                p1: 0.001,
-                p2: -0.0005,
-                k3: 0.0,
-            },
-            "clip",
-            keeps,
-            |d, dir| super::write_video(d, dir, 20.0),
-        );
+        assert_round_trip(radial_tangential(), "clip", keeps, |d, dir| {
+            super::write_video(d, dir, 20.0)
+        });
     }
 }
