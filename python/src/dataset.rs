@@ -53,7 +53,11 @@ pub struct DatasetIter {
 }
 
 /// Decodes frame `index` without the GIL.
-fn decode(py: Python<'_>, ds: &Arc<dyn monocle_datasets::Dataset>, index: usize) -> PyResult<Frame> {
+fn decode(
+    py: Python<'_>,
+    ds: &Arc<dyn monocle_datasets::Dataset>,
+    index: usize,
+) -> PyResult<Frame> {
     let ds = ds.clone();
     let frame = py.detach(move || ds.frame(index)).map_err(value_error)?;
     let (w, h) = frame.image.dimensions();

@@ -536,7 +536,6 @@ pub fn write_video(dataset: &dyn Dataset, dir: &Path, fps: f64) -> Result<(), Io
 
 #[cfg(test)]
 mod round_trip_tests {
-
     use crate::round_trip::{assert_round_trip, radial_tangential, Keeps};
     use crate::Layout;
 
