@@ -247,7 +247,6 @@ pub fn write_euroc(
 
 #[cfg(test)]
 mod round_trip_tests {
-
     use crate::round_trip::{assert_round_trip, kannala_brandt, radial_tangential, Keeps};
     use crate::Layout;
     use monocle_geometry::WorldFromCamera;
