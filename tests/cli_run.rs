@@ -117,19 +117,33 @@ fn bench_prints_the_ratio_to_opencv_or_why_it_cannot() {
         .and_then(|l| l.split(' ').next())
         .and_then(|v| v.parse().ok())
         .unwrap();
-    let ratio = line(&stdout, "bench: pipeline median / OpenCV");
+    let pipeline = line(&stdout, "bench: pipeline ");
+    for figure in [
+        " p90, ",
+        " p99, ",
+        " max, ",
+        " mean (",
+        "p90/median ",
+        "mean/median ",
+    ] {
+        assert!(pipeline.contains(figure), "{figure} not in {pipeline}");
+    }
+    let ratio = line(&stdout, "bench: over OpenCV");
     assert!(
-        ratio.contains("OpenCV 4.99-stand-in front end = "),
+        ratio.contains("OpenCV 4.99-stand-in front end: median "),
         "{ratio}"
     );
+    for figure in [", p90 ", ", p99 ", ", max ", ", mean "] {
+        assert!(ratio.contains(figure), "{figure} not in {ratio}");
+    }
     assert!(
         ratio.contains(
-            "0.50 ms/frame median, the fastest of 4 timings around the run: 0.50, 0.50, 0.50, 0.50"
+            "summed: 0.50 ms/frame, the fastest of 4 timings around the run: 0.50, 0.50, 0.50, 0.50"
         ),
         "{ratio}"
     );
     let printed: f64 = ratio
-        .split(" = ")
+        .split(": median ")
         .nth(1)
         .and_then(|r| r.split([' ', ',']).next())
         .and_then(|v| v.parse().ok())

@@ -8,6 +8,7 @@ use std::ops::Range;
 use std::process::{Command, Stdio};
 
 use monocle_datasets::Dataset;
+use monocle_run::TimeStats;
 
 /// The script, carried by the binary so that `--bench` works wherever monocle is installed.
 const SCRIPT: &str = include_str!("../../scripts/bench_opencv_frontend.py");
@@ -112,11 +113,13 @@ impl OpencvFrontend {
         Ok(())
     }
 
-    /// The line `run --bench` prints: the pipeline's median frame, and its median frame
-    /// between keyframes (when it tracked any), over OpenCV's fastest timing.
+    /// The line `run --bench` prints: the pipeline's median, p90, p99, maximum and mean
+    /// frame, and its median frame between keyframes (when it tracked any), each over
+    /// OpenCV's fastest timing.
     pub fn line(
         &self,
-        pipeline_median_ms: f64,
+        pipeline: &TimeStats,
+        mean_ms: f64,
         between_keyframes_median_ms: Option<f64>,
     ) -> String {
         let fastest = self
@@ -128,9 +131,13 @@ impl OpencvFrontend {
             return "bench: OpenCV's front end was not timed".into();
         }
         format!(
-            "bench: pipeline median / OpenCV {} front end = {:.2}, frames between keyframes {} (OpenCV: goodFeaturesToTrack (Harris, 1500, quality 0.01) + buildOpticalFlowPyramid + calcOpticalFlowPyrLK forward and backward, 1 thread, {:.2} ms/frame median, the fastest of {} timings around the run: {})",
+            "bench: over OpenCV {} front end: median {:.2}, p90 {:.2}, p99 {:.2}, max {:.2}, mean {:.2}, frames between keyframes {} (OpenCV: the medians of goodFeaturesToTrack (Harris, 1500, quality 0.001), a 4-level buildOpticalFlowPyramid and calcOpticalFlowPyrLK forward and backward on 30 frame pairs, 1 thread, summed: {:.2} ms/frame, the fastest of {} timings around the run: {})",
             self.version,
-            pipeline_median_ms / fastest,
+            pipeline.median_ms / fastest,
+            pipeline.p90_ms / fastest,
+            pipeline.p99_ms / fastest,
+            pipeline.max_ms / fastest,
+            mean_ms / fastest,
             between_keyframes_median_ms
                 .map_or_else(|| "none".into(), |m| format!("{:.2}", m / fastest)),
             fastest,

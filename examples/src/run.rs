@@ -161,8 +161,10 @@ pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Err
         let timed = opencv.as_mut().map(|cv| {
             let cv = cv.as_mut().map_err(|e| e.clone())?;
             cv.time_side()?;
+            let mean = output.wall.as_secs_f64() * 1e3 / output.frames.len().max(1) as f64;
             Ok::<_, String>(cv.line(
-                frame.median_ms,
+                &frame,
+                mean,
                 (split.between_frames > 0).then_some(split.between.median_ms),
             ))
         });
@@ -204,17 +206,23 @@ fn bench_line(
         times.push(start.elapsed());
     }
     let baseline = TimeStats::of(times.into_iter());
+    let mean = output.wall.as_secs_f64() * 1e3 / output.frames.len().max(1) as f64;
     Ok(format!(
-        "bench: pipeline {:.2} ms/frame median ({:.2} p90, {:.2} mean) = {:.1}x the baseline of one {}-level pyramid per frame ({:.3} ms median), both timed in this run on preloaded frames\nbench: {} keyframes of {} frames, {:.2} ms median each; the tracked frames between them {:.2} ms median ({:.2} p90)",
+        "bench: pipeline {:.2} ms/frame median, {:.2} p90, {:.2} p99, {:.2} max, {:.2} mean (the run's wall time over its frames); p90/median {:.2}, mean/median {:.2}; median {:.1}x the baseline of one {}-level pyramid per frame ({:.3} ms median), both timed in this run on preloaded frames\nbench: {} keyframes of {} frames, {:.2} ms median each ({:.2} max); the tracked frames between them {:.2} ms median ({:.2} p90)",
         vo.median_ms,
         vo.p90_ms,
-        vo.total_ms / output.frames.len().max(1) as f64,
+        vo.p99_ms,
+        vo.max_ms,
+        mean,
+        vo.p90_ms / vo.median_ms.max(1e-9),
+        mean / vo.median_ms.max(1e-9),
         vo.median_ms / baseline.median_ms.max(1e-9),
         config.tracking.levels,
         baseline.median_ms,
         split.keyframes,
         output.frames.len(),
         split.keyframe.median_ms,
+        split.keyframe.max_ms,
         split.between.median_ms,
         split.between.p90_ms,
     ))

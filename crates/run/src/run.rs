@@ -57,6 +57,9 @@ pub struct RunOutput {
     /// The camera as the pipeline modelled it at the end, when self-calibration
     /// (`ba.self_calibrate`) changed the dataset's.
     pub self_calibrated: Option<monocle_camera::Camera>,
+    /// Wall time from the first frame's processing to the end of the last one's work
+    /// (background work included; preloading, when the frames are preloaded, excluded).
+    pub wall: std::time::Duration,
 }
 
 impl RunOutput {
@@ -170,6 +173,7 @@ pub fn run_dataset_from(
         Ok(flow)
     };
     let mut stopped = false;
+    let mut started = std::time::Instant::now();
     match source {
         FrameSource::Prefetch => {
             for frame in prefetch(dataset.clone(), range.clone(), 4) {
@@ -184,6 +188,7 @@ pub fn run_dataset_from(
                 .clone()
                 .map(|i| dataset.frame(i).map(|f| f.image))
                 .collect::<Result<Vec<_>, _>>()?;
+            started = std::time::Instant::now();
             for image in &images {
                 if step(image)?.is_break() {
                     stopped = true;
@@ -196,6 +201,7 @@ pub fn run_dataset_from(
     let t = std::time::Instant::now();
     vo.finish();
     let waited = t.elapsed();
+    let wall = started.elapsed();
     if let Some(last) = frames.last_mut() {
         last.times.ba += waited;
         last.times.total += waited;
@@ -226,5 +232,6 @@ pub fn run_dataset_from(
         landmarks: vo.landmarks().map(|p| p.position).collect(),
         reinitialisations: vo.reinitialisations(),
         self_calibrated: (vo.camera() != dataset.camera()).then(|| vo.camera().clone()),
+        wall,
     })
 }
