@@ -6,7 +6,7 @@ use monocle_datasets::Dataset;
 use monocle_run::FrameSource;
 use monocle_sim::{Motion, SimConfig, SimSequence};
 
-use crate::config_file::load_config;
+use crate::config_file::{load_config, ConfigSource};
 use crate::output::{Keep, OutputDir};
 use crate::run::{run_and_write, Job};
 
@@ -35,7 +35,7 @@ pub struct DemoArgs {
 
 /// `monocle demo`; `progress` shows a progress bar.
 pub fn run(args: &DemoArgs, progress: bool) -> Result<(), Box<dyn std::error::Error>> {
-    let config = load_config(args.config.as_deref(), None)?;
+    let config = load_config(ConfigSource::of(args.config.as_deref(), None), None)?;
     let sim = SimConfig {
         motion: args.motion,
         frames: args.frames,

@@ -97,7 +97,10 @@ pub fn write_simulated(
 
 /// `monocle simulate-odometry`.
 pub fn run(args: &SimulateArgs) -> Res<()> {
-    let (_, mounting) = crate::config_file::load_configs(args.config.as_deref(), None)?;
+    let (_, mounting) = crate::config_file::load_configs(
+        crate::config_file::ConfigSource::of(args.config.as_deref(), None),
+        None,
+    )?;
     check_single_file(
         &args.out,
         "--out",

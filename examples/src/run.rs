@@ -12,7 +12,7 @@ use monocle_datasets::{open_dataset_with, Dataset, OpenOptions};
 use monocle_io::{atomic, ply, trajectory};
 use monocle_pipeline::WorldFromCamera;
 
-use crate::config_file::load_configs;
+use crate::config_file::{load_configs, ConfigSource, Preset};
 use crate::fusion::OdometryInput;
 use crate::opencv_bench::OpencvFrontend;
 use crate::output::Keep;
@@ -44,6 +44,10 @@ pub struct RunArgs {
     /// Pipeline configuration (TOML; every key optional, see configs/default.toml).
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// A configuration the binary carries instead of a file: `default`, or `fast` (a
+    /// lighter bundle adjustment: shorter, flatter frame times at some accuracy).
+    #[arg(long, value_enum, conflicts_with = "config")]
+    pub preset: Option<Preset>,
     /// Output folder for trajectory.tum, trajectory.kitti, map.ply and stats.json.
     #[arg(long, default_value = "out/run")]
     pub out: PathBuf,
@@ -100,7 +104,10 @@ pub fn parse_range(s: &str) -> Result<Range<usize>, String> {
 
 /// `monocle run`; `progress` shows a progress bar.
 pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Error>> {
-    let (config, fusion_config) = load_configs(args.config.as_deref(), args.seed)?;
+    let (config, fusion_config) = load_configs(
+        ConfigSource::of(args.config.as_deref(), args.preset),
+        args.seed,
+    )?;
     let options = OpenOptions {
         camera: args.camera.clone(),
         mask: args.mask.clone(),

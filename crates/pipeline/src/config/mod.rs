@@ -257,7 +257,7 @@ mod tests {
     #[test]
     fn the_shipped_configs_load() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
-        for name in ["default", "parking", "kitti", "malaga"] {
+        for name in ["default", "fast", "parking", "kitti", "malaga"] {
             PipelineConfig::load(&dir.join(format!("{name}.toml")))
                 .unwrap_or_else(|e| panic!("{e}"));
         }

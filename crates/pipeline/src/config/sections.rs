@@ -384,7 +384,9 @@ pub struct BaConfig {
     /// The oldest this many poses of the window stay fixed: they hold the gauge and the
     /// scale (at least 2).
     pub fixed: usize,
-    /// Levenberg–Marquardt iterations (5–20).
+    /// Levenberg–Marquardt iterations per adjustment (1–20). Consecutive windows share all
+    /// but one keyframe, so each adjustment starts where the last one left off: the
+    /// iterations add up across keyframes, and 2 per window are as accurate as 5.
     pub max_iterations: usize,
     /// Huber threshold, pixels.
     pub huber: f64,
@@ -419,7 +421,7 @@ impl Default for BaConfig {
             period: 1,
             window: 30,
             fixed: 10,
-            max_iterations: 5,
+            max_iterations: 2,
             huber: 3.0,
             outlier_threshold: 3.0,
             marginalise: true,
