@@ -3,7 +3,7 @@
 mod common;
 
 use common::text as text_of;
-use common::{data_dir, line, monocle, sideways_frames, text};
+use common::{data_dir, line, monocle, monocle_in, sideways_frames, text};
 
 #[test]
 fn info_describes_parking() {
@@ -364,7 +364,8 @@ fn run_writes_the_screencast_view() {
 fn run_rejects_bad_input_clearly() {
     let dir = tempfile::tempdir().unwrap();
     let fails = |args: &[&str], needle: &str| {
-        let out = monocle(args);
+        // In the temporary folder: a run without --out claims out/run where it runs.
+        let out = monocle_in(dir.path(), args);
         let (_, stderr) = text(&out);
         assert!(!out.status.success(), "{args:?} succeeded");
         assert!(stderr.contains(needle), "{args:?}: {stderr}");

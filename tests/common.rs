@@ -19,6 +19,16 @@ pub fn monocle(args: &[&str]) -> Output {
         .expect("the monocle binary runs")
 }
 
+/// Runs the binary in `dir`, so that a default output folder (`out/run`) lands there and not
+/// in the source tree.
+pub fn monocle_in(dir: &std::path::Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_monocle"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .expect("the monocle binary runs")
+}
+
 /// Starts `monocle run SEQUENCE --quiet --out OUT` in the background, its output piped.
 pub fn spawn_run(sequence: &std::path::Path, out: &std::path::Path) -> std::process::Child {
     Command::new(env!("CARGO_BIN_EXE_monocle"))
