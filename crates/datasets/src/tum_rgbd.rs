@@ -22,11 +22,10 @@ use monocle_io::{IoError, Timestamp};
 use std::fmt::Write as _;
 
 use monocle_io::atomic::write_atomic;
-use monocle_io::calibration::{camera_toml_string, k_txt_string};
 use monocle_io::image_io::write_png;
 use monocle_io::trajectory::{tum_string, StampedPose};
 
-use crate::write::{seconds_since_first, write_frames};
+use crate::write::{seconds_since_first, write_camera_files, write_frames};
 use crate::Dataset;
 
 /// Largest spacing (seconds) of ground-truth samples to interpolate between (it is ~100 Hz).
@@ -148,15 +147,7 @@ pub fn write_tum_rgbd(dataset: &dyn Dataset, dir: &Path) -> Result<(), IoError> 
         );
         write_atomic(&dir.join("groundtruth.txt"), gt.as_bytes())?;
     }
-    let camera = dataset.camera();
-    write_atomic(
-        &dir.join("K.txt"),
-        k_txt_string(&camera.intrinsics()).as_bytes(),
-    )?;
-    if camera.is_distorted() {
-        let toml = camera_toml_string(&camera.distortion());
-        write_atomic(&dir.join("camera.toml"), toml.as_bytes())?;
-    }
+    write_camera_files(dir, dataset.camera())?;
     write_frames(dataset, |i, image| {
         write_png(&rgb.join(format!("{}.png", stamps[i])), image)
     })

@@ -25,11 +25,11 @@ use monocle_io::calibration::{Calibration, CALIBRATION_NAMES};
 use monocle_io::{IoError, Timestamp};
 use std::collections::VecDeque;
 
-use monocle_camera::CameraModel;
 use monocle_io::atomic::write_atomic;
-use monocle_io::calibration::{camera_toml_string, k_txt_string};
 use monocle_io::trajectory::kitti_string;
 use rayon::prelude::*;
+
+use crate::write::write_camera_files;
 
 /// File extensions taken for a video when a folder is searched for one (a file given directly
 /// is tried whatever its name).
@@ -491,16 +491,9 @@ const BATCH: usize = 16;
 pub fn write_video(dataset: &dyn Dataset, dir: &Path, fps: f64) -> Result<(), IoError> {
     std::fs::create_dir_all(dir).map_err(|e| IoError::file(dir, e))?;
     let camera = dataset.camera();
-    write_atomic(
-        &dir.join("K.txt"),
-        k_txt_string(&camera.intrinsics()).as_bytes(),
-    )?;
+    write_camera_files(dir, camera)?;
     if let Some(poses) = dataset.ground_truth() {
         write_atomic(&dir.join("poses.txt"), kitti_string(poses).as_bytes())?;
-    }
-    if camera.is_distorted() {
-        let toml = camera_toml_string(&camera.distortion());
-        write_atomic(&dir.join("camera.toml"), toml.as_bytes())?;
     }
     let mut batch: VecDeque<Result<GrayImage, IoError>> = VecDeque::new();
     let mut next_index = 0;

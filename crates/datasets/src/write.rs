@@ -1,6 +1,12 @@
-//! What every layout writer shares: frames written in parallel, and times since the first frame.
+//! What the layout writers share: frames written in parallel, times since the first frame, and
+//! the camera written beside the frames.
+
+use std::path::Path;
 
 use image::GrayImage;
+use monocle_camera::{Camera, CameraModel};
+use monocle_io::atomic::write_atomic;
+use monocle_io::calibration::{camera_toml_string, k_txt_string};
 use monocle_io::IoError;
 use rayon::prelude::*;
 
@@ -22,4 +28,17 @@ pub(crate) fn seconds_since_first(dataset: &dyn Dataset) -> Vec<f64> {
     let stamps = dataset.timestamps();
     let first = stamps.first().map_or(0.0, |t| t.value());
     stamps.iter().map(|t| t.value() - first).collect()
+}
+
+/// Writes `camera` into `dir` as `K.txt` and, when it is distorted, `camera.toml`.
+pub(crate) fn write_camera_files(dir: &Path, camera: &Camera) -> Result<(), IoError> {
+    write_atomic(
+        &dir.join("K.txt"),
+        k_txt_string(&camera.intrinsics()).as_bytes(),
+    )?;
+    if camera.is_distorted() {
+        let toml = camera_toml_string(&camera.distortion());
+        write_atomic(&dir.join("camera.toml"), toml.as_bytes())?;
+    }
+    Ok(())
 }
