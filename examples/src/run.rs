@@ -168,10 +168,9 @@ pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Err
         let timed = opencv.as_mut().map(|cv| {
             let cv = cv.as_mut().map_err(|e| e.clone())?;
             cv.time_side()?;
-            let mean = output.wall.as_secs_f64() * 1e3 / output.frames.len().max(1) as f64;
             Ok::<_, String>(cv.line(
                 &frame,
-                mean,
+                output.wall_ms_per_frame(),
                 (split.between_frames > 0).then_some(split.between.median_ms),
             ))
         });
@@ -213,7 +212,7 @@ fn bench_line(
         times.push(start.elapsed());
     }
     let baseline = TimeStats::of(times.into_iter());
-    let mean = output.wall.as_secs_f64() * 1e3 / output.frames.len().max(1) as f64;
+    let mean = output.wall_ms_per_frame();
     Ok(format!(
         "bench: pipeline {:.2} ms/frame median, {:.2} p90, {:.2} p99, {:.2} max, {:.2} mean (the run's wall time over its frames); p90/median {:.2}, mean/median {:.2}; median {:.1}x the baseline of one {}-level pyramid per frame ({:.3} ms median), both timed in this run on preloaded frames\nbench: {} keyframes of {} frames, {:.2} ms median each ({:.2} max); the tracked frames between them {:.2} ms median ({:.2} p90)",
         vo.median_ms,

@@ -63,6 +63,11 @@ pub struct RunOutput {
 }
 
 impl RunOutput {
+    /// The run's wall time over its frames, ms: the mean frame with background work in it.
+    pub fn wall_ms_per_frame(&self) -> f64 {
+        self.wall.as_secs_f64() * 1e3 / self.frames.len().max(1) as f64
+    }
+
     /// The final poses without timestamps.
     pub fn poses(&self) -> Vec<WorldFromCamera> {
         self.trajectory.iter().map(|s| s.pose).collect()
