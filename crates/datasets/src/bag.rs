@@ -36,7 +36,7 @@ use monocle_io::trajectory::kitti_string;
 use monocle_rosbag::{BagFormat, BagImages, CameraBagWriter, Stamp};
 use rayon::prelude::*;
 
-use crate::write::seconds_since_first;
+use crate::write::nanos_from;
 
 /// The frames of one image topic of a bag.
 pub struct BagSequence {
@@ -423,10 +423,7 @@ pub fn write_bag(
     if let Some(poses) = dataset.ground_truth() {
         write_atomic(&dir.join("poses.txt"), kitti_string(poses).as_bytes())?;
     }
-    let stamps: Vec<u64> = seconds_since_first(dataset)
-        .iter()
-        .map(|t| BAG_FIRST_STAMP_NS + (t * 1e9).round() as u64)
-        .collect();
+    let stamps = nanos_from(dataset, BAG_FIRST_STAMP_NS);
     let camera = dataset.camera();
     let info = ros_camera_info(
         camera,

@@ -30,7 +30,7 @@ use monocle_io::atomic::write_atomic;
 use monocle_io::image_io::write_png;
 use nalgebra::UnitQuaternion;
 
-use crate::write::{seconds_since_first, write_frames};
+use crate::write::{nanos_from, write_frames};
 use crate::Dataset;
 
 /// Largest distance in time (seconds) from a frame to a ground-truth sample for the two to be
@@ -180,10 +180,7 @@ pub fn write_euroc(
     let cam = dir.join("mav0/cam0");
     let data = cam.join("data");
     std::fs::create_dir_all(&data).map_err(|e| IoError::file(&data, e))?;
-    let stamps: Vec<u64> = seconds_since_first(dataset)
-        .iter()
-        .map(|t| EUROC_FIRST_STAMP_NS + (t * 1e9).round() as u64)
-        .collect();
+    let stamps = nanos_from(dataset, EUROC_FIRST_STAMP_NS);
     let k = camera.intrinsics();
     let m = body_from_camera.isometry().to_homogeneous();
     let join = |v: &[f64]| {

@@ -30,6 +30,14 @@ pub(crate) fn seconds_since_first(dataset: &dyn Dataset) -> Vec<f64> {
     stamps.iter().map(|t| t.value() - first).collect()
 }
 
+/// Each frame's time in whole nanoseconds, the first at `first_ns` (EuRoC's and ROS's clocks).
+pub(crate) fn nanos_from(dataset: &dyn Dataset, first_ns: u64) -> Vec<u64> {
+    seconds_since_first(dataset)
+        .iter()
+        .map(|t| first_ns + (t * 1e9).round() as u64)
+        .collect()
+}
+
 /// Writes `camera` into `dir` as `K.txt` and, when it is distorted, `camera.toml`.
 pub(crate) fn write_camera_files(dir: &Path, camera: &Camera) -> Result<(), IoError> {
     write_atomic(
