@@ -8,21 +8,29 @@ fn repo() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
 }
 
-/// Package name → the monocle crates it depends on (short names), from the manifests.
-fn from_manifests() -> BTreeMap<String, BTreeSet<String>> {
+/// The workspace's member folders, from the root manifest.
+fn members() -> Vec<std::path::PathBuf> {
     let root: toml::Table = std::fs::read_to_string(repo().join("Cargo.toml"))
         .unwrap()
         .parse()
         .unwrap();
-    let members = root["workspace"]["members"].as_array().unwrap();
-    members
+    root["workspace"]["members"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| repo().join(m.as_str().unwrap()))
+        .collect()
+}
+
+/// Package name → the monocle crates it depends on (short names), from the manifests.
+fn from_manifests() -> BTreeMap<String, BTreeSet<String>> {
+    members()
         .iter()
         .map(|m| {
-            let manifest: toml::Table =
-                std::fs::read_to_string(repo().join(m.as_str().unwrap()).join("Cargo.toml"))
-                    .unwrap()
-                    .parse()
-                    .unwrap();
+            let manifest: toml::Table = std::fs::read_to_string(m.join("Cargo.toml"))
+                .unwrap()
+                .parse()
+                .unwrap();
             let name = manifest["package"]["name"].as_str().unwrap().to_string();
             let deps = manifest
                 .get("dependencies")
@@ -62,18 +70,9 @@ fn the_documented_crate_graph_is_the_workspace() {
     assert_eq!(from_docs(), from_manifests());
 }
 
-/// The library and binary sources of every workspace member: `(crate dir, src dir)`.
+/// The `src/` folder of every workspace member, and the Python binding's.
 fn source_dirs() -> Vec<std::path::PathBuf> {
-    let root: toml::Table = std::fs::read_to_string(repo().join("Cargo.toml"))
-        .unwrap()
-        .parse()
-        .unwrap();
-    let mut dirs: Vec<_> = root["workspace"]["members"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|m| repo().join(m.as_str().unwrap()).join("src"))
-        .collect();
+    let mut dirs: Vec<_> = members().iter().map(|m| m.join("src")).collect();
     dirs.push(repo().join("python/src"));
     dirs
 }
