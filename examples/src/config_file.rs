@@ -17,6 +17,11 @@ pub enum Preset {
 }
 
 impl Preset {
+    /// The preset `--preset NAME` names (`default`, `fast`), if any.
+    pub fn named(name: &str) -> Option<Self> {
+        <Self as clap::ValueEnum>::from_str(name, false).ok()
+    }
+
     /// How errors name it, and its text.
     fn source(self) -> (&'static str, &'static str) {
         match self {

@@ -41,7 +41,7 @@ pub struct EvalArgs {
 }
 
 /// The figures of one evaluation, as text and JSON.
-pub struct Evaluation {
+pub(crate) struct Evaluation {
     pub text: String,
     pub json: serde_json::Value,
     /// The absolute trajectory error (with the alignment) behind the figures.
@@ -50,7 +50,7 @@ pub struct Evaluation {
 
 /// Evaluates matched pose lists (same length, pose i ↔ pose i): the figures of
 /// [`monocle_eval::evaluate`], as text and JSON.
-pub fn evaluate(
+pub(crate) fn evaluate(
     est: &[WorldFromCamera],
     gt: &[WorldFromCamera],
     align: Alignment,

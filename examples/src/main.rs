@@ -1,21 +1,6 @@
 //! `monocle`: the command-line tool of the monocle visual-odometry library.
 
-mod ba;
-mod calibrate;
-mod config_file;
-mod demo;
-mod eval;
-mod fusion;
-mod info;
-mod interrupt;
-mod odometry;
-mod opencv_bench;
-mod output;
-mod plots;
-mod render;
-mod report;
-mod run;
-mod viz;
+use monocle::{ba, calibrate, demo, eval, info, interrupt, odometry, render, run};
 
 use std::process::ExitCode;
 
@@ -83,7 +68,7 @@ fn main() -> ExitCode {
         Command::Info(args) => info::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Ba(args) => ba::run(&args),
-        Command::Run(args) => run::run(&args, !cli.quiet),
+        Command::Run(args) => run::run(&args, !cli.quiet, &mut |line| println!("{line}")),
         Command::Demo(args) => demo::run(&args, !cli.quiet),
         Command::Eval(args) => eval::run(&args),
         Command::SimulateOdometry(args) => odometry::run(&args),

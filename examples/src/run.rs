@@ -102,8 +102,13 @@ pub fn parse_range(s: &str) -> Result<Range<usize>, String> {
     Ok(a..b)
 }
 
-/// `monocle run`; `progress` shows a progress bar.
-pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Error>> {
+/// `monocle run`; `progress` shows a progress bar, and `say` takes each line of the report
+/// (the binary prints them).
+pub fn run(
+    args: &RunArgs,
+    progress: bool,
+    say: &mut dyn FnMut(String),
+) -> Result<(), Box<dyn std::error::Error>> {
     let (config, fusion_config) = load_configs(
         ConfigSource::of(args.config.as_deref(), args.preset),
         args.seed,
@@ -155,16 +160,16 @@ pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Err
         odometry,
     };
     let (summary, output) = run_and_write(job)?;
-    println!("{summary}");
+    say(summary);
     if let Some(v) = viz {
-        println!("viz: {}", v.finish()?);
+        say(format!("viz: {}", v.finish()?));
     }
     if output.stopped {
         return Err(interrupted(&output, &args.out).into());
     }
     if args.bench {
         let (frame, split) = (output.stage(|t| t.total), output.keyframe_times());
-        println!("{}", bench_line(&*ds, &output, &config, &frame, &split)?);
+        say(bench_line(&*ds, &output, &config, &frame, &split)?);
         let timed = opencv.as_mut().map(|cv| {
             let cv = cv.as_mut().map_err(|e| e.clone())?;
             cv.time_side()?;
@@ -175,8 +180,8 @@ pub fn run(args: &RunArgs, progress: bool) -> Result<(), Box<dyn std::error::Err
             ))
         });
         match timed {
-            Some(Ok(line)) => println!("{line}"),
-            Some(Err(why)) => println!("bench: OpenCV's front end not timed: {why}"),
+            Some(Ok(line)) => say(line),
+            Some(Err(why)) => say(format!("bench: OpenCV's front end not timed: {why}")),
             None => {}
         }
     }
@@ -238,7 +243,7 @@ fn bench_line(
 const MIN_FRAMES_FOR_ATE: usize = 3;
 
 /// One run of the pipeline and where its outputs go.
-pub struct Job<'a> {
+pub(crate) struct Job<'a> {
     pub ds: Arc<dyn Dataset>,
     pub range: Range<usize>,
     pub config: &'a PipelineConfig,
@@ -258,7 +263,7 @@ pub struct Job<'a> {
 
 /// Runs the pipeline, writes the output files into `job.out`; returns the summary line and
 /// the run.
-pub fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error::Error>> {
+pub(crate) fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std::error::Error>> {
     let Job {
         ds,
         range,

@@ -19,7 +19,7 @@ const TOP: u32 = 480;
 const HISTORY: usize = 20;
 
 /// Writes the frames of one run.
-pub struct Viz {
+pub(crate) struct Viz {
     folder: crate::output::OutputDir,
     dir: PathBuf,
     every: usize,

@@ -1,4 +1,5 @@
-"""monocle: monocular visual odometry, driven frame by frame from numpy.
+"""monocle's native module (`monocle._monocle`, re-exported as `monocle`): monocular visual
+odometry, driven frame by frame from numpy.
 
 Poses are 4x4 camera-to-world matrices (world = the first camera, in the scale of the first
 initialisation); images are uint8 arrays of shape (H, W), or (H, W, 3) RGB.
@@ -166,3 +167,22 @@ def evaluate(
 ) -> dict:
     """The figures of `monocle eval` (keys of eval.json) for matched (N, 4, 4) pose arrays;
     align is "sim3", "se3" or "none"."""
+
+def run_folder(
+    dataset: _Path,
+    out: _Path,
+    *,
+    config: Optional[_Path] = None,
+    preset: Optional[str] = None,
+    seed: Optional[int] = None,
+    frames: Optional[tuple[int, int]] = None,
+    camera: Optional[_Path] = None,
+    mask: Optional[_Path] = None,
+    topic: Optional[str] = None,
+    odometry: Optional[_Path] = None,
+    force: bool = False,
+    threads: Optional[int] = None,
+) -> list[str]:
+    """`monocle run DATASET --out OUT ...`: writes the same folder, byte for byte (`threads`:
+    a pool of that many threads; the results are the same at any count). Returns the lines
+    the CLI prints; ValueError with its message when the run fails."""
