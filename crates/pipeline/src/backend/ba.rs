@@ -261,7 +261,9 @@ impl Backend {
             };
         }
         if let Some(settings) = &mut self.self_calibration {
-            if let Some(camera) = settings.update(&self.camera, &job.problem) {
+            if let Some(camera) =
+                settings.update(&self.camera, &job.problem, &mut self.ba_workspace)
+            {
                 if camera != self.camera {
                     tracing::debug!(frame = current, camera = %camera.describe(), "self-calibrated");
                     self.camera = camera;

@@ -19,7 +19,7 @@
 //! `H_eff = |r̃|² / ε²` and `b = r̃ᵀ r / ε` (r the window's residuals).
 
 use monocle_camera::{Camera, CameraModel, Distortion};
-use monocle_optim::{bundle_adjust, BaOptions, BundleProblem, RobustLoss};
+use monocle_optim::{bundle_adjust_in, BaOptions, BaWorkspace, BundleProblem, RobustLoss};
 use nalgebra::Point2;
 
 use crate::config::BaConfig;
@@ -131,7 +131,13 @@ impl SelfCalibration {
     /// The camera with the k1 that the adjusted window `problem` supports, departing from
     /// the calibration's; `None` to keep `camera` as it is (no turn in the window, a model
     /// without a self-calibrated k1, or an adjustment that failed).
-    pub fn update(&mut self, camera: &Camera, problem: &BundleProblem) -> Option<Camera> {
+    /// `workspace` lends the adjustment's buffers (the window's own, kept between keyframes).
+    pub fn update(
+        &mut self,
+        camera: &Camera,
+        problem: &BundleProblem,
+        workspace: &mut BaWorkspace,
+    ) -> Option<Camera> {
         let prior_k1 = self.prior_k1;
         let k1 = radial_k1(camera)?;
         if rotation_span(problem) < self.min_rotation {
@@ -142,7 +148,7 @@ impl SelfCalibration {
             return None;
         }
         self.since = 0;
-        let (h, b, variance) = self.normal_equation(camera, problem)?;
+        let (h, b, variance) = self.normal_equation(camera, problem, workspace)?;
         let prior = 1.0 / (PRIOR_SIGMA * PRIOR_SIGMA);
         let estimate = k1 + (b + prior * (prior_k1 - k1)) / (h + prior);
         let moved = corner_pixels_per_k1(camera) * (estimate - prior_k1).abs();
@@ -160,7 +166,12 @@ impl SelfCalibration {
     /// `(H_eff, b, s²)` of k1 in the adjusted window (see the module's comment), Huber-weighted
     /// as the adjustment weighs each residual; s² is the weighted residuals' variance per
     /// coordinate.
-    fn normal_equation(&self, camera: &Camera, problem: &BundleProblem) -> Option<(f64, f64, f64)> {
+    fn normal_equation(
+        &self,
+        camera: &Camera,
+        problem: &BundleProblem,
+        workspace: &mut BaWorkspace,
+    ) -> Option<(f64, f64, f64)> {
         let k = camera.intrinsics();
         let mut moved = problem.clone();
         moved.prior = None;
@@ -188,7 +199,7 @@ impl SelfCalibration {
             outlier_threshold: f64::INFINITY,
             ..BaOptions::default()
         };
-        bundle_adjust(&mut moved, camera, &options).ok()?;
+        bundle_adjust_in(&mut moved, camera, &options, workspace).ok()?;
         let (mut h, mut b, mut squares, mut total) = (0.0, 0.0, 0.0, 0.0);
         for ((o, w), r) in moved.observations.iter().zip(&weights).zip(&residuals) {
             if *w == 0.0 {
@@ -296,13 +307,21 @@ mod tests {
         let problem = window(&camera(0.02), 40.0);
         // Every point, a little noise: the k1 of the lens.
         let got = settings()
-            .update(&camera(0.0), &sparse_noisy(&problem, 1, 0.5))
+            .update(
+                &camera(0.0),
+                &sparse_noisy(&problem, 1, 0.5),
+                &mut BaWorkspace::default(),
+            )
             .unwrap();
         assert!((k1_of(&got) - 0.02).abs() < 3e-3, "{}", k1_of(&got));
         // Five points under 8 px of noise: the step says 0.013 (3.4 px at the corner), but
         // within a standard deviation of 0.05; the calibration stands.
         let got = settings()
-            .update(&camera(0.0), &sparse_noisy(&problem, 80, 8.0))
+            .update(
+                &camera(0.0),
+                &sparse_noisy(&problem, 80, 8.0),
+                &mut BaWorkspace::default(),
+            )
             .unwrap();
         assert_eq!(got, camera(0.0));
     }
@@ -315,14 +334,18 @@ mod tests {
     fn a_turning_window_gives_the_lens_k1() {
         let lens = camera(0.02);
         let problem = window(&lens, 40.0);
-        let got = settings().update(&camera(0.0), &problem).unwrap();
+        let got = settings()
+            .update(&camera(0.0), &problem, &mut BaWorkspace::default())
+            .unwrap();
         assert!((k1_of(&got) - 0.02).abs() < 1e-3, "{}", k1_of(&got));
         // The lens's k1 is kept as it is (the data agree with it).
         let mut at_lens = SelfCalibration {
             prior_k1: 0.02,
             ..settings()
         };
-        let kept = at_lens.update(&lens, &problem).unwrap();
+        let kept = at_lens
+            .update(&lens, &problem, &mut BaWorkspace::default())
+            .unwrap();
         assert!((k1_of(&kept) - 0.02).abs() < 1e-3, "{}", k1_of(&kept));
     }
 
@@ -330,19 +353,43 @@ mod tests {
     fn no_turn_no_estimate_and_small_corrections_keep_the_calibration() {
         let lens = camera(0.02);
         assert!(settings()
-            .update(&camera(0.0), &window(&lens, 5.0))
+            .update(
+                &camera(0.0),
+                &window(&lens, 5.0),
+                &mut BaWorkspace::default()
+            )
             .is_none());
         // 0.0005 moves the corner by 0.5 px: below the 2 px, the calibration stands.
         let slight = window(&camera(0.0005), 40.0);
-        let got = settings().update(&camera(0.0), &slight).unwrap();
+        let got = settings()
+            .update(&camera(0.0), &slight, &mut BaWorkspace::default())
+            .unwrap();
         assert_eq!(got, camera(0.0));
         // Every fourth turning window only.
         let mut s = settings();
-        assert!(s.update(&camera(0.0), &window(&lens, 40.0)).is_some());
+        assert!(s
+            .update(
+                &camera(0.0),
+                &window(&lens, 40.0),
+                &mut BaWorkspace::default()
+            )
+            .is_some());
         for _ in 1..EVERY {
-            assert!(s.update(&camera(0.0), &window(&lens, 40.0)).is_none());
+            assert!(s
+                .update(
+                    &camera(0.0),
+                    &window(&lens, 40.0),
+                    &mut BaWorkspace::default()
+                )
+                .is_none());
         }
-        assert!(s.update(&camera(0.0), &window(&lens, 40.0)).is_some());
+        assert!(s
+            .update(
+                &camera(0.0),
+                &window(&lens, 40.0),
+                &mut BaWorkspace::default()
+            )
+            .is_some());
     }
 
     #[test]
@@ -363,7 +410,11 @@ mod tests {
         assert!(radial_k1(&fisheye).is_none());
         assert!(with_k1(&fisheye, 0.1).is_none());
         assert!(settings()
-            .update(&fisheye, &window(&camera(0.0), 40.0))
+            .update(
+                &fisheye,
+                &window(&camera(0.0), 40.0),
+                &mut BaWorkspace::default()
+            )
             .is_none());
         // A pinhole camera stays one at k1 = 0, and the corner's lever is f r³.
         assert_eq!(with_k1(&camera(0.0), 0.0), Some(camera(0.0)));
