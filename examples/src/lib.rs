@@ -17,5 +17,6 @@ mod output;
 mod plots;
 pub mod render;
 mod report;
+mod report_view;
 pub mod run;
 mod viz;

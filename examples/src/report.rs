@@ -195,6 +195,17 @@ fn html(run: &Run, images: &[(&str, &str)]) -> Res<String> {
         output.reinitialisations,
         output.landmarks.len()
     )?;
+    // The ground truth is drawn only where the estimate could be aligned to it.
+    let ground_truth = ds
+        .ground_truth()
+        .filter(|_| evaluation.is_some())
+        .map(|g| &g[output.range.clone()]);
+    h += &crate::report_view::section(&crate::report_view::View {
+        poses: run.poses,
+        landmarks: &output.landmarks,
+        ground_truth,
+        alignment: evaluation.map(|e| e.ate.alignment),
+    });
     writeln!(h, "<h2>Time per frame (ms)</h2><table><tr><th>stage</th><th>median</th><th>p90</th><th>total</th></tr>")?;
     let row = |h: &mut String, name: &str, t: &TimeStats| {
         let _ = writeln!(
