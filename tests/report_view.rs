@@ -37,6 +37,8 @@ fn headless(browser: &Path, url: &str, args: &[&str]) -> (String, String) {
             "--headless",
             "--no-sandbox",
             "--disable-gpu",
+            // Containers give /dev/shm a few megabytes; Chromium then uses /tmp.
+            "--disable-dev-shm-usage",
             "--hide-scrollbars",
             "--enable-logging=stderr",
             "--v=0",
