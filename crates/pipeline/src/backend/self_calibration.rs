@@ -229,6 +229,13 @@ mod tests {
 
     use super::*;
 
+    impl SelfCalibration {
+        /// [`SelfCalibration::update`] with buffers of its own.
+        fn update_alone(&mut self, camera: &Camera, problem: &BundleProblem) -> Option<Camera> {
+            self.update(camera, problem, &mut BaWorkspace::default())
+        }
+    }
+
     fn camera(k1: f64) -> Camera {
         let k = Intrinsics::new(500.0, 500.0, 320.0, 240.0).unwrap();
         with_k1(&Camera::pinhole(640, 480, k).unwrap(), k1).unwrap()
@@ -307,21 +314,13 @@ mod tests {
         let problem = window(&camera(0.02), 40.0);
         // Every point, a little noise: the k1 of the lens.
         let got = settings()
-            .update(
-                &camera(0.0),
-                &sparse_noisy(&problem, 1, 0.5),
-                &mut BaWorkspace::default(),
-            )
+            .update_alone(&camera(0.0), &sparse_noisy(&problem, 1, 0.5))
             .unwrap();
         assert!((k1_of(&got) - 0.02).abs() < 3e-3, "{}", k1_of(&got));
         // Five points under 8 px of noise: the step says 0.013 (3.4 px at the corner), but
         // within a standard deviation of 0.05; the calibration stands.
         let got = settings()
-            .update(
-                &camera(0.0),
-                &sparse_noisy(&problem, 80, 8.0),
-                &mut BaWorkspace::default(),
-            )
+            .update_alone(&camera(0.0), &sparse_noisy(&problem, 80, 8.0))
             .unwrap();
         assert_eq!(got, camera(0.0));
     }
@@ -334,18 +333,14 @@ mod tests {
     fn a_turning_window_gives_the_lens_k1() {
         let lens = camera(0.02);
         let problem = window(&lens, 40.0);
-        let got = settings()
-            .update(&camera(0.0), &problem, &mut BaWorkspace::default())
-            .unwrap();
+        let got = settings().update_alone(&camera(0.0), &problem).unwrap();
         assert!((k1_of(&got) - 0.02).abs() < 1e-3, "{}", k1_of(&got));
         // The lens's k1 is kept as it is (the data agree with it).
         let mut at_lens = SelfCalibration {
             prior_k1: 0.02,
             ..settings()
         };
-        let kept = at_lens
-            .update(&lens, &problem, &mut BaWorkspace::default())
-            .unwrap();
+        let kept = at_lens.update_alone(&lens, &problem).unwrap();
         assert!((k1_of(&kept) - 0.02).abs() < 1e-3, "{}", k1_of(&kept));
     }
 
@@ -353,43 +348,19 @@ mod tests {
     fn no_turn_no_estimate_and_small_corrections_keep_the_calibration() {
         let lens = camera(0.02);
         assert!(settings()
-            .update(
-                &camera(0.0),
-                &window(&lens, 5.0),
-                &mut BaWorkspace::default()
-            )
+            .update_alone(&camera(0.0), &window(&lens, 5.0))
             .is_none());
         // 0.0005 moves the corner by 0.5 px: below the 2 px, the calibration stands.
         let slight = window(&camera(0.0005), 40.0);
-        let got = settings()
-            .update(&camera(0.0), &slight, &mut BaWorkspace::default())
-            .unwrap();
+        let got = settings().update_alone(&camera(0.0), &slight).unwrap();
         assert_eq!(got, camera(0.0));
         // Every fourth turning window only.
         let mut s = settings();
-        assert!(s
-            .update(
-                &camera(0.0),
-                &window(&lens, 40.0),
-                &mut BaWorkspace::default()
-            )
-            .is_some());
+        assert!(s.update_alone(&camera(0.0), &window(&lens, 40.0)).is_some());
         for _ in 1..EVERY {
-            assert!(s
-                .update(
-                    &camera(0.0),
-                    &window(&lens, 40.0),
-                    &mut BaWorkspace::default()
-                )
-                .is_none());
+            assert!(s.update_alone(&camera(0.0), &window(&lens, 40.0)).is_none());
         }
-        assert!(s
-            .update(
-                &camera(0.0),
-                &window(&lens, 40.0),
-                &mut BaWorkspace::default()
-            )
-            .is_some());
+        assert!(s.update_alone(&camera(0.0), &window(&lens, 40.0)).is_some());
     }
 
     #[test]
@@ -410,11 +381,7 @@ mod tests {
         assert!(radial_k1(&fisheye).is_none());
         assert!(with_k1(&fisheye, 0.1).is_none());
         assert!(settings()
-            .update(
-                &fisheye,
-                &window(&camera(0.0), 40.0),
-                &mut BaWorkspace::default()
-            )
+            .update_alone(&fisheye, &window(&camera(0.0), 40.0))
             .is_none());
         // A pinhole camera stays one at k1 = 0, and the corner's lever is f r³.
         assert_eq!(with_k1(&camera(0.0), 0.0), Some(camera(0.0)));
