@@ -100,6 +100,7 @@ pub fn run(args: &DemoArgs, progress: bool) -> Result<(), Box<dyn std::error::Er
         label: &label,
         progress,
         viz: None,
+        record: None,
         odometry: None,
     })?;
     println!("{line}");

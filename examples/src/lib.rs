@@ -15,6 +15,7 @@ pub mod odometry;
 mod opencv_bench;
 mod output;
 mod plots;
+mod record;
 pub mod render;
 mod report;
 mod report_view;

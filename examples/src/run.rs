@@ -73,6 +73,10 @@ pub struct RunArgs {
     /// `timestamp,speed`); DATASET/odometry.csv is used when it exists.
     #[arg(long)]
     pub odometry: Option<PathBuf>,
+    /// Record the run as ROS 2 messages in one MCAP file (images with the tracks, poses, /tf,
+    /// the path and the map) for Foxglove, Lichtblick or `ros2 bag play`.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<PathBuf>,
     /// With --viz: draw every N-th frame (at least 1).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     pub viz_every: u64,
@@ -147,6 +151,21 @@ pub fn run(
         .as_deref()
         .map(|d| crate::viz::Viz::new(d, args.viz_every as usize, args.force))
         .transpose()?;
+    let inputs: Vec<&Path> = [
+        Some(args.dataset.as_path()),
+        args.camera.as_deref(),
+        args.mask.as_deref(),
+        args.config.as_deref(),
+        args.odometry.as_deref(),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    let record = args
+        .record
+        .as_deref()
+        .map(|p| crate::record::Recorder::create(p, args.force, &*ds, &inputs, range.start))
+        .transpose()?;
     let job = Job {
         ds: ds.clone(),
         range,
@@ -157,6 +176,7 @@ pub fn run(
         label: &label,
         progress,
         viz: viz.as_mut(),
+        record,
         odometry,
     };
     let (summary, output) = run_and_write(job)?;
@@ -257,6 +277,8 @@ pub(crate) struct Job<'a> {
     /// Show a progress bar.
     pub progress: bool,
     pub viz: Option<&'a mut crate::viz::Viz>,
+    /// The MCAP recording (`--record`), finished with the final trajectory.
+    pub record: Option<crate::record::Recorder>,
     /// Wheel odometry to fuse into a metric trajectory.
     pub odometry: Option<OdometryInput>,
 }
@@ -274,6 +296,7 @@ pub(crate) fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std
         label,
         progress,
         mut viz,
+        mut record,
         odometry,
     } = job;
     // Every output is written beside the folder and put in place whole at the end: a run that
@@ -295,11 +318,17 @@ pub(crate) fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let mut viz_error = None;
+    let mut record_error = None;
     let output = run_dataset_from(ds.clone(), range, config, source, |r, vo, image| {
         bar.inc(1);
         if let Some(v) = viz.as_deref_mut() {
             if let Err(e) = v.frame(r, vo, image) {
                 viz_error.get_or_insert(e.to_string());
+            }
+        }
+        if let Some(rec) = record.as_mut() {
+            if let Err(e) = rec.frame(r, vo, image) {
+                record_error.get_or_insert(e.to_string());
             }
         }
         if r.index % 10 == 0 {
@@ -315,6 +344,9 @@ pub(crate) fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std
     let output = output?;
     if let Some(e) = viz_error {
         return Err(format!("--viz: {e}").into());
+    }
+    if let Some(e) = record_error {
+        return Err(format!("--record: {e}").into());
     }
     let wall = start.elapsed().as_secs_f64();
     let fusion = odometry
@@ -464,5 +496,8 @@ pub(crate) fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std
     }
     folder.commit()?;
     line += &format!(" -> {}", shown.display());
+    if let Some(rec) = record {
+        line += &format!("\nrecord: {}", rec.finish(&poses, &output.landmarks)?);
+    }
     Ok((line, output))
 }

@@ -76,6 +76,7 @@ pub fn run_folder(
         seed,
         bench: false,
         viz: None,
+        record: None,
         odometry,
         viz_every: 1,
         force,

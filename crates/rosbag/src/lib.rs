@@ -4,6 +4,7 @@
 
 pub mod camera_bag;
 pub mod messages;
+pub mod pose_messages;
 pub mod ros1;
 pub mod ros2;
 

@@ -331,26 +331,26 @@ impl Encoder {
         };
         Encoder { out, wire }
     }
-    fn align(&mut self, size: usize) {
+    pub(crate) fn align(&mut self, size: usize) {
         if self.wire == Wire::Cdr {
             while !(self.out.len() - 4).is_multiple_of(size) {
                 self.out.push(0);
             }
         }
     }
-    fn u32(&mut self, v: u32) {
+    pub(crate) fn u32(&mut self, v: u32) {
         self.align(4);
         self.out.extend_from_slice(&v.to_le_bytes());
     }
-    fn f64(&mut self, v: f64) {
+    pub(crate) fn f64(&mut self, v: f64) {
         self.align(8);
         self.out.extend_from_slice(&v.to_le_bytes());
     }
-    fn bytes(&mut self, b: &[u8]) {
+    pub(crate) fn bytes(&mut self, b: &[u8]) {
         self.u32(b.len() as u32);
         self.out.extend_from_slice(b);
     }
-    fn string(&mut self, s: &str) {
+    pub(crate) fn string(&mut self, s: &str) {
         match self.wire {
             Wire::Ros1 | Wire::Other => self.bytes(s.as_bytes()),
             Wire::Cdr => {
@@ -360,13 +360,16 @@ impl Encoder {
             }
         }
     }
-    fn header(&mut self, seq: u32, stamp: Stamp, frame_id: &str) {
+    pub(crate) fn header(&mut self, seq: u32, stamp: Stamp, frame_id: &str) {
         if self.wire == Wire::Ros1 {
             self.u32(seq);
         }
         self.u32(stamp.sec as u32);
         self.u32(stamp.nsec);
         self.string(frame_id);
+    }
+    pub(crate) fn u8(&mut self, v: u8) {
+        self.out.push(v);
     }
     /// The payload.
     pub fn finish(self) -> Vec<u8> {

@@ -188,6 +188,9 @@ pub struct Ros2Writer {
     dir: PathBuf,
     file_name: String,
     writer: mcap::Writer<BufWriter<File>>,
+    /// A single MCAP file ([`Ros2Writer::create_file`]): written beside its path, put there
+    /// whole by [`Ros2Writer::finish`].
+    single: Option<(tempfile::TempPath, PathBuf)>,
     /// Topic, type, channel id, message count, per topic.
     topics: Vec<(String, String, u16, u64)>,
     times: Option<(u64, u64)>,
@@ -212,6 +215,39 @@ impl Ros2Writer {
             dir: dir.to_path_buf(),
             file_name,
             writer,
+            single: None,
+            topics: Vec::new(),
+            times: None,
+        })
+    }
+
+    /// A single MCAP file at `path` (no bag folder, no metadata.yaml), written beside it and
+    /// put in place whole by [`Ros2Writer::finish`]: a run that dies leaves what was there.
+    pub fn create_file(path: &Path) -> Result<Ros2Writer, IoError> {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let file_name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .ok_or_else(|| IoError::layout(path, "not a file name".to_string()))?;
+        let temp = tempfile::Builder::new()
+            .prefix(&format!(".{file_name}."))
+            .suffix(".partial")
+            .tempfile_in(&dir)
+            .map_err(|e| IoError::file(path, e))?;
+        let (file, temp) = temp.into_parts();
+        let writer = mcap::WriteOptions::new()
+            .profile("ros2")
+            .library(concat!("monocle ", env!("CARGO_PKG_VERSION")))
+            .create(BufWriter::new(file))
+            .map_err(|e| IoError::layout(path, e.to_string()))?;
+        Ok(Ros2Writer {
+            dir,
+            file_name,
+            writer,
+            single: Some((temp, path.to_path_buf())),
             topics: Vec::new(),
             times: None,
         })
@@ -264,9 +300,16 @@ impl Ros2Writer {
             .map_err(|e| self.mcap_error(e))
     }
 
-    /// Finishes the MCAP file and writes `metadata.yaml`.
+    /// Finishes the MCAP file and writes `metadata.yaml` (a single file: puts it in place).
     pub fn finish(mut self) -> Result<(), IoError> {
         self.writer.finish().map_err(|e| self.mcap_error(e))?;
+        if let Some((temp, path)) = self.single.take() {
+            drop(self.writer);
+            return temp
+                .persist(&path)
+                .map(|_| ())
+                .map_err(|e| IoError::file(&path, e.error));
+        }
         let (start, end) = self.times.unwrap_or((0, 0));
         let total: u64 = self.topics.iter().map(|t| t.3).sum();
         let mut yaml = String::from(

@@ -13,6 +13,8 @@ pub enum SingleFile {
     EvalJson,
     /// `monocle simulate-odometry`: a CSV whose first line says it is simulated.
     SimulatedOdometry,
+    /// `monocle run --record`: an MCAP file whose header names monocle as its library.
+    Recording,
 }
 
 /// The first line of a simulated odometry file starts with this.
@@ -29,6 +31,10 @@ impl SingleFile {
                 .and_then(|v| v.get("written_by")?.as_str().map(str::to_owned))
                 .is_some_and(|w| w == EVAL_WRITTEN_BY),
             Self::SimulatedOdometry => bytes.starts_with(SIMULATED_ODOMETRY_HEADER.as_bytes()),
+            Self::Recording => {
+                let head = &bytes[..bytes.len().min(64)];
+                bytes.starts_with(b"\x89MCAP0\r\n") && head.windows(8).any(|w| w == b"monocle ")
+            }
         }
     }
 }
