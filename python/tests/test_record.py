@@ -9,11 +9,19 @@ import pytest
 
 from conftest import run_cli
 
-if os.environ.get("CI"):
-    from mcap_ros2.reader import read_ros2_messages  # CI installs mcap-ros2-support
-else:
-    read_ros2_messages = pytest.importorskip(
-        "mcap_ros2.reader", reason="pip install mcap mcap-ros2-support").read_ros2_messages
+# CI installs mcap and mcap-ros2-support: there a missing reader fails, elsewhere it skips.
+if not os.environ.get("CI"):
+    pytest.importorskip("mcap_ros2.decoder", reason="pip install mcap mcap-ros2-support")
+from mcap.reader import make_reader  # noqa: E402
+from mcap_ros2.decoder import DecoderFactory  # noqa: E402
+
+
+def read_ros2_messages(path):
+    """(topic, decoded message) of every message in the file, in log-time order."""
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, _, msg in reader.iter_decoded_messages(log_time_order=True):
+            yield channel.topic, msg
 
 
 def test_a_recording_holds_the_run(rendered, cli, tmp_path):
@@ -25,10 +33,8 @@ def test_a_recording_holds_the_run(rendered, cli, tmp_path):
     header = (out / "map.ply").read_bytes().split(b"end_header")[0].decode()
     vertices = int(next(l for l in header.splitlines() if l.startswith("element vertex")).split()[-1])
     counts, poses = {}, []
-    for m in read_ros2_messages(str(rec)):
-        topic = m.channel.topic
+    for topic, msg in read_ros2_messages(rec):
         counts[topic] = counts.get(topic, 0) + 1
-        msg = m.ros_msg
         if topic == "/monocle/pose":
             p, q, s = msg.pose.position, msg.pose.orientation, msg.header.stamp
             poses.append([s.sec + s.nanosec * 1e-9, p.x, p.y, p.z, q.x, q.y, q.z, q.w])
