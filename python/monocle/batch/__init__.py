@@ -60,25 +60,18 @@ def _dataset_names(paths: Sequence[pathlib.Path]) -> list:
     return names
 
 
-def plan(spec: Spec, out: pathlib.Path) -> list:
-    """The spec's jobs, dataset by dataset, config by config, seed by seed."""
+def plan(spec: Spec, out: pathlib.Path) -> tuple:
+    """The spec's jobs, dataset by dataset, config by config, seed by seed; and each
+    dataset's size in bytes, by path."""
     version = _monocle.__version__
     names = _dataset_names(list(spec.sequences))
-    todo = []
+    todo, sizes = [], {}
     for path, name in zip(spec.sequences, names):
-        digest = content_hash(path)
+        digest, sizes[str(path)] = content_hash(path)
         for variant in spec.configs:
             for seed in spec.seeds:
                 todo.append(Job(name, str(path), digest, variant.name, variant.hash, seed, version, str(out)))
-    return todo
-
-
-def _dataset_bytes(path: pathlib.Path) -> int:
-    if path.is_file():
-        return path.stat().st_size
-    if path.is_dir():
-        return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
-    return 0
+    return todo, sizes
 
 
 class _Progress:
@@ -112,7 +105,7 @@ def run_spec(spec: Spec, out, scheduler: Any = None, n_workers: Optional[int] = 
     """Runs `spec`'s jobs into `out` (see [`run`])."""
     out = pathlib.Path(out).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    todo = plan(spec, out)
+    todo, size = plan(spec, out)
     for variant in spec.configs:
         _jobs.write_config(out, variant)
     rows: dict = {}
@@ -122,7 +115,6 @@ def run_spec(spec: Spec, out, scheduler: Any = None, n_workers: Optional[int] = 
             rows[job.key] = row
     # Longest first (by the dataset's bytes, a proxy for its frames), so that the last jobs to
     # finish are short ones and no worker idles long at the end.
-    size = {p: _dataset_bytes(pathlib.Path(p)) for p in {j.dataset_path for j in todo}}
     pending = sorted((j for j in todo if j.key not in rows), key=lambda j: -size[j.dataset_path])
     skipped = len(rows)
     bar = _Progress(len(todo), skipped, sys.stderr.isatty() if progress is None else progress)

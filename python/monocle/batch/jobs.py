@@ -32,10 +32,10 @@ COLUMNS = [
 ]
 
 
-def content_hash(path: pathlib.Path) -> str:
-    """The hash of a dataset's content: every file under a folder (relative path and bytes,
-    in sorted order), or one file's bytes; a missing path hashes as its name, so that its job
-    runs (and fails with the run's message)."""
+def content_hash(path: pathlib.Path) -> tuple:
+    """The hash of a dataset's content and its size in bytes: every file under a folder
+    (relative path and bytes, in sorted order), or one file's bytes; a missing path hashes as
+    its name (size 0), so that its job runs (and fails with the run's message)."""
     h = hashlib.sha256()
     if path.is_file():
         files = [path]
@@ -45,14 +45,16 @@ def content_hash(path: pathlib.Path) -> str:
         root = path
     else:
         h.update(b"missing:" + os.fsencode(path))
-        return h.hexdigest()[:16]
+        return h.hexdigest()[:16], 0
+    size = 0
     for f in files:
         h.update(os.fsencode(f.relative_to(root)) + b"\0")
         with open(f, "rb") as fh:
             for block in iter(lambda: fh.read(1 << 20), b""):
                 h.update(block)
+                size += len(block)
         h.update(b"\0")
-    return h.hexdigest()[:16]
+    return h.hexdigest()[:16], size
 
 
 def _slug(text: str) -> str:
