@@ -28,11 +28,20 @@ pub const TF_TOPIC: &str = "/tf";
 const WORLD: &str = "world";
 const CAMERA: &str = "camera";
 
+/// The writer's index of each topic.
+struct Topics {
+    image: usize,
+    pose: usize,
+    tf: usize,
+    path: usize,
+    map: usize,
+}
+
 /// A recording being written.
 pub struct Recorder {
     path: PathBuf,
     writer: Ros2Writer,
-    topics: [usize; 5],
+    topics: Topics,
     /// Each dataset frame's stamp.
     stamps: Vec<Stamp>,
     /// The first frame of the run.
@@ -66,25 +75,25 @@ impl Recorder {
     ) -> Res<Self> {
         check_single_file(path, "--record", SingleFile::Recording, inputs, force)?;
         let mut writer = Ros2Writer::create_file(path)?;
-        let topics = [
-            writer.add_topic(
+        let topics = Topics {
+            image: writer.add_topic(
                 IMAGE_TOPIC,
                 "sensor_msgs/msg/CompressedImage",
                 &msg::compressed_image_definition(),
             )?,
-            writer.add_topic(
+            pose: writer.add_topic(
                 POSE_TOPIC,
                 "geometry_msgs/msg/PoseStamped",
                 &msg::pose_stamped_definition(),
             )?,
-            writer.add_topic(TF_TOPIC, "tf2_msgs/msg/TFMessage", &msg::tf_definition())?,
-            writer.add_topic(PATH_TOPIC, "nav_msgs/msg/Path", &msg::path_definition())?,
-            writer.add_topic(
+            tf: writer.add_topic(TF_TOPIC, "tf2_msgs/msg/TFMessage", &msg::tf_definition())?,
+            path: writer.add_topic(PATH_TOPIC, "nav_msgs/msg/Path", &msg::path_definition())?,
+            map: writer.add_topic(
                 MAP_TOPIC,
                 "sensor_msgs/msg/PointCloud2",
                 &msg::point_cloud2_definition(),
             )?,
-        ];
+        };
         Ok(Self {
             path: path.to_path_buf(),
             writer,
@@ -95,12 +104,10 @@ impl Recorder {
         })
     }
 
+    /// The stamp of the run's frame `run_index` (a dataset has one timestamp per frame, the
+    /// frame index when it has none).
     fn stamp_of(&self, run_index: usize) -> Stamp {
-        let i = self.start + run_index;
-        self.stamps
-            .get(i)
-            .copied()
-            .unwrap_or_else(|| stamp(i as f64 * 0.1))
+        self.stamps[self.start + run_index]
     }
 
     /// The frame just processed, with its tracks drawn.
@@ -137,7 +144,7 @@ impl Recorder {
             &jpeg,
         );
         self.writer
-            .write_message(self.topics[0], s.nanos(), &payload)?;
+            .write_message(self.topics.image, s.nanos(), &payload)?;
         self.images += 1;
         Ok(())
     }
@@ -151,22 +158,22 @@ impl Recorder {
             let data = pose_data(p);
             let pose = msg::encode_pose_stamped(s, WORLD, &data);
             self.writer
-                .write_message(self.topics[1], s.nanos(), &pose)?;
+                .write_message(self.topics.pose, s.nanos(), &pose)?;
             let tf = msg::encode_tf(s, WORLD, CAMERA, &data);
-            self.writer.write_message(self.topics[2], s.nanos(), &tf)?;
+            self.writer.write_message(self.topics.tf, s.nanos(), &tf)?;
             path.push((s, data));
         }
-        let last = path.last().map_or(self.stamp_of(0), |(s, _)| *s);
+        let last = path.last().map_or(Stamp::from_nanos(0), |(s, _)| *s);
         let path_msg = msg::encode_path(last, WORLD, &path);
         self.writer
-            .write_message(self.topics[3], last.nanos(), &path_msg)?;
+            .write_message(self.topics.path, last.nanos(), &path_msg)?;
         let points: Vec<[f32; 3]> = landmarks
             .iter()
             .map(|l| [l.x as f32, l.y as f32, l.z as f32])
             .collect();
         let map = msg::encode_point_cloud2(last, WORLD, &points);
         self.writer
-            .write_message(self.topics[4], last.nanos(), &map)?;
+            .write_message(self.topics.map, last.nanos(), &map)?;
         self.writer.finish()?;
         Ok(format!(
             "{} images, {} poses and transforms, a path and a map of {} points -> {}",
