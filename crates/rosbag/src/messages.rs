@@ -331,12 +331,15 @@ impl Encoder {
         };
         Encoder { out, wire }
     }
-    pub(crate) fn align(&mut self, size: usize) {
+    fn align(&mut self, size: usize) {
         if self.wire == Wire::Cdr {
             while !(self.out.len() - 4).is_multiple_of(size) {
                 self.out.push(0);
             }
         }
+    }
+    pub(crate) fn u8(&mut self, v: u8) {
+        self.out.push(v);
     }
     pub(crate) fn u32(&mut self, v: u32) {
         self.align(4);
@@ -368,9 +371,6 @@ impl Encoder {
         self.u32(stamp.nsec);
         self.string(frame_id);
     }
-    pub(crate) fn u8(&mut self, v: u8) {
-        self.out.push(v);
-    }
     /// The payload.
     pub fn finish(self) -> Vec<u8> {
         self.out
@@ -390,7 +390,7 @@ pub fn encode_mono8(
     e.u32(image.height());
     e.u32(image.width());
     e.string("mono8");
-    e.out.push(0);
+    e.u8(0);
     e.u32(image.width());
     e.bytes(image.as_raw());
     e.finish()
@@ -434,6 +434,6 @@ pub fn encode_camera_info(wire: Wire, seq: u32, info: &CameraInfo, frame_id: &st
     for _ in 0..4 {
         e.u32(0);
     }
-    e.out.push(0);
+    e.u8(0);
     e.finish()
 }
