@@ -243,6 +243,10 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("ba.huber"), "{e}");
+        let e = PipelineConfig::from_toml_str("a.toml", "[features]\ndetection_level = 3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("features.detection_level"), "{e}");
         let e = PipelineConfig::from_toml_str("a.toml", "[tracking]\nwindow = 20\n")
             .unwrap_err()
             .to_string();

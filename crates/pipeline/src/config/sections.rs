@@ -59,6 +59,11 @@ pub struct FeatureConfig {
     /// CLAHE: clip limit, in multiples of the mean histogram bin (2–4 is usual; higher
     /// amplifies noise in flat regions).
     pub clahe_clip_limit: f32,
+    /// The pyramid level corners are detected on: 0 the full image, 1 the half-size level
+    /// (a quarter of the pixels to score; below `tracking.levels`). Radii and `smoothing`
+    /// stay in full-image pixels: the level's own blur counts toward `smoothing`.
+    /// Tracking always runs from the full image.
+    pub detection_level: u32,
 }
 
 impl Default for FeatureConfig {
@@ -75,6 +80,7 @@ impl Default for FeatureConfig {
             equalize: Equalize::Clahe,
             clahe_tiles: 8,
             clahe_clip_limit: 2.0,
+            detection_level: 0,
         }
     }
 }

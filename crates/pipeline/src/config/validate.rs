@@ -98,6 +98,15 @@ pub(super) fn validate(config: &PipelineConfig) -> Result<(), ConfigError> {
     }
     count("features.clahe_tiles", f.clahe_tiles as usize, 1)?;
     positive("features.clahe_clip_limit", f.clahe_clip_limit as f64)?;
+    if f.detection_level >= config.tracking.levels {
+        invalid(
+            "features.detection_level",
+            format!(
+                "must be below tracking.levels ({}), got {}",
+                config.tracking.levels, f.detection_level
+            ),
+        )?;
+    }
     tracking(config)?;
     let b = &config.bootstrap;
     positive("bootstrap.min_baseline_ratio", b.min_baseline_ratio)?;

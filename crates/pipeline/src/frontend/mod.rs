@@ -53,7 +53,12 @@ pub(crate) struct Frontend {
     mask: Option<GrayImage>,
     features: FeatureConfig,
     klt: KltParams,
+    /// The detector's parameters at `detection_level`'s scale.
     grid: GridParams,
+    /// The pyramid level corners are detected on.
+    detection_level: usize,
+    /// `mask` at `detection_level`'s size (level 0: unused).
+    detection_mask: Option<GrayImage>,
     levels: usize,
     previous: Pyramid,
     current: Pyramid,
@@ -63,6 +68,9 @@ pub(crate) struct Frontend {
     next_id: u64,
     // Per-frame scratch, reused.
     detect_ws: DetectWorkspace,
+    /// The detection level as 8-bit grey, and the tracks' pixels at its scale.
+    detection_image: GrayImage,
+    detection_existing: Vec<[f32; 2]>,
     corners: Vec<Corner>,
     klt_out: Vec<Track>,
     guesses: Vec<[f32; 2]>,
@@ -72,19 +80,25 @@ pub(crate) struct Frontend {
 impl Frontend {
     pub fn new(camera: &Camera, config: &PipelineConfig, mask: Option<GrayImage>) -> Self {
         let f = &config.features;
+        let level = f.detection_level as usize;
+        let scale = (1u32 << level) as f32;
         let grid = GridParams {
             rows: f.rows,
             cols: f.cols,
             per_cell: f.per_cell,
-            nms_radius: f.nms_radius,
+            nms_radius: f.nms_radius / scale,
             min_quality: f.min_quality,
-            min_distance: f.min_distance,
+            min_distance: f.min_distance / scale,
             response: ResponseParams {
                 response: Response::Harris { kappa: f.kappa },
-                smoothing: f.smoothing,
+                smoothing: level_smoothing(f.smoothing, level),
                 ..ResponseParams::default()
             },
             ..GridParams::default()
+        };
+        let detection_mask = match (&mask, level) {
+            (Some(m), l) if l > 0 => Some(subsample_mask(m, l)),
+            _ => None,
         };
         Self {
             camera: camera.clone(),
@@ -92,6 +106,8 @@ impl Frontend {
             features: f.clone(),
             klt: config.tracking.klt(),
             grid,
+            detection_level: level,
+            detection_mask,
             levels: config.tracking.levels as usize,
             previous: Pyramid::default(),
             current: Pyramid::default(),
@@ -116,6 +132,8 @@ impl Frontend {
             alignments: Vec::new(),
             next_id: 0,
             detect_ws: DetectWorkspace::default(),
+            detection_image: GrayImage::default(),
+            detection_existing: Vec::new(),
             corners: Vec::new(),
             klt_out: Vec::new(),
             guesses: Vec::new(),
@@ -310,14 +328,37 @@ impl Frontend {
             return Ok(0);
         }
         self.corners.clear();
-        monocle_features::detect::detect_grid_into(
-            image,
-            self.mask.as_ref(),
-            &self.tracks.px,
-            &self.grid,
-            &mut self.detect_ws,
-            &mut self.corners,
-        )?;
+        let level = self.detection_level;
+        match self.current.levels().get(level) {
+            Some(pyramid_level) if level > 0 => {
+                level_to_gray(pyramid_level, &mut self.detection_image);
+                let scale = 1.0 / (1u32 << level) as f32;
+                self.detection_existing.clear();
+                self.detection_existing
+                    .extend(self.tracks.px.iter().map(|p| [p[0] * scale, p[1] * scale]));
+                monocle_features::detect::detect_grid_into(
+                    &self.detection_image,
+                    self.detection_mask.as_ref(),
+                    &self.detection_existing,
+                    &self.grid,
+                    &mut self.detect_ws,
+                    &mut self.corners,
+                )?;
+                // A level-L pixel x is centred on full-image pixel 2^L x (pyrDown's taps).
+                for c in &mut self.corners {
+                    c.x /= scale;
+                    c.y /= scale;
+                }
+            }
+            _ => monocle_features::detect::detect_grid_into(
+                image,
+                self.mask.as_ref(),
+                &self.tracks.px,
+                &self.grid,
+                &mut self.detect_ws,
+                &mut self.corners,
+            )?,
+        }
         if budget.is_some() {
             // Strongest first across cells, so that a tight budget keeps the best corners.
             self.corners.sort_by(|a, b| b.score.total_cmp(&a.score));
@@ -361,6 +402,40 @@ impl Frontend {
     /// Drops every track.
     pub fn clear(&mut self) {
         self.tracks.clear();
+    }
+}
+
+/// The σ of the detector's Gaussian at pyramid level `level`, in its pixels, for `sigma` in
+/// full-image pixels: each pyrDown's [1 4 6 4 1]/16 has variance 1 in its source's pixels,
+/// so level L has already been blurred by a variance of (4^L − 1)/3 full-image pixels².
+fn level_smoothing(sigma: f32, level: usize) -> f32 {
+    if level == 0 {
+        return sigma;
+    }
+    let blurred = ((1u64 << (2 * level)) - 1) as f32 / 3.0;
+    (sigma * sigma - blurred).max(0.0).sqrt() / (1u32 << level) as f32
+}
+
+/// The mask at pyramid level `level`: a level pixel is usable where the full-image pixel
+/// it is centred on is.
+fn subsample_mask(mask: &GrayImage, level: usize) -> GrayImage {
+    let step = 1u32 << level;
+    let (w, h) = (mask.width().div_ceil(step), mask.height().div_ceil(step));
+    GrayImage::from_fn(w, h, |x, y| *mask.get_pixel(x * step, y * step))
+}
+
+/// A pyramid level as 8-bit grey (rounded), into `out` (resized only when its size changes).
+fn level_to_gray(level: &Level, out: &mut GrayImage) {
+    let (w, h) = (level.width, level.height);
+    if (out.width() as usize, out.height() as usize) != (w, h) {
+        *out = GrayImage::new(w as u32, h as u32);
+    }
+    let dst: &mut [u8] = out;
+    for (y, row) in dst.chunks_exact_mut(w).enumerate() {
+        let start = level.index(0, y as isize);
+        for (d, &v) in row.iter_mut().zip(&level.image[start..start + w]) {
+            *d = (v + 0.5).clamp(0.0, 255.0) as u8;
+        }
     }
 }
 
@@ -415,6 +490,63 @@ fn take_patches(level: &Level, tracks: &mut Tracks, settings: &RealignSettings) 
             let ok = affine::sample_patch(level, px, window, tracks.patch_mut(i));
             tracks.has_patch[i] = ok;
             tracks.warp[i] = affine::IDENTITY;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use monocle_camera::Intrinsics;
+
+    #[test]
+    fn the_detector_keeps_its_full_image_scale_on_a_coarser_level() {
+        assert_eq!(level_smoothing(1.4, 0), 1.4);
+        // Level 1 carries a variance of 1 px² already: √(1.4² − 1) / 2.
+        assert!((level_smoothing(1.4, 1) - 0.4899).abs() < 1e-4);
+        assert_eq!(level_smoothing(0.8, 1), 0.0);
+        // Level 2: 1 + 4 = 5 px².
+        assert!((level_smoothing(3.0, 2) - 0.5).abs() < 1e-6);
+    }
+
+    /// A checkerboard of 16-pixel squares: corners detected on the half-size level land on
+    /// its corners in full-image pixels (x = 15.5 + 16 k between pixels 15 and 16) and
+    /// cover the whole image, as corners detected on the full image do (the smoothed Harris
+    /// response peaks up to 1.3 px inside a square's corner).
+    #[test]
+    fn corners_detected_on_the_half_level_are_the_full_images_corners() {
+        let (w, h) = (320u32, 240u32);
+        let image = GrayImage::from_fn(w, h, |x, y| {
+            image::Luma([if (x / 16 + y / 16) % 2 == 0 { 200 } else { 40 }])
+        });
+        let camera =
+            Camera::pinhole(w, h, Intrinsics::new(300.0, 300.0, 160.0, 120.0).unwrap()).unwrap();
+        for level in [0, 1] {
+            let mut config = PipelineConfig::default();
+            config.features.detection_level = level;
+            config.features.equalize = Equalize::None;
+            let mut frontend = Frontend::new(&camera, &config, None);
+            let prepared = frontend.prepare(&image).into_owned();
+            let added = frontend.detect(&prepared, 0, None).unwrap();
+            assert!(added > 100, "level {level}: {added} corners");
+            let off = |v: f32| {
+                let r = (v - 15.5).rem_euclid(16.0);
+                r.min(16.0 - r)
+            };
+            let px = &frontend.tracks().px;
+            for p in px {
+                assert!(
+                    off(p[0]) <= 2.0 && off(p[1]) <= 2.0,
+                    "level {level}: a corner at {p:?}"
+                );
+            }
+            let far = px
+                .iter()
+                .fold([0f32; 2], |m, p| [m[0].max(p[0]), m[1].max(p[1])]);
+            assert!(
+                far[0] > 0.8 * w as f32 && far[1] > 0.8 * h as f32,
+                "level {level}: {far:?}"
+            );
         }
     }
 }
