@@ -156,10 +156,10 @@ impl VisualOdometry {
         self.backend.camera()
     }
 
-    /// Applies the bundle adjustment still running in the background (`ba.background`), if
-    /// any: call it after the last frame, before reading the final [`Self::trajectory`] and
-    /// [`Self::landmarks`]. (With the adjustment on the tracking thread there is never one in
-    /// flight; an adjustment that fails leaves the poses as they were, as in
+    /// Applies the bundle adjustment still pending (`ba.schedule = "next-frame"` or
+    /// `"background"`), if any: call it after the last frame, before reading the final
+    /// [`Self::trajectory`] and [`Self::landmarks`]. (With `"keyframe"` there is never one
+    /// pending; an adjustment that fails leaves the poses as they were, as in
     /// [`Self::process`].)
     pub fn finish(&mut self) {
         let current = self.backend.frames().saturating_sub(1);
@@ -170,8 +170,8 @@ impl VisualOdometry {
     }
 
     /// Every frame's pose so far (camera-to-world, world = first camera), including the
-    /// refinements of bundle adjustment after the frame was reported (with `ba.background`,
-    /// those applied so far: see [`Self::finish`]).
+    /// refinements of bundle adjustment after the frame was reported (with a `ba.schedule`
+    /// other than `"keyframe"`, those applied so far: see [`Self::finish`]).
     pub fn trajectory(&self) -> &[WorldFromCamera] {
         self.backend.poses()
     }

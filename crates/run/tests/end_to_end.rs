@@ -9,7 +9,7 @@ use monocle_camera::{Camera, CameraModel, Distortion};
 use monocle_datasets::{open_dataset, Dataset};
 use monocle_eval::{absolute_trajectory_error, Alignment, TrajectoryError};
 use monocle_io::trajectory::tum_string;
-use monocle_pipeline::config::Realign;
+use monocle_pipeline::config::{BaSchedule, Realign};
 use monocle_pipeline::{FrameStatus, PipelineConfig, PipelineError, VisualOdometry};
 use monocle_run::{run_dataset, RunOutput};
 use monocle_sim::{Motion, SimConfig, SimSequence};
@@ -190,19 +190,22 @@ fn the_same_input_gives_the_same_trajectory_bit_for_bit() {
     assert_eq!(a.landmarks, b.landmarks);
 }
 
-/// Bundle adjustment on its own thread (`ba.background`), applied at the next keyframe: the
-/// same trajectory bit for bit on every run (it does not depend on thread timing), and as
-/// accurate on a drive as the synchronous adjustment's bound.
+/// Bundle adjustment on its own thread (`ba.schedule = "background"`), applied at the next
+/// keyframe, and on the frame after the keyframe (`"next-frame"`): the same trajectory bit
+/// for bit on every run (neither depends on thread timing), and as accurate on a drive as
+/// the synchronous adjustment's bound.
 #[test]
-fn a_background_adjustment_is_deterministic_and_accurate() {
-    let ds = sim(Motion::Forward, 100);
-    let mut config = PipelineConfig::default();
-    config.ba.background = true;
-    let (a, ate) = run_configured(ds.clone(), &config, Alignment::Sim3);
-    let (b, _) = run_configured(ds.clone(), &config, Alignment::Sim3);
-    assert_eq!(tum_string(&a.trajectory), tum_string(&b.trajectory));
-    assert_eq!(a.landmarks, b.landmarks);
-    assert_drive_accurate("background BA", &*ds, &a, &ate);
+fn a_later_adjustment_is_deterministic_and_accurate() {
+    for schedule in [BaSchedule::Background, BaSchedule::NextFrame] {
+        let ds = sim(Motion::Forward, 100);
+        let mut config = PipelineConfig::default();
+        config.ba.schedule = schedule;
+        let (a, ate) = run_configured(ds.clone(), &config, Alignment::Sim3);
+        let (b, _) = run_configured(ds.clone(), &config, Alignment::Sim3);
+        assert_eq!(tum_string(&a.trajectory), tum_string(&b.trajectory));
+        assert_eq!(a.landmarks, b.landmarks);
+        assert_drive_accurate(&format!("{schedule:?} BA"), &*ds, &a, &ate);
+    }
 }
 
 /// Re-aligned tracks (the default) give the same trajectory on every run. Whether they drift

@@ -3,10 +3,11 @@
 //! of the window stay fixed (they hold the gauge and the scale); observations flagged as
 //! outliers detach their keypoint, and landmarks that are mostly outliers are rejected.
 //!
-//! The adjustment runs on the keyframe and is applied at once, or (`ba.background`) runs on a
-//! thread of its own and is applied at the next keyframe: the frames tracked meanwhile take
-//! their keyframe's correction, and no landmark is born in between (mapping happens on
-//! keyframes, after the result is applied).
+//! The adjustment runs on the keyframe and is applied at once (`ba.schedule = "keyframe"`),
+//! on the next frame (`"next-frame"`), or on a thread of its own and is applied at the next
+//! keyframe (`"background"`): the frames tracked meanwhile take their keyframe's correction,
+//! and no landmark is born in between (mapping happens on keyframes, after the result is
+//! applied).
 
 use monocle_geometry::{CameraFromWorld, Pose, World};
 use monocle_optim::{
@@ -16,7 +17,7 @@ use monocle_optim::{
 use nalgebra::Point3;
 
 use super::{Backend, FrameRecord};
-use crate::config::BaConfig;
+use crate::config::{BaConfig, BaSchedule};
 use crate::frontend::{TrackChanges, Tracks};
 
 /// A bundle-adjustment problem over recorded frames, and how to map it back.
@@ -29,14 +30,23 @@ pub(crate) struct BaJob {
     pub tracks: Vec<u64>,
 }
 
-/// A windowed adjustment running on its own thread, and how to apply its result: the job
-/// without its problem, which the thread holds and hands back.
+/// A windowed adjustment built on a keyframe and not yet applied, and how to apply its
+/// result.
 #[derive(Debug)]
 pub(crate) struct PendingBa {
-    worker: std::thread::JoinHandle<(BundleProblem, Result<BaSummary, OptimError>)>,
+    solver: PendingSolver,
     job: BaJob,
     frames: Vec<usize>,
     fixed: usize,
+}
+
+/// Where a pending adjustment is solved.
+#[derive(Debug)]
+enum PendingSolver {
+    /// On a thread of its own, which holds the job's problem and hands it back.
+    Thread(std::thread::JoinHandle<(BundleProblem, Result<BaSummary, OptimError>)>),
+    /// On the tracking thread when it lands, with these settings.
+    Later(BaOptions),
 }
 
 /// The LM settings of bundle adjustment in the pipeline.
@@ -160,15 +170,21 @@ impl Backend {
             return Ok(TrackChanges::default());
         };
         let options = ba_options(cfg, cfg.outlier_threshold);
-        if cfg.background {
-            let camera = self.camera.clone();
-            let mut problem = std::mem::take(&mut job.problem);
-            let worker = std::thread::spawn(move || {
-                let summary = bundle_adjust(&mut problem, &camera, &options);
-                (problem, summary)
-            });
+        let solver = match cfg.schedule {
+            BaSchedule::Keyframe => None,
+            BaSchedule::NextFrame => Some(PendingSolver::Later(options)),
+            BaSchedule::Background => {
+                let camera = self.camera.clone();
+                let mut problem = std::mem::take(&mut job.problem);
+                Some(PendingSolver::Thread(std::thread::spawn(move || {
+                    let summary = bundle_adjust(&mut problem, &camera, &options);
+                    (problem, summary)
+                })))
+            }
+        };
+        if let Some(solver) = solver {
             self.pending_ba = Some(PendingBa {
-                worker,
+                solver,
                 job,
                 frames,
                 fixed: cfg.fixed,
@@ -184,13 +200,25 @@ impl Backend {
         Ok(self.apply_ba(&job, &frames, cfg.fixed, &summary, current, tracks))
     }
 
-    /// Whether an adjustment runs in the background.
+    /// Whether an adjustment is pending (`ba.schedule` other than `"keyframe"`).
     pub fn ba_in_flight(&self) -> bool {
         self.pending_ba.is_some()
     }
 
-    /// Waits for the adjustment in flight, if any, and applies it to every frame up to
-    /// `current`; returns the changes of the track store, as [`Self::windowed_ba`].
+    /// Whether an adjustment waits to be solved on the tracking thread
+    /// (`ba.schedule = "next-frame"`).
+    pub fn ba_deferred(&self) -> bool {
+        matches!(
+            self.pending_ba,
+            Some(PendingBa {
+                solver: PendingSolver::Later(_),
+                ..
+            })
+        )
+    }
+
+    /// Solves (or waits for) the pending adjustment, if any, and applies it to every frame
+    /// up to `current`; returns the changes of the track store, as [`Self::windowed_ba`].
     pub fn finish_ba(
         &mut self,
         current: usize,
@@ -199,11 +227,23 @@ impl Backend {
         let Some(mut pending) = self.pending_ba.take() else {
             return Ok(TrackChanges::default());
         };
-        let summary;
-        (pending.job.problem, summary) = match pending.worker.join() {
-            Ok(done) => done,
-            // A panic in the adjustment is a bug: raise it here, where it would have been.
-            Err(panic) => std::panic::resume_unwind(panic),
+        let summary = match pending.solver {
+            PendingSolver::Thread(worker) => {
+                let summary;
+                (pending.job.problem, summary) = match worker.join() {
+                    Ok(done) => done,
+                    // A panic in the adjustment is a bug: raise it here, where it would have
+                    // been.
+                    Err(panic) => std::panic::resume_unwind(panic),
+                };
+                summary
+            }
+            PendingSolver::Later(options) => bundle_adjust_in(
+                &mut pending.job.problem,
+                &self.camera,
+                &options,
+                &mut self.ba_workspace,
+            ),
         };
         Ok(self.apply_ba(
             &pending.job,

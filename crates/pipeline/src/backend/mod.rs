@@ -43,7 +43,7 @@ pub(crate) struct Backend {
     keyframe_keypoints: usize,
     /// What the keyframes that left the window left on those in it.
     prior: Option<marginalisation::WindowPrior>,
-    /// The windowed adjustment in flight (`ba.background`).
+    /// The windowed adjustment pending (`ba.schedule` other than `"keyframe"`).
     pending_ba: Option<ba::PendingBa>,
     /// Self-calibration of the radial k1 (`ba.self_calibrate`).
     self_calibration: Option<self_calibration::SelfCalibration>,

@@ -9,8 +9,8 @@ mod sections;
 mod validate;
 
 pub use sections::{
-    BaConfig, BootstrapConfig, Equalize, FeatureConfig, KeyframeConfig, LocalisationConfig,
-    MappingConfig, Realign, TrackingConfig,
+    BaConfig, BaSchedule, BootstrapConfig, Equalize, FeatureConfig, KeyframeConfig,
+    LocalisationConfig, MappingConfig, Realign, TrackingConfig,
 };
 
 /// Every tunable of the pipeline.

@@ -30,6 +30,22 @@ pub enum Realign {
     All,
 }
 
+/// When a keyframe's windowed bundle adjustment runs and lands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BaSchedule {
+    /// On the keyframe, after its mapping, applied at once.
+    Keyframe,
+    /// On the frame after the keyframe, once that frame is localised, applied to the
+    /// keyframes and every frame since: the keyframe carries its mapping, the next frame
+    /// the adjustment, and no frame both. (When the next frame is a keyframe too, the
+    /// adjustment lands first and that frame is localised again before its mapping.)
+    NextFrame,
+    /// On a thread of its own while the next frames are tracked against the map as it was,
+    /// applied at the next keyframe (or at `finish`).
+    Background,
+}
+
 /// Image preparation and corner detection (grid-localised Harris): the frontend's detector.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -402,11 +418,10 @@ pub struct BaConfig {
     /// Marginalise the keyframes that leave the window into a prior on the others (they are
     /// otherwise forgotten).
     pub marginalise: bool,
-    /// Run the keyframe's adjustment on a thread of its own while the next frames are
-    /// tracked against the map as it was, and apply it at the next keyframe (or at
-    /// `finish`): a fixed point in the frame sequence, so the output does not depend on
+    /// When the keyframe's adjustment runs: at once, on the frame after it, or on a thread
+    /// of its own. Every schedule lands at a fixed frame, so the output never depends on
     /// thread timing.
-    pub background: bool,
+    pub schedule: BaSchedule,
     /// Re-estimate the lens's radial coefficient k1 from the window (pinhole and
     /// radial-tangential cameras) when the window spans a turn, where k1 is observable apart
     /// from the trajectory; a calibration off by a pixel at the image's edge otherwise bends
@@ -431,7 +446,7 @@ impl Default for BaConfig {
             huber: 3.0,
             outlier_threshold: 3.0,
             marginalise: true,
-            background: false,
+            schedule: BaSchedule::Keyframe,
             self_calibrate: true,
             self_calibration_min_rotation_deg: 15.0,
             self_calibration_min_correction_px: 1.5,
