@@ -11,8 +11,9 @@ use monocle_pipeline::PipelineConfig;
 pub enum Preset {
     /// `configs/default.toml`: the defaults.
     Default,
-    /// `configs/fast.toml`: a lighter bundle adjustment, for a shorter and flatter frame time
-    /// at some accuracy (README.md's results table has both).
+    /// `configs/fast.toml`: fewer, cheaper tracks and keyframes (corners from the half-size
+    /// level, a 15 px KLT window), for a frame time a quarter to a third of the default's at
+    /// some accuracy (README.md's results table has both).
     Fast,
 }
 

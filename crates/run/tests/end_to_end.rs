@@ -389,6 +389,31 @@ fn vamr_ex2_meets_the_bar() {
     }
 }
 
+/// The fast preset (`configs/fast.toml`), seed 0, at or under the best peer's ATE on every
+/// sequence (ORB-SLAM3, DSO: the figures in `../shared/data/README.md`), every frame posed.
+#[test]
+fn the_fast_preset_stays_at_or_under_the_best_peer() {
+    let Some(dir) = data_dir() else {
+        return;
+    };
+    let fast = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs/fast.toml");
+    let config = PipelineConfig::load(&fast).unwrap();
+    for (name, best_peer) in [
+        ("parking", 0.084),
+        ("kitti06_first51", 0.028),
+        ("kitti00_first200", 0.92),
+        ("vamr_ex2", 0.0026),
+    ] {
+        let ds: Arc<dyn Dataset> = Arc::from(open_dataset(&dir.join(name)).unwrap());
+        let n = ds.len();
+        let (out, ate) = run_configured(ds, &config, Alignment::Sim3);
+        let ate = ate.translation.rmse;
+        eprintln!("{name}, fast preset: ATE {ate:.4} m");
+        assert_eq!(out.trajectory.len(), n, "{name}");
+        assert!(ate <= best_peer, "{name}: ATE {ate} > {best_peer}");
+    }
+}
+
 /// Distorted cameras go through the same pipeline: bearings and projections come from the
 /// camera model.
 #[test]
