@@ -48,7 +48,7 @@ pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
         // and bootstrap again from here.
         let t = Instant::now();
         finish_ba(step, index.saturating_sub(1), &mut result);
-        step.times.ba = t.elapsed();
+        step.times.ba += t.elapsed();
         step.backend.push_pose(predicted);
         let speed = step.backend.recent_speed(index);
         let bootstrap = Bootstrap::begin(step, predicted, &mut result);
@@ -69,23 +69,6 @@ pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
         .backend
         .is_keyframe(index, step.frontend.tracks(), &config.keyframes);
     let mut waited = std::time::Duration::ZERO;
-    if !keyframe && step.backend.ba_deferred() {
-        // The last keyframe's adjustment (`ba.schedule = "next-frame"`) lands on this frame,
-        // after it is localised: its correction carries this frame's pose along.
-        let t = Instant::now();
-        finish_ba(step, index, &mut result);
-        // This frame was localised against the map before that adjustment: again, against
-        // the adjusted one.
-        if let Some(again) =
-            step.backend
-                .localise(step.frontend.tracks(), &config.localisation, step.rng)
-        {
-            step.frontend.apply(&again.changes);
-            step.backend
-                .set_pose(index, again.camera_from_world.inverse());
-        }
-        waited = t.elapsed();
-    }
     if keyframe {
         // The last keyframe's adjustment, if it ran in the background, lands first: this
         // keyframe's landmarks are born from adjusted poses.
@@ -157,7 +140,7 @@ pub(crate) fn step(step: &mut Step) -> (FrameResult, Event) {
             None => {}
         }
     }
-    step.times.ba = t3.elapsed() + waited;
+    step.times.ba += t3.elapsed() + waited;
 
     let tracks = step.frontend.tracks();
     result.keyframe = keyframe;

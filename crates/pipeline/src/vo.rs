@@ -112,6 +112,21 @@ impl VisualOdometry {
         let mut times = StageTimes::default();
         let prepared = self.frontend.prepare(image);
         times.pyramid = start.elapsed();
+        // The last keyframe's adjustment (`ba.schedule = "next-frame"`) lands before this
+        // frame reads the map: the same computation, in the same order, as on the keyframe.
+        let mut landed = Ok(());
+        if self.backend.ba_deferred() {
+            let t = Instant::now();
+            landed = match self.backend.finish_ba(index - 1, self.frontend.tracks()) {
+                Ok(changes) => {
+                    self.frontend.apply(&changes);
+                    Ok(())
+                }
+                Err(e) => Err(e),
+            };
+            self.sync_camera();
+            times.ba = t.elapsed();
+        }
         let mut step = Step {
             config: &self.config,
             frontend: &mut self.frontend,
@@ -132,6 +147,9 @@ impl VisualOdometry {
             }
             State::Tracking => crate::tracking::step(&mut step),
         };
+        if let Err(e) = &landed {
+            result.fail(crate::frame::Stage::BundleAdjustment, e);
+        }
         result.status = event.status();
         if result.status == crate::FrameStatus::Lost {
             self.reinitialisations += 1;

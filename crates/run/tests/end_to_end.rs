@@ -191,21 +191,33 @@ fn the_same_input_gives_the_same_trajectory_bit_for_bit() {
 }
 
 /// Bundle adjustment on its own thread (`ba.schedule = "background"`), applied at the next
-/// keyframe, and on the frame after the keyframe (`"next-frame"`): the same trajectory bit
-/// for bit on every run (neither depends on thread timing), and as accurate on a drive as
-/// the synchronous adjustment's bound.
+/// keyframe: the same trajectory bit for bit on every run (it does not depend on thread
+/// timing), and as accurate on a drive as the synchronous adjustment's bound.
 #[test]
-fn a_later_adjustment_is_deterministic_and_accurate() {
-    for schedule in [BaSchedule::Background, BaSchedule::NextFrame] {
-        let ds = sim(Motion::Forward, 100);
-        let mut config = PipelineConfig::default();
-        config.ba.schedule = schedule;
-        let (a, ate) = run_configured(ds.clone(), &config, Alignment::Sim3);
-        let (b, _) = run_configured(ds.clone(), &config, Alignment::Sim3);
-        assert_eq!(tum_string(&a.trajectory), tum_string(&b.trajectory));
-        assert_eq!(a.landmarks, b.landmarks);
-        assert_drive_accurate(&format!("{schedule:?} BA"), &*ds, &a, &ate);
-    }
+fn a_background_adjustment_is_deterministic_and_accurate() {
+    let ds = sim(Motion::Forward, 100);
+    let mut config = PipelineConfig::default();
+    config.ba.schedule = BaSchedule::Background;
+    let (a, ate) = run_configured(ds.clone(), &config, Alignment::Sim3);
+    let (b, _) = run_configured(ds.clone(), &config, Alignment::Sim3);
+    assert_eq!(tum_string(&a.trajectory), tum_string(&b.trajectory));
+    assert_eq!(a.landmarks, b.landmarks);
+    assert_drive_accurate("background BA", &*ds, &a, &ate);
+}
+
+/// The keyframe's adjustment at the start of the next frame (`ba.schedule = "next-frame"`)
+/// is the same computation in the same order as on the keyframe: the same trajectory and
+/// map bit for bit (only the time moves, to the frame after each keyframe).
+#[test]
+fn an_adjustment_on_the_next_frame_gives_the_keyframes_result() {
+    let ds = sim(Motion::Forward, 100);
+    let config = PipelineConfig::default();
+    let mut next = config.clone();
+    next.ba.schedule = BaSchedule::NextFrame;
+    let (a, _) = run_configured(ds.clone(), &config, Alignment::Sim3);
+    let (b, _) = run_configured(ds.clone(), &next, Alignment::Sim3);
+    assert_eq!(tum_string(&a.trajectory), tum_string(&b.trajectory));
+    assert_eq!(a.landmarks, b.landmarks);
 }
 
 /// Re-aligned tracks (the default) give the same trajectory on every run. Whether they drift

@@ -36,10 +36,9 @@ pub enum Realign {
 pub enum BaSchedule {
     /// On the keyframe, after its mapping, applied at once.
     Keyframe,
-    /// On the frame after the keyframe, once that frame is localised, applied to the
-    /// keyframes and every frame since: the keyframe carries its mapping, the next frame
-    /// the adjustment, and no frame both. (When the next frame is a keyframe too, the
-    /// adjustment lands first and that frame is localised again before its mapping.)
+    /// At the start of the frame after the keyframe, before that frame reads the map: the
+    /// same computation in the same order as `Keyframe`, so the same output bit for bit,
+    /// but the keyframe carries its mapping and the next frame the adjustment.
     NextFrame,
     /// On a thread of its own while the next frames are tracked against the map as it was,
     /// applied at the next keyframe (or at `finish`).
