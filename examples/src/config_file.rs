@@ -12,8 +12,8 @@ pub enum Preset {
     /// `configs/default.toml`: the defaults.
     Default,
     /// `configs/fast.toml`: fewer, cheaper tracks and keyframes (corners from the half-size
-    /// level, a 15 px KLT window), for a frame time a quarter to a third of the default's at
-    /// some accuracy (README.md's results table has both).
+    /// level, a 15 px KLT window), for a median frame a fifth to two fifths of the default's
+    /// at some accuracy (README.md's results table has both).
     Fast,
 }
 
