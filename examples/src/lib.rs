@@ -11,6 +11,7 @@ pub mod eval;
 pub mod fusion;
 pub mod info;
 pub mod interrupt;
+mod live;
 pub mod odometry;
 mod opencv_bench;
 mod output;

@@ -27,7 +27,21 @@ pub struct RunArgs {
     /// The dataset: a folder in any layout monocle reads (images/ + K.txt, KITTI, Malaga,
     /// EuRoC, TUM RGB-D, TUM mono VO, a folder holding one video), a video file, or a ROS bag
     /// (a ROS 1 .bag file, a ROS 2 bag folder with metadata.yaml and .mcap, an .mcap file).
-    pub dataset: PathBuf,
+    #[arg(required_unless_present = "live", conflicts_with = "live")]
+    pub dataset: Option<PathBuf>,
+    /// Read frames live, as they arrive, instead of a dataset: a V4L2 device (/dev/video0), an
+    /// RTSP, HTTP, UDP, TCP or SRT stream, a named pipe, or a video file at its own frame
+    /// rate, through ffmpeg. Needs --camera. Frames the pipeline cannot keep up with are
+    /// dropped and counted; the end of the stream or SIGINT ends the run, which then writes
+    /// its outputs as any run does.
+    #[arg(long, value_name = "SOURCE", conflicts_with_all = ["bench", "frames", "odometry", "record", "topic"])]
+    pub live: Option<String>,
+    /// With --live: each frame's pose the moment it is computed, as a TUM line (`timestamp tx
+    /// ty tz qx qy qz qw`, the arrival time in Unix seconds), flushed per frame, into this
+    /// file or named pipe, or `-` for standard output (the report then goes to standard
+    /// error).
+    #[arg(long, value_name = "FILE|-", requires = "live")]
+    pub poses_to: Option<String>,
     /// The image topic of a bag with several (sensor_msgs/Image or CompressedImage);
     /// `monocle info BAG` lists them.
     #[arg(long)]
@@ -44,8 +58,9 @@ pub struct RunArgs {
     /// Pipeline configuration (TOML; every key optional, see configs/default.toml).
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// A configuration the binary carries instead of a file: `default`, or `fast` (a
-    /// lighter bundle adjustment: shorter, flatter frame times at some accuracy).
+    /// A configuration the binary carries instead of a file: `default`, or `fast` (fewer,
+    /// cheaper tracks and keyframes: a fifth to two fifths of the default's frame time at
+    /// some accuracy).
     #[arg(long, value_enum, conflicts_with = "config")]
     pub preset: Option<Preset>,
     /// Output folder for trajectory.tum, trajectory.kitti, map.ply and stats.json.
@@ -113,6 +128,13 @@ pub fn run(
     progress: bool,
     say: &mut dyn FnMut(String),
 ) -> Result<(), Box<dyn std::error::Error>> {
+    if let Some(source) = &args.live {
+        return crate::live::run(args, source, say);
+    }
+    let dataset = args
+        .dataset
+        .as_deref()
+        .ok_or("monocle run needs a DATASET, or --live SOURCE")?;
     let (config, fusion_config) = load_configs(
         ConfigSource::of(args.config.as_deref(), args.preset),
         args.seed,
@@ -122,9 +144,9 @@ pub fn run(
         mask: args.mask.clone(),
         topic: args.topic.clone(),
     };
-    let ds: Arc<dyn Dataset> = Arc::from(open_dataset_with(&args.dataset, &options)?);
+    let ds: Arc<dyn Dataset> = Arc::from(open_dataset_with(dataset, &options)?);
     let odometry_path = args.odometry.clone().or_else(|| {
-        let beside = args.dataset.join("odometry.csv");
+        let beside = dataset.join("odometry.csv");
         beside.is_file().then_some(beside)
     });
     let odometry = odometry_path
@@ -139,7 +161,7 @@ pub fn run(
     } else {
         FrameSource::Prefetch
     };
-    let label = args.dataset.display().to_string();
+    let label = dataset.display().to_string();
     // The same-run reference of `--bench`: OpenCV's front end, timed on each side of the run.
     let mut opencv = args.bench.then(|| {
         let mut cv = OpencvFrontend::prepare(&*ds, range.clone())?;
@@ -152,7 +174,7 @@ pub fn run(
         .map(|d| crate::viz::Viz::new(d, args.viz_every as usize, args.force))
         .transpose()?;
     let inputs: Vec<&Path> = [
-        Some(args.dataset.as_path()),
+        Some(dataset),
         args.camera.as_deref(),
         args.mask.as_deref(),
         args.config.as_deref(),
@@ -303,7 +325,7 @@ pub(crate) fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std
     // fails, or dies, leaves the previous results as they were.
     let folder =
         crate::output::OutputDir::claim(out, "--out", "monocle run", Keep::Subfolders, force)?;
-    let (shown, out) = (out, folder.path());
+    let shown = out;
     let start = Instant::now();
     let frames = range.end.min(ds.len()).saturating_sub(range.start);
     let bar = if progress {
@@ -349,9 +371,59 @@ pub(crate) fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std
         return Err(format!("--record: {e}").into());
     }
     let wall = start.elapsed().as_secs_f64();
+    let line = write_outputs(Outputs {
+        ds: &*ds,
+        output: &output,
+        config,
+        label,
+        folder,
+        shown,
+        odometry: odometry.as_ref(),
+        record,
+        wall,
+        live: None,
+    })?;
+    Ok((line, output))
+}
+
+/// What [`write_outputs`] writes from, and where.
+pub(crate) struct Outputs<'a> {
+    pub ds: &'a dyn Dataset,
+    pub output: &'a RunOutput,
+    pub config: &'a PipelineConfig,
+    /// How the report names the dataset.
+    pub label: &'a str,
+    /// The claimed output folder, put in place at the end.
+    pub folder: crate::output::OutputDir,
+    /// How messages name it (`--out` as given).
+    pub shown: &'a Path,
+    pub odometry: Option<&'a OdometryInput>,
+    pub record: Option<crate::record::Recorder>,
+    /// The run's wall time, seconds.
+    pub wall: f64,
+    /// A live run's counts, for stats.json's `live` and the summary.
+    pub live: Option<serde_json::Value>,
+}
+
+/// Writes a run's files into its output folder and puts them in place; returns the summary
+/// line.
+pub(crate) fn write_outputs(o: Outputs) -> Result<String, Box<dyn std::error::Error>> {
+    let Outputs {
+        ds,
+        output,
+        config,
+        label,
+        folder,
+        shown,
+        odometry,
+        record,
+        wall,
+        live,
+    } = o;
+    let out = folder.path();
     let fusion = odometry
         .as_ref()
-        .map(|o| crate::fusion::fuse_run(&*ds, &output, o))
+        .map(|o| crate::fusion::fuse_run(ds, output, o))
         .transpose()?;
     // With odometry, the outputs are the fused metric poses; the VO's go beside them.
     let poses = fusion
@@ -445,12 +517,15 @@ pub(crate) fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std
         rmse: a.translation.rmse,
         rotation_rmse_rad: a.rotation.rmse,
     });
-    let stats = RunStats::of(&output, accuracy);
+    let stats = RunStats::of(output, accuracy);
     let gt = ds.ground_truth().map(|g| &g[output.range.clone()]);
     let mut stats_json = serde_json::to_value(&stats)?;
-    let fusion_json = fusion.as_ref().map(|f| f.json(&output, gt));
+    let fusion_json = fusion.as_ref().map(|f| f.json(output, gt));
     if let Some(j) = &fusion_json {
         stats_json["fusion"] = j.clone();
+    }
+    if let Some(j) = &live {
+        stats_json["live"] = j.clone();
     }
     atomic::write_atomic(
         &out.join("stats.json"),
@@ -459,8 +534,8 @@ pub(crate) fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std
     crate::report::write_all(&crate::report::Run {
         out,
         dataset_path: label,
-        ds: &*ds,
-        output: &output,
+        ds,
+        output,
         config,
         stats: &stats,
         evaluation: evaluation.as_ref(),
@@ -499,5 +574,5 @@ pub(crate) fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std
     if let Some(rec) = record {
         line += &format!("\nrecord: {}", rec.finish(&poses, &output.landmarks)?);
     }
-    Ok((line, output))
+    Ok(line)
 }

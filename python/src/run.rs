@@ -65,7 +65,9 @@ pub fn run_folder(
         None => None,
     };
     let args = RunArgs {
-        dataset,
+        dataset: Some(dataset),
+        live: None,
+        poses_to: None,
         topic,
         camera,
         mask,

@@ -17,6 +17,7 @@ mod folder;
 mod frame_names;
 mod ground_truth;
 mod kitti;
+mod live;
 mod malaga;
 mod masked;
 mod optional_files;
@@ -41,6 +42,7 @@ pub use euroc::{open_euroc, write_euroc, EUROC_FIRST_STAMP_NS};
 pub use folder::{open_image_folder, write_image_folder};
 pub use frame_names::{natural_cmp, FRAME_EXTENSIONS};
 pub use kitti::open_kitti;
+pub use live::{LiveFrame, LiveKind, LiveNext, LiveRecording, LiveStream};
 pub use malaga::open_malaga;
 pub use monocle_rosbag::{BagFormat, BagImages};
 pub use prefetch::{frames, prefetch, Frames, Prefetch};
@@ -90,6 +92,8 @@ pub enum Layout {
     Ros2Bag,
     /// Rendered in memory by the sim crate.
     Synthetic,
+    /// A live source (camera, stream, pipe) read through ffmpeg.
+    Live,
 }
 
 impl fmt::Display for Layout {
@@ -106,6 +110,7 @@ impl fmt::Display for Layout {
             Layout::Ros1Bag => "ROS 1 bag (.bag)",
             Layout::Ros2Bag => "ROS 2 bag (MCAP storage)",
             Layout::Synthetic => "synthetic (rendered in memory)",
+            Layout::Live => "live source (through ffmpeg)",
         })
     }
 }

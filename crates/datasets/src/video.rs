@@ -61,7 +61,7 @@ pub(super) fn video_in(dir: &Path) -> Option<PathBuf> {
 
 /// Runs ffmpeg or ffprobe on `video` (its stdin piped when `feed`), naming the video and
 /// saying how to install ffmpeg when the tool is missing.
-fn spawn(
+pub(crate) fn spawn(
     tool: &str,
     args: &[&std::ffi::OsStr],
     video: &Path,

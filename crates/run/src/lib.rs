@@ -1,14 +1,17 @@
 //! A [`monocle_pipeline::VisualOdometry`] driven over a [`monocle_datasets::Dataset`]: the frames
 //! read ahead on a thread of their own or preloaded ([`FrameSource`]), every frame's result
 //! kept, the trajectory with the dataset's timestamps, and a way to stop after any frame
-//! ([`run_dataset_from`]); and what a run reports ([`RunStats`], `stats.json`'s schema).
+//! ([`run_dataset_from`]); a live source's frames as they arrive ([`run_live`]); and what a
+//! run reports ([`RunStats`], `stats.json`'s schema).
 //!
 //! The pipeline knows no files; this crate is where frames come from files.
 
+mod live;
 pub mod run;
 mod stats;
 mod time_stats;
 
+pub use live::{run_live, LiveOutput};
 pub use run::{run_dataset, run_dataset_from, FrameSource, KeyframeTimes, RunError, RunOutput};
 pub use stats::{AccuracyStats, RunStats, StageStats};
 pub use time_stats::TimeStats;
