@@ -14,10 +14,17 @@ fn members() -> Vec<std::path::PathBuf> {
         .unwrap()
         .parse()
         .unwrap();
-    root["workspace"]["members"]
-        .as_array()
-        .unwrap()
+    // The excluded crates (built only through a feature) are crates of the project too.
+    let listed = |key: &str| {
+        root["workspace"]
+            .get(key)
+            .and_then(|v| v.as_array())
+            .cloned()
+            .unwrap_or_default()
+    };
+    listed("members")
         .iter()
+        .chain(listed("exclude").iter())
         .map(|m| repo().join(m.as_str().unwrap()))
         .collect()
 }

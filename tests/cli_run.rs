@@ -172,3 +172,30 @@ fn bench_prints_the_ratio_to_opencv_or_why_it_cannot() {
         "{stdout}"
     );
 }
+
+/// Without the `rerun` feature, the Rerun flags say how to build it, and nothing is written.
+#[cfg(not(feature = "rerun"))]
+#[test]
+fn the_rerun_flags_say_how_to_build_rerun_in() {
+    let seq = sideways_frames(64, 48);
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    for flag in [
+        vec!["--rerun", "run.rrd"],
+        vec!["--rerun-spawn"],
+        vec!["--rerun-connect"],
+    ] {
+        let mut args = vec![
+            "run",
+            seq.path().to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(flag);
+        let run = monocle(&args);
+        let (_, stderr) = text(&run);
+        assert!(!run.status.success());
+        assert!(stderr.contains("--features rerun"), "{stderr}");
+        assert!(!out.exists());
+    }
+}

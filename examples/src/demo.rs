@@ -101,6 +101,7 @@ pub fn run(args: &DemoArgs, progress: bool) -> Result<(), Box<dyn std::error::Er
         progress,
         viz: None,
         record: None,
+        rerun: None,
         odometry: None,
     })?;
     println!("{line}");

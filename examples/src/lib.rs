@@ -21,4 +21,6 @@ pub mod render;
 mod report;
 mod report_view;
 pub mod run;
+mod run_args;
+mod run_outputs;
 mod viz;

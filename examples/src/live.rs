@@ -16,7 +16,8 @@ use monocle_run::run_live;
 
 use crate::config_file::{load_configs, ConfigSource};
 use crate::output::Keep;
-use crate::run::{write_outputs, Outputs, RunArgs};
+use crate::run_args::RunArgs;
+use crate::run_outputs::{rerun_log, write_outputs, Outputs};
 
 /// Frames that may wait for the pipeline: a new one beyond them drops the oldest.
 const QUEUE: usize = 3;
@@ -83,6 +84,15 @@ pub fn run(
         .as_deref()
         .map(|p| read_mask(p, w, h))
         .transpose()?;
+    let inputs: Vec<&Path> = [
+        args.camera.as_deref(),
+        args.mask.as_deref(),
+        args.config.as_deref(),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    let mut rerun = rerun_log(args, &camera, &inputs, 0)?;
     let mut viz = args
         .viz
         .as_deref()
@@ -91,6 +101,7 @@ pub fn run(
     let start = Instant::now();
     let mut sink_error = None;
     let mut viz_error = None;
+    let mut rerun_error = None;
     let live = run_live(
         stream,
         &camera,
@@ -105,6 +116,11 @@ pub fn run(
             if let Some(v) = viz.as_mut() {
                 if let Err(e) = v.frame(r, vo, image) {
                     viz_error.get_or_insert(e.to_string());
+                }
+            }
+            if let Some(rr) = rerun.as_mut() {
+                if let Err(e) = rr.frame(r, vo, image) {
+                    rerun_error.get_or_insert(e.to_string());
                 }
             }
             if crate::interrupt::requested() || sink_error.is_some() {
@@ -152,6 +168,7 @@ pub fn run(
         shown: &args.out,
         odometry: None,
         record: None,
+        rerun,
         wall: start.elapsed().as_secs_f64(),
         live: Some(json),
     })?;
@@ -168,6 +185,9 @@ pub fn run(
     }
     if let Some(e) = viz_error {
         return Err(format!("--viz: {e}").into());
+    }
+    if let Some(e) = rerun_error {
+        return Err(e.into());
     }
     if let Some(v) = viz {
         say(format!("viz: {}", v.finish()?));

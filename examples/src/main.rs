@@ -36,7 +36,7 @@ enum Command {
     Ba(ba::BaArgs),
     /// Run the visual odometry over a dataset and write trajectory.tum, trajectory.kitti,
     /// map.ply and stats.json (and the Sim(3)-aligned error when it has ground truth).
-    Run(run::RunArgs),
+    Run(Box<run::RunArgs>),
     /// Render a synthetic sequence, run the visual odometry on it and print the trajectory
     /// error against its exact ground truth.
     Demo(demo::DemoArgs),

@@ -15,6 +15,9 @@ pub enum SingleFile {
     SimulatedOdometry,
     /// `monocle run --record`: an MCAP file whose header names monocle as its library.
     Recording,
+    /// `monocle run --rerun`: a Rerun recording (RRF2) of the application `monocle`.
+    #[cfg_attr(not(feature = "rerun"), allow(dead_code))]
+    RerunRecording,
 }
 
 /// The first line of a simulated odometry file starts with this.
@@ -31,6 +34,10 @@ impl SingleFile {
                 .and_then(|v| v.get("written_by")?.as_str().map(str::to_owned))
                 .is_some_and(|w| w == EVAL_WRITTEN_BY),
             Self::SimulatedOdometry => bytes.starts_with(SIMULATED_ODOMETRY_HEADER.as_bytes()),
+            Self::RerunRecording => {
+                let head = &bytes[..bytes.len().min(256)];
+                bytes.starts_with(b"RRF2") && head.windows(7).any(|w| w == b"monocle")
+            }
             Self::Recording => {
                 let head = &bytes[..bytes.len().min(64)];
                 bytes.starts_with(b"\x89MCAP0\r\n") && head.windows(8).any(|w| w == b"monocle ")
