@@ -5,7 +5,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{monocle, text};
+use common::{have_ffmpeg, monocle, text};
 
 /// Runs on `dataset` into `out`; the trajectory in KITTI form.
 fn run(dataset: &Path, out: &Path) -> String {
@@ -59,23 +59,6 @@ fn assert_same_poses_as_an_image_folder(dir: &Path, layout: &str, first_stamp: &
         assert!((ea - eb).abs() < 1e-9, "folder {ea}, {layout} {eb}");
     }
     other
-}
-
-/// Whether ffmpeg is here; without it the video tests are skipped, except under CI (which
-/// installs it), where they must run.
-fn have_ffmpeg() -> bool {
-    let found = std::process::Command::new("ffmpeg")
-        .arg("-version")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !found {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must have ffmpeg (.ci/run installs it)"
-        );
-        eprintln!("ffmpeg is not installed: video tests skipped");
-    }
-    found
 }
 
 /// The same frames as TUM mono VO (camera.txt, times.txt with ids and exposures): the same

@@ -7,24 +7,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use common::{monocle, text};
-
-/// Whether ffmpeg is here; without it the live tests are skipped, except under CI (which
-/// installs it).
-fn have_ffmpeg() -> bool {
-    let found = Command::new("ffmpeg")
-        .arg("-version")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !found {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must have ffmpeg (.ci/run installs it)"
-        );
-        eprintln!("ffmpeg is not installed: live tests skipped");
-    }
-    found
-}
+use common::{have_ffmpeg, monocle, text};
 
 /// A rendered drive of `frames` frames as a video (clip.mkv, K.txt), and the same frames as
 /// raw video in NUT at `fps` (clip.nut), which ffmpeg serves at that rate with `-re`.
@@ -58,6 +41,23 @@ fn rendered_video(dir: &Path, frames: usize, fps: u32) -> (PathBuf, PathBuf) {
     (seq, nut)
 }
 
+/// Starts `monocle run --live SOURCE --camera SEQ/K.txt --out OUT --poses-to -`, its output
+/// piped.
+fn spawn_live(source: &std::ffi::OsStr, seq: &Path, out: &Path) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_monocle"))
+        .args(["run", "--quiet", "--live"])
+        .arg(source)
+        .arg("--camera")
+        .arg(seq.join("K.txt"))
+        .arg("--out")
+        .arg(out)
+        .args(["--poses-to", "-"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 /// What a live run through a named pipe gave: its stdout, stderr and stats.json's `live`.
 struct LiveRun {
     stdout: String,
@@ -74,18 +74,7 @@ fn run_through_a_pipe(dir: &Path, seq: &Path, nut: &Path) -> LiveRun {
     let made = Command::new("mkfifo").arg(&pipe).status().unwrap();
     assert!(made.success());
     let out = dir.join("out");
-    let run = Command::new(env!("CARGO_BIN_EXE_monocle"))
-        .args(["run", "--quiet", "--live"])
-        .arg(&pipe)
-        .arg("--camera")
-        .arg(seq.join("K.txt"))
-        .arg("--out")
-        .arg(&out)
-        .args(["--poses-to", "-"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let run = spawn_live(pipe.as_os_str(), seq, &out);
     // The reader opens the pipe; the writer blocks until then.
     let served = Command::new("ffmpeg")
         .args(["-v", "error", "-re", "-i"])
@@ -208,18 +197,8 @@ fn a_udp_stream_at_10_fps_is_processed_whole() {
         .unwrap()
         .port();
     let out = dir.path().join("out");
-    let run = Command::new(env!("CARGO_BIN_EXE_monocle"))
-        .args(["run", "--quiet", "--live"])
-        .arg(format!("udp://127.0.0.1:{port}?timeout=2000000"))
-        .arg("--camera")
-        .arg(seq.join("K.txt"))
-        .arg("--out")
-        .arg(&out)
-        .args(["--poses-to", "-"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let source = format!("udp://127.0.0.1:{port}?timeout=2000000");
+    let run = spawn_live(source.as_ref(), &seq, &out);
     // ffmpeg listens before the stream starts.
     std::thread::sleep(std::time::Duration::from_secs(1));
     let served = Command::new("ffmpeg")

@@ -77,3 +77,20 @@ pub fn sideways_frames(width: u32, height: u32) -> tempfile::TempDir {
     assert!(out.status.success(), "{}", text(&out).1);
     dir
 }
+
+/// Whether ffmpeg is here; without it the tests that need it are skipped, except under CI (which
+/// installs it), where they must run.
+pub fn have_ffmpeg() -> bool {
+    let found = std::process::Command::new("ffmpeg")
+        .arg("-version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !found {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must have ffmpeg (.ci/run installs it)"
+        );
+        eprintln!("ffmpeg is not installed: its tests skipped");
+    }
+    found
+}

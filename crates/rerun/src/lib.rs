@@ -178,7 +178,7 @@ impl RerunLog {
                 .with_colors([rerun::Color::from_rgb(220, 40, 40)]),
         )
         .map_err(rerun_error)?;
-        if r.index % MAP_EVERY == 0 {
+        if r.index.is_multiple_of(MAP_EVERY) {
             self.map(vo)?;
         }
         let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
