@@ -9,7 +9,6 @@ use std::path::Path;
 use std::time::Instant;
 
 use monocle_datasets::{LiveNext, LiveRecording, LiveStream};
-use monocle_io::image_io::read_gray;
 use monocle_io::trajectory::{tum_string, StampedPose};
 use monocle_io::{calibration::read_calibration, IoError, Timestamp};
 use monocle_run::run_live;
@@ -82,7 +81,7 @@ pub fn run(
     let mask = args
         .mask
         .as_deref()
-        .map(|p| read_mask(p, w, h))
+        .map(|p| monocle_datasets::read_mask(p, w, h))
         .transpose()?;
     let inputs: Vec<&Path> = [
         args.camera.as_deref(),
@@ -193,28 +192,6 @@ pub fn run(
         say(format!("viz: {}", v.finish()?));
     }
     Ok(())
-}
-
-/// A mask for frames of `w` x `h`.
-fn read_mask(path: &Path, w: u32, h: u32) -> Result<image::GrayImage, IoError> {
-    let mask = read_gray(path)?;
-    if mask.dimensions() != (w, h) {
-        return Err(IoError::layout(
-            path,
-            format!(
-                "the mask is {}x{}, the live frames {w}x{h}",
-                mask.width(),
-                mask.height()
-            ),
-        ));
-    }
-    Ok(image::GrayImage::from_fn(w, h, |x, y| {
-        image::Luma([if mask.get_pixel(x, y)[0] >= 128 {
-            255
-        } else {
-            0
-        }])
-    }))
 }
 
 /// Where `--poses-to` writes: standard output, or a file or named pipe.

@@ -44,6 +44,7 @@ pub use frame_names::{natural_cmp, FRAME_EXTENSIONS};
 pub use kitti::open_kitti;
 pub use live::{LiveFrame, LiveKind, LiveNext, LiveRecording, LiveStream};
 pub use malaga::open_malaga;
+pub use masked::read_mask;
 pub use monocle_rosbag::{BagFormat, BagImages};
 pub use prefetch::{frames, prefetch, Frames, Prefetch};
 pub use sequence::ImageSequence;

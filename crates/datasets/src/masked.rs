@@ -29,25 +29,32 @@ impl Masked {
     /// Reads the mask (any image; gray levels of 128 and above are white) and checks it
     /// against the frames: their size, and some white.
     pub(super) fn new(inner: Box<dyn Dataset>, path: &Path) -> Result<Self, IoError> {
-        let mask = read_gray(path)?;
         let (w, h) = (inner.camera().width(), inner.camera().height());
-        if mask.dimensions() != (w, h) {
-            return Err(IoError::FrameSize {
-                path: path.to_path_buf(),
-                width: w,
-                height: h,
-                found_width: mask.width(),
-                found_height: mask.height(),
-            });
-        }
-        if mask.iter().all(|p| *p < 128) {
-            return Err(IoError::layout(
-                path,
-                "the mask is black everywhere: it leaves nothing to track (white pixels are used)",
-            ));
-        }
+        let mask = read_mask(path, w, h)?;
         Ok(Self { inner, mask })
     }
+}
+
+/// Reads a mask for frames of `width` x `height` (any image; gray levels of 128 and above
+/// are white) and checks it: the frames' size, and some white.
+pub fn read_mask(path: &Path, width: u32, height: u32) -> Result<GrayImage, IoError> {
+    let mask = read_gray(path)?;
+    if mask.dimensions() != (width, height) {
+        return Err(IoError::FrameSize {
+            path: path.to_path_buf(),
+            width,
+            height,
+            found_width: mask.width(),
+            found_height: mask.height(),
+        });
+    }
+    if mask.iter().all(|p| *p < 128) {
+        return Err(IoError::layout(
+            path,
+            "the mask is black everywhere: it leaves nothing to track (white pixels are used)",
+        ));
+    }
+    Ok(mask)
 }
 
 impl Dataset for Masked {
