@@ -325,8 +325,11 @@ impl Reader {
                 Err(why) => break Err(IoError::layout(&self.source, why)),
             }
         };
-        // A stream that ends with an error from ffmpeg says so (give its stderr a moment).
-        std::thread::sleep(Duration::from_millis(50));
+        // A stream that ends before its first frame says what ffmpeg said (give its stderr a
+        // moment to arrive).
+        if end.is_ok() && sequence == 0 {
+            std::thread::sleep(Duration::from_millis(50));
+        }
         let said = said.lock().map(|s| s.clone()).unwrap_or_default();
         let end = match end {
             Ok(()) if !said.is_empty() && sequence == 0 => Err(IoError::layout(

@@ -117,13 +117,10 @@ impl VisualOdometry {
         let mut landed = Ok(());
         if self.backend.ba_deferred() {
             let t = Instant::now();
-            landed = match self.backend.finish_ba(index - 1, self.frontend.tracks()) {
-                Ok(changes) => {
-                    self.frontend.apply(&changes);
-                    Ok(())
-                }
-                Err(e) => Err(e),
-            };
+            landed = self
+                .backend
+                .finish_ba(index - 1, self.frontend.tracks())
+                .map(|changes| self.frontend.apply(&changes));
             self.sync_camera();
             times.ba = t.elapsed();
         }
