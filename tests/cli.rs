@@ -93,6 +93,52 @@ fn rendered_sequences_read_back() {
     );
 }
 
+/// `--motion loop --blackout` renders the blackout's frames black, the others textured, and
+/// a blackout beyond the frames is refused before anything is written.
+#[test]
+fn a_rendered_loop_with_a_blackout_reads_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("loop");
+    let args = |blackout: &str| {
+        monocle(&[
+            "render",
+            "--motion",
+            "loop",
+            "--frames",
+            "8",
+            "--width",
+            "96",
+            "--height",
+            "64",
+            "--blackout",
+            blackout,
+            out_dir.to_str().unwrap(),
+        ])
+    };
+    let out = args("2..4");
+    assert!(out.status.success(), "{}", text(&out).1);
+    for i in 0..8 {
+        let path = out_dir.join(format!("images/{i:06}.png"));
+        let img = image::open(&path).unwrap().to_luma8();
+        let black = img.as_raw().iter().all(|&v| v == 0);
+        assert_eq!(black, (2..4).contains(&i), "frame {i}");
+    }
+    let other = dir.path().join("other");
+    let out = monocle(&[
+        "render",
+        "--motion",
+        "loop",
+        "--frames",
+        "8",
+        "--blackout",
+        "6..9",
+        other.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    assert!(text(&out).1.contains("blackout 6..9"), "{}", text(&out).1);
+    assert!(!other.exists());
+}
+
 /// A small valid dataset to corrupt.
 fn small_dataset() -> tempfile::TempDir {
     sideways_frames(64, 48)

@@ -9,12 +9,17 @@ use monocle_sim::{CameraPreset, Motion, SimConfig, SimSequence};
 /// Arguments of `monocle render`.
 #[derive(Debug, Args)]
 pub struct RenderArgs {
-    /// Camera motion: forward, sideways, rotation, stop-and-go, handheld.
+    /// Camera motion: forward, sideways, rotation, stop-and-go, handheld, or loop (a closed
+    /// circuit driven twice, a quarter metre of circuit per frame: 2 000 frames, 500 m).
     #[arg(long, default_value = "forward")]
     motion: Motion,
     /// Number of frames.
     #[arg(long, default_value_t = 200)]
     frames: usize,
+    /// Render frames FROM..TO (TO excluded) black, as a covered lens: the ground truth goes on
+    /// through them.
+    #[arg(long, value_name = "FROM..TO", value_parser = crate::run_args::parse_range)]
+    blackout: Option<std::ops::Range<usize>>,
     /// Image width in pixels.
     #[arg(long, default_value_t = 640)]
     width: u32,
@@ -187,6 +192,7 @@ fn render_sequence(args: &RenderArgs, out_dir: &Path) -> Result<(), Box<dyn std:
         camera: args.camera,
         noise_sigma: args.noise,
         seed: args.seed,
+        blackout: args.blackout.clone(),
         ..SimConfig::default()
     };
     let start = Instant::now();

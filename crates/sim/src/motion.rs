@@ -19,16 +19,22 @@ pub enum Motion {
     StopAndGo,
     /// A walking hand-held camera: 0.08 m per frame with sway and shake.
     Handheld,
+    /// A closed circuit (a rounded rectangle, four 90° right turns) driven twice at 0.5 m per
+    /// frame, so its length is a quarter metre per frame (2 000 frames: a 500 m circuit). Over
+    /// the last tenth of the first lap the car moves 1 m to the left and keeps there, so a
+    /// revisit sees the places again from nearby, not from the very same poses.
+    Loop,
 }
 
 impl Motion {
     /// Every motion, in a fixed order.
-    pub const ALL: [Motion; 5] = [
+    pub const ALL: [Motion; 6] = [
         Motion::Forward,
         Motion::Sideways,
         Motion::Rotation,
         Motion::StopAndGo,
         Motion::Handheld,
+        Motion::Loop,
     ];
 
     /// The name used on the command line.
@@ -39,6 +45,7 @@ impl Motion {
             Motion::Rotation => "rotation",
             Motion::StopAndGo => "stop-and-go",
             Motion::Handheld => "handheld",
+            Motion::Loop => "loop",
         }
     }
 }
@@ -111,6 +118,88 @@ fn forward_heading(t: f64) -> f64 {
     }
     let sign = if (k as i64) % 2 == 0 { 1.0 } else { -1.0 };
     psi + sign * turn * smoothstep((phase - 50.0) / 40.0)
+}
+
+/// Metres per frame of the loop drive.
+const LOOP_STEP: f64 = 0.5;
+/// The second lap's offset to the left of the first, metres.
+const LOOP_SECOND_LAP_OFFSET: f64 = 1.0;
+
+/// The loop drive: a rounded rectangle of length `frames × LOOP_STEP / 2`, driven twice from
+/// the middle of a long side. Positions are closed-form in the arc length (no integration),
+/// so the circuit closes exactly.
+fn loop_drive(frames: usize) -> Vec<WorldFromCamera> {
+    let length = (frames as f64 * LOOP_STEP / 2.0).max(1e-3);
+    let circuit = Circuit::rounded_rectangle(length);
+    (0..frames)
+        .map(|i| {
+            let s = i as f64 * LOOP_STEP;
+            let (p, psi) = circuit.at(s % length);
+            // Left of the heading (sin ψ, 0, cos ψ), with y down: (−cos ψ, 0, sin ψ).
+            let ramp = smoothstep((s - 0.9 * length) / (0.1 * length));
+            let left = Vector3::new(-psi.cos(), 0.0, psi.sin());
+            let p = p + left * (LOOP_SECOND_LAP_OFFSET * ramp);
+            WorldFromCamera::from_parts(yaw(psi), p)
+        })
+        .collect()
+}
+
+/// A closed path of straights and right-turning arcs, by arc length.
+struct Circuit {
+    /// Per segment: length, and the turn radius (`None`: a straight).
+    segments: Vec<(f64, Option<f64>)>,
+    /// Where the drive starts along the first segment.
+    start: f64,
+}
+
+impl Circuit {
+    /// A rounded rectangle of total length `length`: long sides 1.6 times the short ones,
+    /// corner radius min(12 m, length / 12).
+    fn rounded_rectangle(length: f64) -> Self {
+        let radius = (length / 12.0).min(12.0);
+        let straights = length - 2.0 * PI * radius;
+        let (long, short) = (straights / 2.0 / 2.6 * 1.6, straights / 2.0 / 2.6);
+        let corner = (PI / 2.0 * radius, Some(radius));
+        Self {
+            segments: vec![
+                (long, None),
+                corner,
+                (short, None),
+                corner,
+                (long, None),
+                corner,
+                (short, None),
+                corner,
+            ],
+            start: long / 2.0,
+        }
+    }
+
+    /// Position and heading at arc length `s` from the start (one lap: `0..length`).
+    fn at(&self, s: f64) -> (Vector3<f64>, f64) {
+        let dir = |psi: f64| Vector3::new(psi.sin(), 0.0, psi.cos());
+        let mut remaining = s + self.start;
+        let (mut p, mut psi) = (-dir(0.0) * self.start, 0.0);
+        for &(len, radius) in self.segments.iter().cycle().take(2 * self.segments.len()) {
+            let ds = remaining.min(len);
+            match radius {
+                None => p += dir(psi) * ds,
+                Some(r) => {
+                    // A right turn (ψ grows) about the centre r to the right of the heading:
+                    // the position is centre − r (cos ψ, 0, −sin ψ).
+                    let right = |psi: f64| Vector3::new(psi.cos(), 0.0, -psi.sin());
+                    let centre = p + right(psi) * r;
+                    psi += ds / r;
+                    p = centre - right(psi) * r;
+                }
+            }
+            remaining -= ds;
+            if remaining <= 0.0 {
+                break;
+            }
+        }
+        (p, psi)
+    }
 }
 
 /// Speed factor of stop-and-go: in each 80-frame cycle, a 5-frame ramp down at 45, stopped
@@ -192,6 +281,7 @@ pub fn trajectory(motion: Motion, frames: usize, rng: &mut impl RngExt) -> Vec<W
                 })
                 .collect()
         }
+        Motion::Loop => loop_drive(frames),
     }
 }
 
@@ -199,6 +289,35 @@ pub fn trajectory(motion: Motion, frames: usize, rng: &mut impl RngExt) -> Vec<W
 mod tests {
     use super::*;
     use rand::SeedableRng;
+
+    /// The loop closes: a lap brings the camera back to where it started, 1 m to the left on
+    /// the second lap, heading one full turn on; the path turns right four times per lap.
+    #[test]
+    fn the_loop_is_driven_twice_around_one_circuit() {
+        for frames in [200, 2000] {
+            let poses = loop_drive(frames);
+            let lap = frames / 2;
+            let start = poses[0].centre();
+            let revisit = poses[lap].centre();
+            assert!(((revisit - start).norm() - 1.0).abs() < 1e-9, "{frames}");
+            // The heading advanced by 2π (the rotation is back to the start's).
+            assert!(poses[lap].rotation().angle_to(poses[0].rotation()) < 1e-9);
+            let half = poses[lap / 2].centre();
+            assert!((half - start).norm() > 0.2 * frames as f64 * LOOP_STEP / 2.0 / PI);
+            // Every step is 0.5 m on the first lap.
+            for (i, w) in poses[..lap * 9 / 10].windows(2).enumerate() {
+                let step = (w[1].centre() - w[0].centre()).norm();
+                assert!((step - LOOP_STEP).abs() < 0.01, "{frames} {i}: {step}");
+            }
+        }
+        assert!(poses_are_finite(&loop_drive(7)));
+    }
+
+    fn poses_are_finite(poses: &[WorldFromCamera]) -> bool {
+        poses
+            .iter()
+            .all(|p| p.translation().iter().all(|v| v.is_finite()))
+    }
 
     #[test]
     fn every_motion_starts_at_the_identity_and_moves_as_named() {
@@ -224,8 +343,11 @@ mod tests {
                     assert!(still >= 30, "{still} stationary steps");
                 }
                 Motion::Handheld => assert!(path > 10.0),
+                // The second lap, 1 m outside the first, is 2π m longer in its turns.
+                Motion::Loop => assert!(path > 99.0 && path < 107.0, "{path}"),
             }
         }
+        assert_eq!("loop".parse::<Motion>().unwrap(), Motion::Loop);
         assert_eq!("stop-and-go".parse::<Motion>().unwrap(), Motion::StopAndGo);
         assert!("fly".parse::<Motion>().is_err());
     }

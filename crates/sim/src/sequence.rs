@@ -1,3 +1,4 @@
+use std::ops::Range;
 use std::path::Path;
 use std::str::FromStr;
 
@@ -116,6 +117,9 @@ pub struct SimConfig {
     pub seed: u64,
     /// Frame rate (Hz), for the timestamps.
     pub fps: f64,
+    /// Frames rendered black (a covered lens, a tunnel's dark stretch): exactly 0 everywhere,
+    /// with no noise. The camera keeps moving: the ground truth goes on through them.
+    pub blackout: Option<Range<usize>>,
 }
 
 impl Default for SimConfig {
@@ -129,6 +133,7 @@ impl Default for SimConfig {
             noise_sigma: 1.0,
             seed: 0,
             fps: 10.0,
+            blackout: None,
         }
     }
 }
@@ -182,6 +187,14 @@ impl SimSequence {
                 config.fps
             )));
         }
+        if let Some(b) = &config.blackout {
+            if b.start >= b.end || b.end > config.frames {
+                return Err(SimError::InvalidConfig(format!(
+                    "blackout {}..{} is not a non-empty range of the {} frames",
+                    b.start, b.end, config.frames
+                )));
+            }
+        }
         let camera = config.camera.camera(config.width, config.height)?;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(config.seed);
         let poses = trajectory(config.motion, config.frames, &mut rng);
@@ -226,6 +239,14 @@ impl SimSequence {
             index,
             len: self.poses.len(),
         })?;
+        if self
+            .config
+            .blackout
+            .as_ref()
+            .is_some_and(|b| b.contains(&index))
+        {
+            return Ok(GrayImage::new(self.config.width, self.config.height));
+        }
         Ok(self.renderer.render(
             &self.scene,
             pose,

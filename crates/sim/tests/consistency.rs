@@ -133,6 +133,42 @@ fn rendering_is_deterministic_and_seeded() {
     .is_err());
 }
 
+/// A blackout renders its frames black and leaves the others and the ground truth as they
+/// were; a range outside the frames is refused.
+#[test]
+fn a_blackout_blanks_its_frames_only() {
+    let cfg = SimConfig {
+        motion: Motion::Loop,
+        frames: 12,
+        width: 160,
+        height: 120,
+        ..SimConfig::default()
+    };
+    let plain = SimSequence::new(&cfg).unwrap();
+    let dark = SimSequence::new(&SimConfig {
+        blackout: Some(4..7),
+        ..cfg.clone()
+    })
+    .unwrap();
+    assert_eq!(plain.poses(), dark.poses());
+    for i in 0..12 {
+        let img = dark.render(i).unwrap();
+        if (4..7).contains(&i) {
+            assert!(img.as_raw().iter().all(|&v| v == 0), "frame {i}");
+        } else {
+            assert_eq!(img, plain.render(i).unwrap(), "frame {i}");
+        }
+    }
+    for bad in [5..5, 10..13] {
+        let err = SimSequence::new(&SimConfig {
+            blackout: Some(bad.clone()),
+            ..cfg.clone()
+        })
+        .unwrap_err();
+        assert!(err.to_string().contains("blackout"), "{bad:?}: {err}");
+    }
+}
+
 #[test]
 fn written_sequences_read_back_identically() {
     let cfg = SimConfig {
