@@ -1,7 +1,8 @@
-//! Umeyama's closed-form least-squares similarity between point sets (S. Umeyama, "Least-squares
-//! estimation of transformation parameters between two point patterns", PAMI 1991, eqs. 40–42).
+//! The alignment of an estimated trajectory onto a reference: Umeyama's closed-form
+//! least-squares similarity ([`monocle_geometry::umeyama`]).
 
-use nalgebra::{Matrix3, Point3, Rotation3, Vector3};
+use monocle_geometry::World;
+use nalgebra::{Point3, Rotation3, Vector3};
 
 use crate::EvalError;
 
@@ -72,48 +73,25 @@ pub fn align(
     if n < 1 {
         return Err(EvalError::TooFew { needed: 1, got: n });
     }
-    let mean = |ps: &[Point3<f64>]| ps.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n as f64;
-    let (mu_x, mu_y) = (mean(estimate), mean(reference));
-    // Σxy = 1/n Σ (yᵢ − μy)(xᵢ − μx)ᵀ and σx² = 1/n Σ |xᵢ − μx|² (eqs. 36, 38).
-    let mut sigma = Matrix3::zeros();
-    let (mut var_x, mut var_y) = (0.0, 0.0);
-    for (x, y) in estimate.iter().zip(reference) {
-        let (dx, dy) = (x.coords - mu_x, y.coords - mu_y);
-        sigma += dy * dx.transpose();
-        var_x += dx.norm_squared();
-        var_y += dy.norm_squared();
+    if kind == Alignment::Sim3 {
+        let mu_y = reference.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n as f64;
+        let var_y = reference
+            .iter()
+            .map(|y| (y.coords - mu_y).norm_squared())
+            .sum::<f64>()
+            / n as f64;
+        // A spread below a billionth of the positions' size is rounding, not motion.
+        if var_y.sqrt() <= 1e-9 * (1.0 + mu_y.norm()) {
+            return Err(EvalError::MotionlessReference { poses: n });
+        }
     }
-    sigma /= n as f64;
-    var_x /= n as f64;
-    var_y /= n as f64;
-    // A spread below a billionth of the positions' size is rounding, not motion.
-    if kind == Alignment::Sim3 && var_y.sqrt() <= 1e-9 * (1.0 + mu_y.norm()) {
-        return Err(EvalError::MotionlessReference { poses: n });
-    }
-    let svd = sigma.svd(true, true);
-    let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
-        return Ok(Similarity::identity());
-    };
-    // S = diag(1, 1, −1) when det(U)det(V) < 0, so that R is a rotation (eq. 39/43).
-    let d = if (u.determinant() * vt.determinant()) < 0.0 {
-        -1.0
-    } else {
-        1.0
-    };
-    let s_mat = Vector3::new(1.0, 1.0, d);
-    let rotation = Rotation3::from_matrix_unchecked(u * Matrix3::from_diagonal(&s_mat) * vt);
-    let scale = if kind == Alignment::Sim3 && var_x > 1e-300 {
-        // c = tr(D S) / σx² (eq. 42).
-        svd.singular_values.component_mul(&s_mat).sum() / var_x
-    } else {
-        1.0
-    };
-    let translation = mu_y - rotation * mu_x * scale;
-    Ok(Similarity {
-        scale,
-        rotation,
-        translation,
-    })
+    let fit =
+        monocle_geometry::umeyama::<World, World>(estimate, reference, kind == Alignment::Sim3);
+    Ok(fit.map_or_else(Similarity::identity, |s| Similarity {
+        scale: s.scale,
+        rotation: s.rotation,
+        translation: s.translation,
+    }))
 }
 
 #[cfg(test)]
@@ -138,7 +116,7 @@ mod tests {
             let reference: Vec<_> = est.iter().map(|p| truth.apply(p)).collect();
             // Needs a non-degenerate (non-collinear) spread.
             let mu = est.iter().map(|p| p.coords).sum::<Vector3<f64>>() / est.len() as f64;
-            let cov = est.iter().map(|p| (p.coords - mu) * (p.coords - mu).transpose()).sum::<Matrix3<f64>>();
+            let cov = est.iter().map(|p| (p.coords - mu) * (p.coords - mu).transpose()).sum::<nalgebra::Matrix3<f64>>();
             prop_assume!(cov.symmetric_eigenvalues().min() > 1.0);
             let s = align(&est, &reference, Alignment::Sim3).unwrap();
             prop_assert!((s.scale - scale).abs() < 1e-9 * scale);

@@ -2,7 +2,8 @@
 //!
 //! - [`pose`]: rigid transforms typed by the direction they map (`WorldFromCamera`,
 //!   `CameraFromWorld`, …), so that a world-to-camera transform can never be used where a
-//!   camera-to-world one is meant; [`lie`]: SO(3) / SE(3) exp and log.
+//!   camera-to-world one is meant; [`lie`]: SO(3) / SE(3) exp and log; [`sim3`]:
+//!   similarities typed the same way, and Umeyama's least-squares fit between point sets.
 //! - [`two_view`]: essential (8-point on bearings; 5-point in [`five_point`]) and fundamental
 //!   (Hartley 8-point) matrices,
 //!   decomposition with cheirality, Sampson error.
@@ -28,8 +29,10 @@ pub mod pose;
 pub mod ransac;
 pub mod refine;
 pub mod rotation;
+pub mod sim3;
 pub mod triangulate;
 pub mod two_view;
 
 pub use error::GeometryError;
 pub use pose::{Camera, CameraFromCamera, CameraFromWorld, Pose, World, WorldFromCamera};
+pub use sim3::{umeyama, Sim3, Sim3Tangent};
