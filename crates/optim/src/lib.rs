@@ -10,10 +10,14 @@
 //! Poses marked fixed stay where they are (gauge and scale of a sliding window), but their
 //! observations still constrain the points. [`motion_only`] refines one pose against fixed
 //! points.
+//!
+//! [`optimise_pose_graph`] solves a Sim(3) pose graph (keyframes as similarities, measured
+//! relative similarities as edges): the loop closure's correction of a monocular map.
 
 mod ba;
 pub mod bal;
 mod loss;
+pub mod pose_graph;
 pub mod synthetic;
 
 pub use ba::{
@@ -22,3 +26,6 @@ pub use ba::{
     OptimError, PosePrior,
 };
 pub use loss::RobustLoss;
+pub use pose_graph::{
+    optimise_pose_graph, PoseGraphEdge, PoseGraphError, PoseGraphSummary, WorldFromKeyframe,
+};
