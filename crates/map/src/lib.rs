@@ -3,9 +3,19 @@
 //! - [`places`]: a place index over keyframes' binary descriptors, with no vocabulary to
 //!   train or download: multi-index hashing of the descriptors' 16-bit substrings, each
 //!   substring weighted by how rare it is among the places.
+//! - [`verify`]: a retrieved place verified by descriptor matches and a RANSAC similarity
+//!   between the two keyframes' 3D points.
+//! - [`loop_closure`]: the keyframes' places, loops confirmed by consecutive keyframes, and
+//!   the Sim(3) pose graph (`monocle_optim::pose_graph`) whose optimum corrects the trajectory.
 //!
 //! How retrieval works and what it measures is in `docs/map.md`.
 
+pub mod loop_closure;
 pub mod places;
+pub mod verify;
 
+pub use loop_closure::{
+    KeyframeObservation, LoopCloser, LoopClosureParams, LoopEdge, LoopEvent, Optimisation,
+};
 pub use places::{PlaceId, PlaceIndex, PlaceMatch, QueryWorkspace};
+pub use verify::{match_descriptors, verify, KeyframeView, Verified, VerifyParams};

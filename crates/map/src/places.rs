@@ -10,7 +10,7 @@
 //! substrings act as sixteen fixed vocabularies of 65 536 words that need no training, so the
 //! index works on any data from its first place.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 
 use monocle_features::Descriptor;
 
@@ -30,7 +30,7 @@ const MIN_SKIPPED_POSTING: usize = 16;
 #[derive(Debug, Clone, Default)]
 pub struct PlaceIndex {
     /// Per substring position: value → the places holding it, ascending, each once.
-    postings: Vec<HashMap<u16, Vec<PlaceId>>>,
+    postings: Vec<FxHashMap<u16, Vec<PlaceId>>>,
     /// Each place's descriptors, as added.
     descriptors: Vec<Vec<Descriptor>>,
 }
@@ -49,13 +49,24 @@ pub struct PlaceMatch {
 #[derive(Debug, Clone, Default)]
 pub struct QueryWorkspace {
     scores: Vec<f32>,
+    potential: f32,
+}
+
+impl QueryWorkspace {
+    /// The last query's similarity to `place`, eligible or not (0 for an unknown place).
+    pub fn similarity(&self, place: PlaceId) -> f32 {
+        match self.scores.get(place as usize) {
+            Some(&s) if self.potential > 0.0 => (s / self.potential).min(1.0),
+            _ => 0.0,
+        }
+    }
 }
 
 impl PlaceIndex {
     /// An empty index.
     pub fn new() -> Self {
         Self {
-            postings: vec![HashMap::new(); CHUNKS],
+            postings: vec![FxHashMap::default(); CHUNKS],
             descriptors: Vec::new(),
         }
     }
@@ -73,7 +84,7 @@ impl PlaceIndex {
     /// Adds a place seen through `descriptors`; returns its id.
     pub fn add(&mut self, descriptors: &[Descriptor]) -> PlaceId {
         if self.postings.len() != CHUNKS {
-            self.postings = vec![HashMap::new(); CHUNKS];
+            self.postings = vec![FxHashMap::default(); CHUNKS];
         }
         let id = self.descriptors.len() as PlaceId;
         for d in descriptors {
@@ -107,11 +118,12 @@ impl PlaceIndex {
         out: &mut Vec<PlaceMatch>,
     ) {
         out.clear();
+        ws.scores.clear();
+        ws.potential = 0.0;
         let n = self.len();
-        if n == 0 || max_results == 0 {
+        if n == 0 {
             return;
         }
-        ws.scores.clear();
         ws.scores.resize(n, 0.0);
         let skip_above = (n / SKIP_FRACTION).max(MIN_SKIPPED_POSTING);
         // The weight a substring found in no place would have: the rarest word's.
@@ -132,7 +144,8 @@ impl PlaceIndex {
                 }
             }
         }
-        if !(potential > 0.0) {
+        ws.potential = potential;
+        if !(potential > 0.0) || max_results == 0 {
             return;
         }
         out.extend(
@@ -203,6 +216,7 @@ mod tests {
         assert_eq!(out[0].place, 17, "{out:?}");
         assert!(out[0].similarity > 0.05, "{out:?}");
         assert!(out.len() == 1 || out[1].similarity < 0.2 * out[0].similarity);
+        assert_eq!(ws.similarity(17), out[0].similarity);
         // Excluding it leaves only chance matches.
         index.query(&query, |p| p != 17, 5, &mut ws, &mut out);
         assert!(out.iter().all(|m| m.place != 17));
