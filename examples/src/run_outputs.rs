@@ -110,6 +110,10 @@ pub(crate) fn write_outputs(o: Outputs) -> Result<String, Box<dyn std::error::Er
             .collect()
     };
     trajectory::write_tum(&out.join("trajectory.tum"), &stamped(&poses))?;
+    // Each frame's pose as it was reported at that frame (before later refinements and loop
+    // closures).
+    let online: Vec<WorldFromCamera> = output.frames.iter().map(|f| f.pose).collect();
+    trajectory::write_tum(&out.join("trajectory_online.tum"), &stamped(&online))?;
     trajectory::write_kitti(&out.join("trajectory.kitti"), &poses)?;
     if let Some(f) = &fusion {
         trajectory::write_tum(&out.join("trajectory_vision.tum"), &output.trajectory)?;
@@ -131,13 +135,13 @@ pub(crate) fn write_outputs(o: Outputs) -> Result<String, Box<dyn std::error::Er
     }
     ply::write_ply(&out.join("map.ply"), &output.landmarks, None)?;
     let mut csv = String::from(
-        "index,status,tracked,inliers,keypoints,candidates,new_landmarks,ms,keyframe,pyramid_ms,tracking_ms,localisation_ms,mapping_ms,ba_ms\n",
+        "index,status,tracked,inliers,keypoints,candidates,new_landmarks,ms,keyframe,pyramid_ms,tracking_ms,localisation_ms,mapping_ms,ba_ms,loop_closure_ms\n",
     );
     let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
     for f in &output.frames {
         let t = &f.times;
         csv += &format!(
-            "{},{},{},{},{},{},{},{:.3},{},{:.3},{:.3},{:.3},{:.3},{:.3}\n",
+            "{},{},{},{},{},{},{},{:.3},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3}\n",
             output.range.start + f.index,
             f.status.name(),
             f.tracked,
@@ -152,6 +156,7 @@ pub(crate) fn write_outputs(o: Outputs) -> Result<String, Box<dyn std::error::Er
             ms(t.localisation),
             ms(t.mapping),
             ms(t.ba),
+            ms(t.loop_closure),
         );
     }
     atomic::write_atomic(&out.join("frames.csv"), csv.as_bytes())?;

@@ -80,6 +80,7 @@ class Config:
     mapping: ConfigSection
     keyframes: ConfigSection
     ba: ConfigSection
+    loop_closure: ConfigSection
     def __init__(self) -> None: ...
     @staticmethod
     def from_toml(path: _Path) -> Config: ...
@@ -141,7 +142,7 @@ class FrameResult:
     new_landmarks: int
     failures: list[str]
     times: dict[str, float]
-    """Seconds per stage: pyramid, tracking, localisation, mapping, ba, total."""
+    """Seconds per stage: pyramid, tracking, localisation, mapping, ba, loop_closure, total."""
 
 class VisualOdometry:
     def __init__(

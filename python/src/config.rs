@@ -12,7 +12,8 @@ use pyo3::types::{PyBool, PyFloat, PyInt, PyList, PyString};
 use crate::convert::value_error;
 
 /// The pipeline's configuration: the defaults, or a TOML file (`Config.from_toml`). Sections
-/// (`features`, `tracking`, `bootstrap`, `localisation`, `mapping`, `keyframes`, `ba`) are
+/// (`features`, `tracking`, `bootstrap`, `localisation`, `mapping`, `keyframes`, `ba`,
+/// `loop_closure`) are
 /// attributes whose keys are attributes in turn; `seed` is a key of its own.
 #[pyclass(module = "monocle")]
 #[derive(Clone)]

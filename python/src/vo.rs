@@ -51,7 +51,7 @@ pub struct FrameResult {
     /// Stages that failed on this frame, as messages (empty on a normal frame).
     #[pyo3(get)]
     failures: Vec<String>,
-    /// Seconds per stage: pyramid, tracking, localisation, mapping, ba, total.
+    /// Seconds per stage: pyramid, tracking, localisation, mapping, ba, loop_closure, total.
     #[pyo3(get)]
     times: Py<PyDict>,
 }
@@ -117,6 +117,7 @@ impl VisualOdometry {
             ("localisation", s.localisation),
             ("mapping", s.mapping),
             ("ba", s.ba),
+            ("loop_closure", s.loop_closure),
             ("total", s.total),
         ] {
             times.set_item(name, d.as_secs_f64())?;
@@ -142,10 +143,10 @@ impl VisualOdometry {
 
     /// Every frame's pose so far, (N, 4, 4) camera-to-world, with the refinements of bundle
     /// adjustment after each frame was reported (an adjustment still in the background is
-    /// applied first).
+    /// applied first) and the loops closed so far.
     fn trajectory<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f64>>> {
         self.inner.finish();
-        poses_array(py, self.inner.trajectory())
+        poses_array(py, &self.inner.corrected_trajectory())
     }
 
     /// The map: (M, 3) world positions of every landmark that bundle adjustment kept.

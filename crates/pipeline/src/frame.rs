@@ -45,6 +45,8 @@ pub struct StageTimes {
     pub mapping: Duration,
     /// Windowed bundle adjustment.
     pub ba: Duration,
+    /// Place recognition, loop verification and the pose graph (keyframes only).
+    pub loop_closure: Duration,
     /// The whole frame.
     pub total: Duration,
 }
@@ -78,8 +80,9 @@ pub struct StageFailure {
 pub struct FrameResult {
     /// Index of the frame in the input.
     pub index: usize,
-    /// Camera-to-world pose (world = first camera) as estimated now; later bundle adjustment
-    /// may refine it (see [`crate::VisualOdometry::trajectory`]).
+    /// Camera-to-world pose (world = first camera) as estimated now, with the loop closures
+    /// found so far applied; later bundle adjustment and loop closures may refine it (see
+    /// [`crate::VisualOdometry::corrected_trajectory`]).
     pub pose: WorldFromCamera,
     /// How the pose was obtained.
     pub status: FrameStatus,
@@ -98,6 +101,8 @@ pub struct FrameResult {
     /// between keyframes do not. The bootstrap's earlier frames, which the window takes in
     /// when the map is initialised, are not flagged.
     pub keyframe: bool,
+    /// The loop this keyframe closed, and the pose-graph optimisation it started, if any.
+    pub loop_closure: Option<monocle_map::LoopEvent>,
     /// Stages that failed on this frame (empty on a normal frame).
     pub failures: Vec<StageFailure>,
     /// Time per stage.
@@ -117,6 +122,7 @@ impl FrameResult {
             candidates: 0,
             new_landmarks: 0,
             keyframe: false,
+            loop_closure: None,
             failures: Vec::new(),
             times: StageTimes::default(),
         }

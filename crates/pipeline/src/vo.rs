@@ -15,6 +15,7 @@ use crate::context::Step;
 use crate::error::PipelineError;
 use crate::frame::{FrameResult, StageTimes};
 use crate::frontend::{binary_mask, Frontend, CANDIDATE};
+use crate::memory::Memory;
 use crate::state::State;
 use crate::support::pixel;
 use crate::WorldFromCamera;
@@ -56,6 +57,8 @@ pub struct VisualOdometry {
     backend: Backend,
     state: State,
     reinitialisations: usize,
+    /// Loop closure (`[loop_closure] enabled`).
+    memory: Option<Memory>,
 }
 
 impl VisualOdometry {
@@ -89,6 +92,7 @@ impl VisualOdometry {
             backend: Backend::new(&camera, &config),
             state: State::start(),
             reinitialisations: 0,
+            memory: Memory::new(&config),
             config,
             camera,
         })
@@ -153,6 +157,15 @@ impl VisualOdometry {
         }
         self.state.advance(event, index);
         self.sync_camera();
+        if let Some(memory) = &mut self.memory {
+            if result.keyframe {
+                let t = Instant::now();
+                result.loop_closure =
+                    memory.keyframe(index, &prepared, &self.frontend, &self.backend);
+                times.loop_closure = t.elapsed();
+            }
+            result.pose = memory.corrected_online(&result.pose);
+        }
         times.total = start.elapsed();
         result.times = times;
         Ok(result)
@@ -184,11 +197,28 @@ impl VisualOdometry {
         self.sync_camera();
     }
 
-    /// Every frame's pose so far (camera-to-world, world = first camera), including the
-    /// refinements of bundle adjustment after the frame was reported (with a `ba.schedule`
-    /// other than `"keyframe"`, those applied so far: see [`Self::finish`]).
+    /// Every frame's pose so far as the odometry has it (camera-to-world, world = first
+    /// camera), including the refinements of bundle adjustment after the frame was reported
+    /// (with a `ba.schedule` other than `"keyframe"`, those applied so far: see
+    /// [`Self::finish`]), before loop closure's correction.
     pub fn trajectory(&self) -> &[WorldFromCamera] {
         self.backend.poses()
+    }
+
+    /// Every frame's pose with the loops closed: the pose graph optimised once more over
+    /// the odometry's current poses ([`Self::trajectory`]), each frame moved with the
+    /// keyframe at or before it. Without a loop (or with loop closure off), the odometry's
+    /// poses as they are. Call it after [`Self::finish`] for the final trajectory.
+    pub fn corrected_trajectory(&mut self) -> Vec<WorldFromCamera> {
+        match &mut self.memory {
+            Some(memory) => memory.corrected_trajectory(self.backend.poses()),
+            None => self.backend.poses().to_vec(),
+        }
+    }
+
+    /// The loops closed so far.
+    pub fn loops(&self) -> &[monocle_map::LoopEdge] {
+        self.memory.as_ref().map_or(&[], |m| m.loops())
     }
 
     /// Every landmark triangulated so far that bundle adjustment did not reject.

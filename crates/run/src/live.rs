@@ -78,8 +78,14 @@ pub fn run_live(
     let dropped = stream.stop();
     vo.finish();
     let wall = started.map_or(Duration::ZERO, |s| s.elapsed());
-    let trajectory = vo
-        .trajectory()
+    let t = std::time::Instant::now();
+    let corrected = vo.corrected_trajectory();
+    let final_loop_closure = if vo.loops().is_empty() {
+        Duration::ZERO
+    } else {
+        t.elapsed()
+    };
+    let trajectory = corrected
         .iter()
         .zip(stamps)
         .map(|(pose, timestamp)| StampedPose {
@@ -96,6 +102,7 @@ pub fn run_live(
             landmarks: vo.landmarks().map(|p| p.position).collect(),
             reinitialisations: vo.reinitialisations(),
             self_calibrated: (vo.camera() != camera).then(|| vo.camera().clone()),
+            final_loop_closure,
             wall,
         },
         received,

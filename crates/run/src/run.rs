@@ -57,6 +57,8 @@ pub struct RunOutput {
     /// The camera as the pipeline modelled it at the end, when self-calibration
     /// (`ba.self_calibrate`) changed the dataset's.
     pub self_calibrated: Option<monocle_camera::Camera>,
+    /// The pose graph's last optimisation, after the last frame (zero without a loop).
+    pub final_loop_closure: std::time::Duration,
     /// Wall time from the first frame's processing to the end of the last one's work
     /// (background work included; preloading, when the frames are preloaded, excluded).
     pub wall: std::time::Duration,
@@ -213,8 +215,14 @@ pub fn run_dataset_from(
     }
     let range = range.start..range.start + frames.len();
     let stamps = dataset.timestamps();
-    let trajectory = vo
-        .trajectory()
+    let t = std::time::Instant::now();
+    let corrected = vo.corrected_trajectory();
+    let final_loop_closure = if vo.loops().is_empty() {
+        Duration::ZERO
+    } else {
+        t.elapsed()
+    };
+    let trajectory = corrected
         .iter()
         .enumerate()
         .map(|(k, pose)| {
@@ -237,6 +245,7 @@ pub fn run_dataset_from(
         landmarks: vo.landmarks().map(|p| p.position).collect(),
         reinitialisations: vo.reinitialisations(),
         self_calibrated: (vo.camera() != dataset.camera()).then(|| vo.camera().clone()),
+        final_loop_closure,
         wall,
     })
 }

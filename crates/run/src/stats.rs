@@ -22,6 +22,9 @@ pub struct StageStats {
     pub mapping: TimeStats,
     /// Bundle adjustment.
     pub ba: TimeStats,
+    /// Loop closure: descriptors, retrieval, verification and the pose graph (keyframes).
+    #[serde(default)]
+    pub loop_closure: TimeStats,
     /// The rest of the frame.
     pub other: TimeStats,
 }
@@ -69,6 +72,12 @@ pub struct RunStats {
     /// localisation only.
     #[serde(default)]
     pub ms_between_keyframes: TimeStats,
+    /// The loops closed, in the order found.
+    #[serde(default)]
+    pub loops: Vec<LoopStats>,
+    /// The pose graph's last optimisation, after the last frame, ms (0 without a loop).
+    #[serde(default)]
+    pub loop_closure_final_ms: f64,
     /// Accuracy, when the dataset has ground truth.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ate_sim3: Option<AccuracyStats>,
@@ -76,6 +85,78 @@ pub struct RunStats {
     /// k1 (`ba.self_calibrate`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub self_calibrated_camera: Option<String>,
+}
+
+/// One loop closed.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct LoopStats {
+    /// The keyframe that found it.
+    pub frame: usize,
+    /// The keyframe it found.
+    pub match_frame: usize,
+    /// Descriptor matches with landmarks on both sides.
+    pub matches: usize,
+    /// Inliers of the similarity between the two.
+    pub inliers: usize,
+    /// Retrieval similarity of the matched place.
+    pub similarity: f64,
+    /// The similarity's scale (the scale drift between the visits).
+    pub scale: f64,
+    /// Its rotation, degrees, and translation, in the map's units.
+    pub rotation_deg: f64,
+    /// Its translation's length.
+    pub translation: f64,
+    /// The keyframe's loop-closure time, ms (with the optimisation, if one ran).
+    pub ms: f64,
+    /// The pose-graph optimisation it started, if one ran.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub optimisation: Option<OptimisationStats>,
+}
+
+/// One pose-graph optimisation.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct OptimisationStats {
+    /// Keyframes in the graph.
+    pub keyframes: usize,
+    /// Loop edges in it.
+    pub loops: usize,
+    /// Levenberg–Marquardt iterations.
+    pub iterations: usize,
+    /// Weighted squared error before.
+    pub initial_cost: f64,
+    /// After.
+    pub final_cost: f64,
+    /// How far the correction moved the newest keyframe, in the map's units.
+    pub shift: f64,
+    /// The scale it applied there.
+    pub scale: f64,
+}
+
+impl LoopStats {
+    fn of(frame: &monocle_pipeline::FrameResult, event: &monocle_pipeline::LoopEvent) -> Self {
+        let e = &event.edge;
+        let s = &e.match_from_query;
+        Self {
+            frame: e.query_frame,
+            match_frame: e.match_frame,
+            matches: e.matches,
+            inliers: e.inliers,
+            similarity: e.similarity as f64,
+            scale: s.scale,
+            rotation_deg: s.rotation.angle().to_degrees(),
+            translation: s.translation.norm(),
+            ms: frame.times.loop_closure.as_secs_f64() * 1e3,
+            optimisation: event.optimisation.map(|o| OptimisationStats {
+                keyframes: o.keyframes,
+                loops: o.loops,
+                iterations: o.iterations,
+                initial_cost: o.initial_cost,
+                final_cost: o.final_cost,
+                shift: o.shift,
+                scale: o.scale,
+            }),
+        }
+    }
 }
 
 impl RunStats {
@@ -102,11 +183,19 @@ impl RunStats {
                 localisation: stage(|t| t.localisation),
                 mapping: stage(|t| t.mapping),
                 ba: stage(|t| t.ba),
+                loop_closure: stage(|t| t.loop_closure),
                 other: stage(|t| {
-                    t.total
-                        .saturating_sub(t.pyramid + t.tracking + t.localisation + t.mapping + t.ba)
+                    t.total.saturating_sub(
+                        t.pyramid + t.tracking + t.localisation + t.mapping + t.ba + t.loop_closure,
+                    )
                 }),
             },
+            loops: output
+                .frames
+                .iter()
+                .filter_map(|f| f.loop_closure.as_ref().map(|e| LoopStats::of(f, e)))
+                .collect(),
+            loop_closure_final_ms: output.final_loop_closure.as_secs_f64() * 1e3,
             ate_sim3,
         }
     }

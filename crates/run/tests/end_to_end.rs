@@ -350,6 +350,11 @@ fn check_real(name: &str, bar: f64) -> Option<(f64, f64)> {
         ate.translation.rmse
     );
     assert_eq!(out.trajectory.len(), n);
+    // The shared sequences revisit nothing: no loop may be closed in them.
+    assert!(
+        out.frames.iter().all(|f| f.loop_closure.is_none()),
+        "{name}: a false loop"
+    );
     assert!(
         ate.translation.rmse <= bar,
         "{name}: ATE {} > {bar}",
@@ -422,6 +427,10 @@ fn the_fast_preset_stays_at_or_under_the_best_peer() {
         let ate = ate.translation.rmse;
         eprintln!("{name}, fast preset: ATE {ate:.4} m");
         assert_eq!(out.trajectory.len(), n, "{name}");
+        assert!(
+            out.frames.iter().all(|f| f.loop_closure.is_none()),
+            "{name}: a false loop"
+        );
         assert!(ate <= best_peer, "{name}: ATE {ate} > {best_peer}");
     }
 }

@@ -5,9 +5,11 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+mod loop_closure;
 mod sections;
 mod validate;
 
+pub use loop_closure::LoopClosureConfig;
 pub use sections::{
     BaConfig, BaSchedule, BootstrapConfig, Equalize, FeatureConfig, KeyframeConfig,
     LocalisationConfig, MappingConfig, Realign, TrackingConfig,
@@ -33,6 +35,8 @@ pub struct PipelineConfig {
     pub keyframes: KeyframeConfig,
     /// Windowed bundle adjustment.
     pub ba: BaConfig,
+    /// Place recognition and loop closure.
+    pub loop_closure: LoopClosureConfig,
 }
 
 /// A config that cannot be used.

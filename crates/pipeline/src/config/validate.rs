@@ -180,6 +180,25 @@ pub(super) fn validate(config: &PipelineConfig) -> Result<(), ConfigError> {
         "ba.self_calibration_min_correction_px",
         a.self_calibration_min_correction_px,
     )?;
+    let l = &config.loop_closure;
+    count("loop_closure.min_frames_apart", l.min_frames_apart, 1)?;
+    count("loop_closure.candidates", l.candidates, 1)?;
+    if !(l.min_similarity_ratio.is_finite() && l.min_similarity_ratio >= 0.0) {
+        invalid(
+            "loop_closure.min_similarity_ratio",
+            format!("must be a number ≥ 0, got {}", l.min_similarity_ratio),
+        )?;
+    }
+    count("loop_closure.consistent", l.consistent, 1)?;
+    if !(1..=256).contains(&l.max_hamming) {
+        invalid(
+            "loop_closure.max_hamming",
+            format!("must be in 1..=256, got {}", l.max_hamming),
+        )?;
+    }
+    count("loop_closure.min_inliers", l.min_inliers, 3)?;
+    positive("loop_closure.max_angle_deg", l.max_angle_deg)?;
+    count("loop_closure.optimise_every", l.optimise_every, 1)?;
     Ok(())
 }
 

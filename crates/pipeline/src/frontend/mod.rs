@@ -160,6 +160,18 @@ impl Frontend {
         image
     }
 
+    /// Level `level` of the current frame's pyramid as 8-bit grey into `out`; `false` (and
+    /// `out` untouched) when the pyramid has no such level.
+    pub fn level_gray(&self, level: usize, out: &mut GrayImage) -> bool {
+        match self.current.levels().get(level) {
+            Some(l) => {
+                level_to_gray(l, out);
+                true
+            }
+            None => false,
+        }
+    }
+
     /// The pyramid of an image prepared earlier, as [`Self::prepare`] builds it.
     pub fn pyramid_of(&self, image: &GrayImage) -> Pyramid {
         Pyramid::new(image, self.levels)

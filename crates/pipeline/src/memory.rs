@@ -1,0 +1,134 @@
+//! The pipeline's memory: at every keyframe, a descriptor at each track and the landmark it
+//! observes, handed to the loop closer (`monocle_map`), which may find a loop and correct the
+//! trajectory. It reads the frontend's tracks and the backend's map; it changes neither.
+
+use image::GrayImage;
+use monocle_features::smooth::{gaussian_blur_into, SmoothWorkspace};
+use monocle_features::{describe_into, BriefPattern, Descriptor};
+use monocle_map::{KeyframeObservation, LoopCloser, LoopEdge, LoopEvent};
+use nalgebra::Point3;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::backend::Backend;
+use crate::config::PipelineConfig;
+use crate::frontend::{Frontend, CANDIDATE};
+use crate::WorldFromCamera;
+
+/// The pyramid level descriptors are taken on: half size, already smoothed by the pyramid's
+/// binomial filter (σ = 1 full-image pixel), so it costs nothing to prepare, and each 31x31
+/// patch spans 62 full-image pixels.
+const DESCRIPTOR_LEVEL: usize = 1;
+/// Without that level (a one-level pyramid), the full image smoothed with this σ (pixels),
+/// as BRIEF's paper does.
+const DESCRIPTOR_SIGMA: f32 = 2.0;
+
+/// Descriptors per keyframe at most, spread evenly over its landmark tracks: enough to
+/// recognise and verify a place, few enough that matching two keyframes stays cheap.
+const MAX_DESCRIPTORS: usize = 600;
+
+/// Kept apart from the odometry's generator, so that looking for loops leaves the
+/// odometry's random choices (and so its poses) as they are without it.
+const SEED_SALT: u64 = 0x6c6f_6f70; // "loop"
+
+#[derive(Debug)]
+pub(crate) struct Memory {
+    closer: LoopCloser,
+    rng: ChaCha8Rng,
+    pattern: BriefPattern,
+    smooth_ws: SmoothWorkspace,
+    smoothed: GrayImage,
+    chosen: Vec<usize>,
+    pixels: Vec<(f32, f32)>,
+    descriptors: Vec<Option<Descriptor>>,
+}
+
+impl Memory {
+    /// The memory of `config`, or `None` when loop closure is off.
+    pub fn new(config: &PipelineConfig) -> Option<Self> {
+        config.loop_closure.enabled.then(|| Self {
+            closer: LoopCloser::new(config.loop_closure.params(config.ba.window)),
+            rng: ChaCha8Rng::seed_from_u64(config.seed ^ SEED_SALT),
+            pattern: BriefPattern::standard(),
+            smooth_ws: SmoothWorkspace::default(),
+            smoothed: GrayImage::new(0, 0),
+            chosen: Vec::new(),
+            pixels: Vec::new(),
+            descriptors: Vec::new(),
+        })
+    }
+
+    /// Keyframe `index`, seen in `image` (the equalised frame) through `tracks`.
+    pub fn keyframe(
+        &mut self,
+        index: usize,
+        image: &GrayImage,
+        frontend: &Frontend,
+        backend: &Backend,
+    ) -> Option<LoopEvent> {
+        let tracks = frontend.tracks();
+        let scale = if frontend.level_gray(DESCRIPTOR_LEVEL, &mut self.smoothed) {
+            1.0 / (1u32 << DESCRIPTOR_LEVEL) as f32
+        } else {
+            gaussian_blur_into(
+                image,
+                DESCRIPTOR_SIGMA,
+                &mut self.smooth_ws,
+                &mut self.smoothed,
+            );
+            1.0
+        };
+        // The landmark tracks, every k-th of them to stay within the budget.
+        self.chosen.clear();
+        self.chosen
+            .extend((0..tracks.len()).filter(|&i| tracks.landmark[i] != CANDIDATE));
+        let stride = self.chosen.len().div_ceil(MAX_DESCRIPTORS).max(1);
+        let mut k = 0;
+        self.chosen.retain(|_| {
+            k += 1;
+            (k - 1) % stride == 0
+        });
+        self.pixels.clear();
+        self.pixels.extend(
+            self.chosen
+                .iter()
+                .map(|&i| (tracks.px[i][0] * scale, tracks.px[i][1] * scale)),
+        );
+        describe_into(
+            &self.smoothed,
+            &self.pixels,
+            &self.pattern,
+            &mut self.descriptors,
+        );
+        let camera_from_world = backend.poses()[index].inverse();
+        let mut observation = KeyframeObservation {
+            frame: index,
+            ..Default::default()
+        };
+        for (d, &i) in self.descriptors.iter().zip(&self.chosen) {
+            let Some(d) = d else { continue };
+            let p: Point3<f64> = backend.landmarks()[tracks.landmark[i] as usize].position;
+            observation.descriptors.push(*d);
+            observation
+                .points
+                .push(Some(camera_from_world.transform_point(&p)));
+        }
+        self.closer
+            .add_keyframe(observation, backend.poses(), &mut self.rng)
+    }
+
+    /// `pose` as the newest correction puts it.
+    pub fn corrected_online(&self, pose: &WorldFromCamera) -> WorldFromCamera {
+        self.closer.corrected_online(pose)
+    }
+
+    /// Every pose of `poses`, corrected by a last optimisation over them.
+    pub fn corrected_trajectory(&mut self, poses: &[WorldFromCamera]) -> Vec<WorldFromCamera> {
+        self.closer.corrected_trajectory(poses)
+    }
+
+    /// The loops accepted.
+    pub fn loops(&self) -> &[LoopEdge] {
+        self.closer.loops()
+    }
+}

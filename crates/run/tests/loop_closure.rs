@@ -1,0 +1,82 @@
+//! Loop closure end to end, on the rendered loop drive (`Motion::Loop`: a circuit driven
+//! twice, the second lap 1 m aside): the revisit is found at once, the corrected trajectory
+//! beats the odometry alone by far, and until the first loop every pose is the odometry's,
+//! bit for bit (loop closure only reads the odometry).
+
+use std::sync::Arc;
+
+use monocle_datasets::Dataset;
+use monocle_eval::{absolute_trajectory_error, path_length, Alignment};
+use monocle_pipeline::PipelineConfig;
+use monocle_run::{run_dataset, RunOutput};
+use monocle_sim::{Motion, SimConfig, SimSequence};
+
+fn drive(frames: usize) -> Arc<dyn Dataset> {
+    Arc::new(
+        SimSequence::new(&SimConfig {
+            motion: Motion::Loop,
+            frames,
+            ..SimConfig::default()
+        })
+        .unwrap(),
+    )
+}
+
+fn run(ds: &Arc<dyn Dataset>, config: &PipelineConfig) -> (RunOutput, f64) {
+    let out = run_dataset(ds.clone(), 0..usize::MAX, config, |_, _, _| {}).unwrap();
+    let ate = absolute_trajectory_error(&out.poses(), ds.ground_truth().unwrap(), Alignment::Sim3)
+        .unwrap()
+        .translation
+        .rmse;
+    (out, ate)
+}
+
+#[test]
+fn the_loop_drive_is_closed_on_its_revisit_and_corrected() {
+    // 800 frames: a 200 m circuit driven twice.
+    let frames = 800;
+    let ds = drive(frames);
+    let length = path_length(ds.ground_truth().unwrap());
+    let (with, ate) = run(&ds, &PipelineConfig::default());
+    let mut off = PipelineConfig::default();
+    off.loop_closure.enabled = false;
+    let (without, ate_off) = run(&ds, &off);
+    let loops: Vec<_> = with
+        .frames
+        .iter()
+        .filter_map(|f| f.loop_closure.as_ref())
+        .collect();
+    let first = loops.first().expect("a loop is found");
+    eprintln!(
+        "loop drive, {frames} frames, {length:.0} m: ATE {ate:.4} m with loop closure, {ate_off:.4} m without; {} loops, the first at frame {} to frame {}",
+        loops.len(),
+        first.edge.query_frame,
+        first.edge.match_frame
+    );
+    // The second lap starts at frame `frames / 2`, where the first began.
+    let revisit = frames / 2 + first.edge.match_frame;
+    assert!(
+        first.edge.query_frame <= revisit + 20,
+        "found at {}",
+        first.edge.query_frame
+    );
+    // Every loop joins the same stretch of road on the two laps: within 30 frames (15 m; a
+    // camera sees the road ahead), never a place that only looks the same.
+    for l in &loops {
+        let lap = (l.edge.query_frame as i64 - l.edge.match_frame as i64 - frames as i64 / 2).abs();
+        assert!(
+            lap <= 10,
+            "a loop from {} to {}",
+            l.edge.query_frame,
+            l.edge.match_frame
+        );
+    }
+    assert!(ate <= 0.001 * length, "ATE {ate} over {length} m");
+    assert!(ate <= 0.25 * ate_off, "ATE {ate} against {ate_off} without");
+    assert!(without.frames.iter().all(|f| f.loop_closure.is_none()));
+    assert_eq!(with.frames.len(), without.frames.len());
+    let before = first.edge.query_frame;
+    for (a, b) in with.frames[..before].iter().zip(&without.frames) {
+        assert_eq!(a.pose, b.pose, "frame {}", a.index);
+    }
+}
