@@ -15,7 +15,8 @@ const EVERY: usize = 8;
 /// Places of the last this many are never a loop: they are the current stretch of road.
 const RECENT: usize = 20;
 
-/// The descriptors of a frame's grid corners.
+/// The descriptors of a frame's grid corners, as the pipeline takes them: on the second
+/// level of the frame's pyramid (half size, smoothed by the pyramid's binomial filter).
 fn describe_frame(image: &GrayImage, pattern: &BriefPattern) -> Vec<Descriptor> {
     let params = GridParams {
         rows: 6,
@@ -24,9 +25,13 @@ fn describe_frame(image: &GrayImage, pattern: &BriefPattern) -> Vec<Descriptor> 
         ..GridParams::default()
     };
     let corners = monocle_features::detect_grid(image, None, &[], &params).unwrap();
-    let smoothed = monocle_features::smooth::gaussian_blur(image, 2.0);
-    let points: Vec<_> = corners.iter().map(|c| (c.x, c.y)).collect();
-    describe(&smoothed, &points, pattern)
+    let pyramid = monocle_tracking::Pyramid::new(image, 2);
+    let level = &pyramid.levels()[1];
+    let half = GrayImage::from_fn(level.width as u32, level.height as u32, |x, y| {
+        image::Luma([(level.at(x as usize, y as usize) + 0.5).clamp(0.0, 255.0) as u8])
+    });
+    let points: Vec<_> = corners.iter().map(|c| (c.x / 2.0, c.y / 2.0)).collect();
+    describe(&half, &points, pattern)
         .into_iter()
         .flatten()
         .collect()

@@ -78,13 +78,7 @@ pub fn run_live(
     let dropped = stream.stop();
     vo.finish();
     let wall = started.map_or(Duration::ZERO, |s| s.elapsed());
-    let t = std::time::Instant::now();
-    let corrected = vo.corrected_trajectory();
-    let final_loop_closure = if vo.loops().is_empty() {
-        Duration::ZERO
-    } else {
-        t.elapsed()
-    };
+    let (corrected, final_loop_closure) = crate::run::final_trajectory(&mut vo);
     let trajectory = corrected
         .iter()
         .zip(stamps)

@@ -119,6 +119,19 @@ pub struct KeyframeTimes {
     pub between: TimeStats,
 }
 
+/// The run's final poses, with the loops closed (one last pose-graph optimisation over the
+/// odometry's final poses), and the time that optimisation took (zero without a loop).
+pub(crate) fn final_trajectory(vo: &mut VisualOdometry) -> (Vec<WorldFromCamera>, Duration) {
+    let t = std::time::Instant::now();
+    let corrected = vo.corrected_trajectory();
+    let took = if vo.loops().is_empty() {
+        Duration::ZERO
+    } else {
+        t.elapsed()
+    };
+    (corrected, took)
+}
+
 /// How frames reach the pipeline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FrameSource {
@@ -215,13 +228,7 @@ pub fn run_dataset_from(
     }
     let range = range.start..range.start + frames.len();
     let stamps = dataset.timestamps();
-    let t = std::time::Instant::now();
-    let corrected = vo.corrected_trajectory();
-    let final_loop_closure = if vo.loops().is_empty() {
-        Duration::ZERO
-    } else {
-        t.elapsed()
-    };
+    let (corrected, final_loop_closure) = final_trajectory(&mut vo);
     let trajectory = corrected
         .iter()
         .enumerate()
