@@ -120,7 +120,7 @@ def test_process_accepts_gray_and_rgb_and_rejects_the_rest(rendered):
         np.testing.assert_array_equal(a.pose, b.pose)
     assert a.status in ("tracked", "initialised", "bootstrapping")
     assert a.pose.shape == (4, 4) and a.keypoints.shape[1] == 2 and a.landmarks.shape == (a.keypoints.shape[0], 3)
-    assert set(a.times) == {"pyramid", "tracking", "localisation", "mapping", "ba", "total"}
+    assert set(a.times) == {"pyramid", "tracking", "localisation", "mapping", "ba", "loop_closure", "total"}
     vo = monocle.VisualOdometry(ds.camera)
     img = ds[0].image
     for bad, needle in [
