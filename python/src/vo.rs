@@ -111,15 +111,7 @@ impl VisualOdometry {
         }
         let times = PyDict::new(py);
         let s = &r.times;
-        for (name, d) in [
-            ("pyramid", s.pyramid),
-            ("tracking", s.tracking),
-            ("localisation", s.localisation),
-            ("mapping", s.mapping),
-            ("ba", s.ba),
-            ("loop_closure", s.loop_closure),
-            ("total", s.total),
-        ] {
+        for (name, d) in s.named() {
             times.set_item(name, d.as_secs_f64())?;
         }
         Ok(FrameResult {

@@ -51,6 +51,23 @@ pub struct StageTimes {
     pub total: Duration,
 }
 
+impl StageTimes {
+    /// Every stage's time by its name (`pyramid`, `tracking`, `localisation`, `mapping`, `ba`,
+    /// `loop_closure`), then the whole frame's (`total`): the one list every report of the
+    /// stages walks.
+    pub fn named(&self) -> [(&'static str, Duration); 7] {
+        [
+            ("pyramid", self.pyramid),
+            ("tracking", self.tracking),
+            ("localisation", self.localisation),
+            ("mapping", self.mapping),
+            ("ba", self.ba),
+            ("loop_closure", self.loop_closure),
+            ("total", self.total),
+        ]
+    }
+}
+
 /// A stage of the pipeline, as named in [`StageFailure`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stage {

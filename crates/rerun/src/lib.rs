@@ -183,14 +183,7 @@ impl RerunLog {
         }
         let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
         let t = &r.times;
-        for (stage, value) in [
-            ("total", t.total),
-            ("pyramid", t.pyramid),
-            ("tracking", t.tracking),
-            ("localisation", t.localisation),
-            ("mapping", t.mapping),
-            ("ba", t.ba),
-        ] {
+        for (stage, value) in t.named() {
             rec.log(
                 format!("timing/{stage}_ms"),
                 &rerun::Scalars::single(ms(value)),
