@@ -83,6 +83,15 @@ impl<To, From> Pose<To, From> {
         ))
     }
 
+    /// The same pose with its rotation made orthonormal again. Each composition rounds, and
+    /// the rounding compounds where poses are built from poses (a constant-velocity
+    /// extrapolation over many frames grows it by a factor of about 2.4 per frame).
+    pub fn renormalised(self) -> Self {
+        let mut iso = self.iso;
+        iso.rotation.renormalize();
+        Self::from_isometry(iso)
+    }
+
     /// The underlying isometry.
     pub fn isometry(&self) -> &IsometryMatrix3<f64> {
         &self.iso
