@@ -127,6 +127,21 @@ impl Memory {
         self.closer.corrected_trajectory(poses)
     }
 
+    /// Tracking was lost on `frame`: the next keyframe begins a new map.
+    pub fn tracking_lost(&mut self, frame: usize) {
+        self.closer.tracking_lost(frame);
+    }
+
+    /// A map was initialised whose first frame posed is `frame`.
+    pub fn map_begins(&mut self, frame: usize) {
+        self.closer.map_begins(frame);
+    }
+
+    /// The maps not yet linked by a loop.
+    pub fn maps(&self) -> usize {
+        self.closer.maps()
+    }
+
     /// The loops accepted.
     pub fn loops(&self) -> &[LoopEdge] {
         self.closer.loops()

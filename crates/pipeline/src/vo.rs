@@ -158,6 +158,11 @@ impl VisualOdometry {
         self.state.advance(event, index);
         self.sync_camera();
         if let Some(memory) = &mut self.memory {
+            match result.status {
+                crate::FrameStatus::Lost => memory.tracking_lost(index),
+                crate::FrameStatus::Initialised => memory.map_begins(self.backend.map_start()),
+                _ => {}
+            }
             if result.keyframe {
                 let t = Instant::now();
                 result.loop_closure =
@@ -219,6 +224,15 @@ impl VisualOdometry {
     /// The loops closed so far.
     pub fn loops(&self) -> &[monocle_map::LoopEdge] {
         self.memory.as_ref().map_or(&[], |m| m.loops())
+    }
+
+    /// The maps the run's keyframes form: one, plus one per loss of tracking that no loop
+    /// has relocalised into an earlier map since (with loop closure off, one plus every
+    /// loss).
+    pub fn maps(&self) -> usize {
+        self.memory
+            .as_ref()
+            .map_or(1 + self.reinitialisations, |m| m.maps())
     }
 
     /// Every landmark triangulated so far that bundle adjustment did not reject.

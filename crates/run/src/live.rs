@@ -95,6 +95,7 @@ pub fn run_live(
             trajectory,
             landmarks: vo.landmarks().map(|p| p.position).collect(),
             reinitialisations: vo.reinitialisations(),
+            maps: vo.maps(),
             self_calibrated: (vo.camera() != camera).then(|| vo.camera().clone()),
             final_loop_closure,
             wall,

@@ -54,6 +54,9 @@ pub struct RunOutput {
     pub landmarks: Vec<Point3<f64>>,
     /// Re-initialisations after tracking was lost.
     pub reinitialisations: usize,
+    /// The maps the trajectory is made of: one, plus one per re-initialisation that no loop
+    /// relocalised into an earlier map.
+    pub maps: usize,
     /// The camera as the pipeline modelled it at the end, when self-calibration
     /// (`ba.self_calibrate`) changed the dataset's.
     pub self_calibrated: Option<monocle_camera::Camera>,
@@ -251,6 +254,7 @@ pub fn run_dataset_from(
         trajectory,
         landmarks: vo.landmarks().map(|p| p.position).collect(),
         reinitialisations: vo.reinitialisations(),
+        maps: vo.maps(),
         self_calibrated: (vo.camera() != dataset.camera()).then(|| vo.camera().clone()),
         final_loop_closure,
         wall,

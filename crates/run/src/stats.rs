@@ -54,6 +54,10 @@ pub struct RunStats {
     pub frames_tracked: usize,
     /// Times tracking was lost and the map re-initialised.
     pub reinitialisations: usize,
+    /// The maps the trajectory is made of: one, plus one per re-initialisation that no loop
+    /// relocalised into an earlier map (each such map has its own frame and scale).
+    #[serde(default)]
+    pub maps: usize,
     /// Stage failures over the run (see `FrameResult::failures`).
     pub stage_failures: usize,
     /// Landmarks in the final map.
@@ -106,6 +110,9 @@ pub struct LoopStats {
     pub rotation_deg: f64,
     /// Its translation's length.
     pub translation: f64,
+    /// Whether it relocalised a map begun after a loss of tracking into an earlier one.
+    #[serde(default)]
+    pub relocalises: bool,
     /// The keyframe's loop-closure time, ms (with the optimisation, if one ran).
     pub ms: f64,
     /// The pose-graph optimisation it started, if one ran.
@@ -145,6 +152,7 @@ impl LoopStats {
             scale: s.scale,
             rotation_deg: s.rotation.angle().to_degrees(),
             translation: s.translation.norm(),
+            relocalises: e.relocalises,
             ms: frame.times.loop_closure.as_secs_f64() * 1e3,
             optimisation: event.optimisation.map(|o| OptimisationStats {
                 keyframes: o.keyframes,
@@ -173,6 +181,7 @@ impl RunStats {
             interrupted: output.stopped,
             frames_tracked: output.frames_tracked(),
             reinitialisations: output.reinitialisations,
+            maps: output.maps,
             stage_failures: output.frames.iter().map(|f| f.failures.len()).sum(),
             landmarks: output.landmarks.len(),
             self_calibrated_camera: output.self_calibrated.as_ref().map(|c| c.describe()),

@@ -80,3 +80,43 @@ fn the_loop_drive_is_closed_on_its_revisit_and_corrected() {
         assert_eq!(a.pose, b.pose, "frame {}", a.index);
     }
 }
+
+/// A blackout of 40 frames in the first lap loses tracking: the map begun after it is tied
+/// to the first one only by the extrapolation over the lost frames until the second lap
+/// revisits the first map's places. That loop relocalises it: one map, one trajectory in
+/// one frame and one scale, within 0.2 % of the path.
+#[test]
+fn a_blackout_is_relocalised_into_one_map() {
+    let frames = 800;
+    let ds: Arc<dyn Dataset> = Arc::new(
+        SimSequence::new(&SimConfig {
+            motion: Motion::Loop,
+            frames,
+            blackout: Some(100..140),
+            ..SimConfig::default()
+        })
+        .unwrap(),
+    );
+    let length = path_length(ds.ground_truth().unwrap());
+    let (out, ate) = run(&ds, &PipelineConfig::default());
+    let relocalisations: Vec<_> = out
+        .frames
+        .iter()
+        .filter_map(|f| f.loop_closure.as_ref())
+        .filter(|l| l.edge.relocalises)
+        .collect();
+    eprintln!(
+        "loop drive with a blackout, {frames} frames, {length:.0} m: ATE {ate:.4} m; {} re-initialisations, {} maps, relocalised at {:?}",
+        out.reinitialisations,
+        out.maps,
+        relocalisations
+            .iter()
+            .map(|l| (l.edge.query_frame, l.edge.match_frame))
+            .collect::<Vec<_>>()
+    );
+    assert!(out.reinitialisations >= 1);
+    assert_eq!(out.maps, 1);
+    assert!(!relocalisations.is_empty());
+    assert_eq!(out.trajectory.len(), frames);
+    assert!(ate <= 0.002 * length, "ATE {ate} over {length} m");
+}

@@ -49,6 +49,8 @@ pub(crate) struct Backend {
     self_calibration: Option<self_calibration::SelfCalibration>,
     /// The windowed adjustment's buffers, kept from one keyframe to the next.
     ba_workspace: monocle_optim::BaWorkspace,
+    /// The first frame posed against the current map.
+    map_start: usize,
 }
 
 impl Backend {
@@ -65,6 +67,7 @@ impl Backend {
             pending_ba: None,
             self_calibration: self_calibration::SelfCalibration::for_camera(camera, &config.ba),
             ba_workspace: Default::default(),
+            map_start: 0,
         }
     }
 

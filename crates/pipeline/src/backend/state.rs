@@ -44,6 +44,18 @@ impl Backend {
         self.poses[index] = pose;
     }
 
+    /// The first frame posed against the current map: its bootstrap's reference, or the
+    /// earliest frame the backfill posed before it. After a loss, the frames from the loss to
+    /// it kept the poses extrapolated for them.
+    pub fn map_start(&self) -> usize {
+        self.map_start
+    }
+
+    /// The current map was initialised from reference frame `reference`.
+    pub fn begin_map(&mut self, reference: usize) {
+        self.map_start = reference;
+    }
+
     /// Every landmark, rejected ones included (indexed by landmark id).
     pub fn landmarks(&self) -> &[MapPoint] {
         &self.map.points
@@ -62,6 +74,7 @@ impl Backend {
         landmarks: Range<usize>,
         anchor: Pose<World, World>,
     ) {
+        self.map_start = self.map_start.min(first_frame);
         for pose in &mut self.poses[first_frame..] {
             *pose = anchor * *pose;
         }

@@ -47,6 +47,7 @@ impl Bootstrap {
         // solved, the frames between by PnP on the new points (their rotation-only pose if
         // that fails), then one bundle adjustment over all of them.
         let backend = &mut *step.backend;
+        backend.begin_map(self.ref_index);
         let mut cameras: Vec<CameraFromWorld> = Vec::with_capacity(k + 1);
         cameras.push(world_from_ref.inverse());
         for j in 1..k {

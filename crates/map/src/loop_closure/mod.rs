@@ -10,15 +10,27 @@
 
 use monocle_features::Descriptor;
 use monocle_geometry::{Camera, Sim3, World, WorldFromCamera};
-use monocle_optim::{optimise_pose_graph, PoseGraphEdge, WorldFromKeyframe};
-use nalgebra::{Point3, SVector};
+use nalgebra::Point3;
 use rand::RngExt;
 
 use crate::places::{PlaceIndex, PlaceMatch, QueryWorkspace};
 use crate::verify::{verify, KeyframeView, VerifyParams};
 
+mod agreement;
+mod correction;
+
 /// A loop edge's weight relative to an odometry edge's.
 const LOOP_WEIGHT: f64 = 0.1;
+/// The weight, relative to an odometry edge's, of the edge across a loss of tracking (from
+/// the last keyframe before it to the first of the map begun after it): the odometry only
+/// extrapolated over the frames it lost, so the edge barely holds, and only until a loop
+/// places the new map. It is not zero, so that a map no loop reaches stays where the
+/// extrapolation put it.
+const LOSS_WEIGHT: f64 = 1e-4;
+/// The drift allowed across a loss, as a fraction of the distance extrapolated over it (the
+/// step from the last keyframe before the loss to the first after): the lost frames' motion
+/// is a guess at constant velocity.
+const LOSS_DRIFT: f64 = 0.5;
 
 /// Settings of loop closure.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -101,6 +113,9 @@ pub struct LoopEdge {
     pub inliers: usize,
     /// The place's retrieval similarity.
     pub similarity: f32,
+    /// The matched keyframe belongs to a map begun before a loss of tracking that no earlier
+    /// loop links to the query's: this loop relocalises the query's map into that one.
+    pub relocalises: bool,
 }
 
 /// One optimisation of the pose graph.
@@ -132,10 +147,23 @@ pub struct LoopEvent {
     pub optimisation: Option<Optimisation>,
 }
 
+/// A map begun after a loss of tracking.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct MapStart {
+    /// The frame tracking was lost on.
+    lost: usize,
+    /// The first frame posed against the new map; those from `lost` to it were extrapolated.
+    first_posed: usize,
+    /// The new map's first keyframe (its number).
+    first_keyframe: usize,
+}
+
 #[derive(Debug, Clone, PartialEq)]
 struct Keyframe {
     frame: usize,
     points: Vec<Option<Point3<f64>>>,
+    /// The map (counted from 0, one more after each loss of tracking) it belongs to.
+    map: usize,
 }
 
 /// The keyframes seen, the loops found and the correction they give.
@@ -153,6 +181,16 @@ pub struct LoopCloser {
     corrections: Vec<Sim3<World, World>>,
     query_ws: QueryWorkspace,
     found: Vec<PlaceMatch>,
+    /// Per map (one per loss of tracking, plus the first): the map it was merged into by a
+    /// loop, itself if none (a union-find forest).
+    merged_into: Vec<usize>,
+    /// The maps begun after a loss, in order (map `m` is `starts[m - 1]`).
+    starts: Vec<MapStart>,
+    /// Tracking was lost on this frame since the last keyframe: the next one begins a new
+    /// map …
+    pending_loss: Option<usize>,
+    /// … whose first frame posed is this one.
+    pending_start: Option<usize>,
 }
 
 impl LoopCloser {
@@ -161,8 +199,46 @@ impl LoopCloser {
         Self {
             params,
             index: PlaceIndex::new(),
+            merged_into: vec![0],
             ..Self::default()
         }
+    }
+
+    /// Tracking was lost: the odometry begins a new map, whose first keyframe is tied to the
+    /// old map only by the extrapolation over the lost frames, until a loop relocalises it.
+    /// `frame` is the frame of the loss.
+    pub fn tracking_lost(&mut self, frame: usize) {
+        if !self.keyframes.is_empty() {
+            self.pending_loss.get_or_insert(frame);
+        }
+    }
+
+    /// After a loss, the new map was initialised with `frame` as its first frame posed: the
+    /// frames from the loss to it have only extrapolated poses.
+    pub fn map_begins(&mut self, frame: usize) {
+        if self.pending_loss.is_some() {
+            self.pending_start = Some(frame);
+        }
+    }
+
+    /// The maps the keyframes form: one, plus one per loss of tracking that no loop has
+    /// linked back since.
+    pub fn maps(&self) -> usize {
+        (0..self.merged_into.len())
+            .filter(|&m| self.root(m) == m)
+            .count()
+    }
+
+    fn root(&self, mut map: usize) -> usize {
+        while self.merged_into[map] != map {
+            map = self.merged_into[map];
+        }
+        map
+    }
+
+    /// The map of the next keyframe.
+    fn current_map(&self) -> usize {
+        self.merged_into.len() - 1
     }
 
     /// The loops accepted so far.
@@ -185,17 +261,43 @@ impl LoopCloser {
         rng: &mut R,
     ) -> Option<LoopEvent> {
         let id = self.keyframes.len();
+        if let Some(lost) = self.pending_loss.take() {
+            let map = self.merged_into.len();
+            self.merged_into.push(map);
+            self.streak = None;
+            let first_posed = self
+                .pending_start
+                .take()
+                .unwrap_or(observation.frame)
+                .clamp(lost, observation.frame);
+            self.starts.push(MapStart {
+                lost,
+                first_posed,
+                first_keyframe: id,
+            });
+        }
         let edge = self.find_loop(id, &observation, poses, rng);
         self.index.add(&observation.descriptors);
         self.keyframes.push(Keyframe {
             frame: observation.frame,
             points: observation.points,
+            map: self.current_map(),
         });
         let edge = edge?;
         self.loops.push(edge);
-        let due = self
-            .optimised_at
-            .is_none_or(|k| id >= k + self.params.optimise_every);
+        if edge.relocalises {
+            let (a, b) = (
+                self.root(self.keyframes[edge.match_keyframe].map),
+                self.root(self.current_map()),
+            );
+            // The older map stays the root, so that the world stays the first map's.
+            self.merged_into[a.max(b)] = a.min(b);
+        }
+        // A relocalisation is optimised at once: it moves a whole map.
+        let due = edge.relocalises
+            || self
+                .optimised_at
+                .is_none_or(|k| id >= k + self.params.optimise_every);
         let optimisation = due.then(|| self.optimise(poses)).flatten();
         Some(LoopEvent { edge, optimisation })
     }
@@ -211,9 +313,21 @@ impl LoopCloser {
         let p = &self.params;
         let frame = observation.frame;
         let keyframes = &self.keyframes;
+        let current = self.root(self.current_map());
+        let merged_into = &self.merged_into;
+        let root = |mut m: usize| {
+            while merged_into[m] != m {
+                m = merged_into[m];
+            }
+            m
+        };
+        // A keyframe of another map shares no landmark with the query's: it is a candidate
+        // however recent.
         let eligible = |q: u32| {
-            keyframes[q as usize].frame + p.min_frames_apart <= frame
-                && q as usize + p.min_keyframes_apart <= id
+            let k = &keyframes[q as usize];
+            root(k.map) != current
+                || (k.frame + p.min_frames_apart <= frame
+                    && q as usize + p.min_keyframes_apart <= id)
         };
         self.index.query(
             &observation.descriptors,
@@ -275,6 +389,7 @@ impl LoopCloser {
                     matches: v.matches,
                     inliers: v.inliers,
                     similarity: c.similarity,
+                    relocalises: self.root(self.keyframes[k].map) != current,
                 });
             }
             break;
@@ -282,169 +397,47 @@ impl LoopCloser {
         self.found = candidates;
         accepted
     }
+}
 
-    /// Whether the odometry allows keyframe `matched` and the query to see one place: their
-    /// distance is within the drift allowed ([`Self::drift_allowance`]) plus the distance a
-    /// verification accepts between the cameras (a fraction of the query's median depth).
-    /// Cheap, so that a place which cannot be the query's is never verified.
-    fn reachable(
-        &self,
-        matched: usize,
-        observation: &KeyframeObservation,
-        poses: &[WorldFromCamera],
-    ) -> bool {
-        let (Some(a), Some(b)) = (
-            poses.get(self.keyframes[matched].frame),
-            poses.get(observation.frame),
-        ) else {
-            return false;
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// A loss begins a map at the next keyframe (never before the first one), several losses
+    /// before a keyframe begin one, and no loop links them here.
+    #[test]
+    fn each_loss_begins_a_map_at_the_next_keyframe() {
+        let mut closer = LoopCloser::new(LoopClosureParams::default());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let poses = vec![WorldFromCamera::identity(); 100];
+        let keyframe = |frame| KeyframeObservation {
+            frame,
+            ..Default::default()
         };
-        let mut depths: Vec<f64> = observation
-            .points
-            .iter()
-            .flatten()
-            .map(|p| p.coords.norm())
-            .collect();
-        if depths.is_empty() {
-            return false;
-        }
-        depths.sort_by(f64::total_cmp);
-        let view = self.params.verify.max_translation_ratio * depths[depths.len() / 2];
-        (b.centre() - a.centre()).norm()
-            <= self.drift_allowance(matched, observation.frame, poses) + view
-    }
-
-    /// How far the odometry may have drifted between keyframe `matched` and `frame`:
-    /// `max_drift` of the path driven between them, plus a typical keyframe step.
-    fn drift_allowance(&self, matched: usize, frame: usize, poses: &[WorldFromCamera]) -> f64 {
-        let centres: Vec<_> = self.keyframes[matched..]
-            .iter()
-            .filter_map(|k| poses.get(k.frame).map(|p| p.centre()))
-            .chain(poses.get(frame).map(|p| p.centre()))
-            .collect();
-        let steps: Vec<f64> = centres.windows(2).map(|w| (w[1] - w[0]).norm()).collect();
-        let path: f64 = steps.iter().sum();
-        self.params.max_drift * path + path / steps.len().max(1) as f64
-    }
-
-    /// Whether a loop from keyframe `matched` to the query at `frame`, measured as
-    /// `matched_from_query`, agrees with the odometry within its drift: the two relative
-    /// positions differ by at most [`Self::drift_allowance`].
-    fn within_drift(
-        &self,
-        matched: usize,
-        frame: usize,
-        matched_from_query: &Sim3<Camera, Camera>,
-        poses: &[WorldFromCamera],
-    ) -> bool {
-        let (Some(a), Some(b)) = (poses.get(self.keyframes[matched].frame), poses.get(frame))
-        else {
-            return false;
-        };
-        // Where the odometry puts the query in the matched keyframe's frame, against where the
-        // loop does.
-        let odometry = a.inverse().transform_point(&b.centre());
-        let measured = Point3::from(matched_from_query.translation);
-        (odometry - measured).norm() <= self.drift_allowance(matched, frame, poses)
-    }
-
-    /// Optimises the pose graph of every keyframe from the odometry's `poses`; keeps the
-    /// corrections.
-    fn optimise(&mut self, poses: &[WorldFromCamera]) -> Option<Optimisation> {
-        let vo: Vec<WorldFromKeyframe> = self
-            .keyframes
-            .iter()
-            .map(|k| Some(Sim3::from_pose(poses.get(k.frame)?)))
-            .collect::<Option<_>>()?;
-        let steps: Vec<f64> = vo
-            .windows(2)
-            .map(|w| (w[1].translation - w[0].translation).norm())
-            .collect();
-        let mut sorted = steps.clone();
-        sorted.sort_by(f64::total_cmp);
-        let typical = sorted
-            .get(sorted.len() / 2)
-            .copied()
-            .unwrap_or(1.0)
-            .max(1e-6);
-        // One over the standard deviations of (rotation, translation, log scale): a degree
-        // in twenty keyframes' rotation, a twentieth of a typical step, half a percent of
-        // scale.
-        let weight = SVector::<f64, 7>::from_column_slice(&[
-            500.0,
-            500.0,
-            500.0,
-            20.0 / typical,
-            20.0 / typical,
-            20.0 / typical,
-            200.0,
-        ]);
-        let mut edges: Vec<PoseGraphEdge> = (1..vo.len())
-            .map(|k| PoseGraphEdge {
-                from: k - 1,
-                to: k,
-                measured: vo[k - 1].inverse() * vo[k],
-                weight,
-            })
-            .collect();
-        edges.extend(self.loops.iter().map(|l| PoseGraphEdge {
-            from: l.match_keyframe,
-            to: l.query_keyframe,
-            measured: l.match_from_query,
-            // A tenth of the odometry's weight: a loop edge comes from one pair of views of
-            // landmarks whose depths are uncertain, an odometry edge from a window adjusted
-            // over many frames; and the second lap yields a loop edge per keyframe, all
-            // seeing the first lap through the same map (measured on the rendered loop
-            // drive: 1× gives 0.47 m on seed 2, 0.3× 0.29 m, 0.1× 0.24 m, 0.03× 0.23 m).
-            weight: weight * LOOP_WEIGHT,
-        }));
-        let mut nodes = vo.clone();
-        let summary =
-            optimise_pose_graph(&mut nodes, &edges, 0, self.params.max_iterations).ok()?;
-        self.corrections = nodes
-            .iter()
-            .zip(&vo)
-            .map(|(corrected, odometry)| *corrected * odometry.inverse())
-            .collect();
-        let last = vo.len() - 1;
-        self.optimised_at = Some(last);
-        Some(Optimisation {
-            keyframes: vo.len(),
-            loops: self.loops.len(),
-            initial_cost: summary.initial_cost,
-            final_cost: summary.final_cost,
-            iterations: summary.iterations,
-            shift: (nodes[last].translation - vo[last].translation).norm(),
-            scale: nodes[last].scale / vo[last].scale,
-        })
-    }
-
-    /// `pose` corrected by the newest correction (the odometry's newest pose as a corrected
-    /// trajectory would report it now); `pose` itself before any loop.
-    pub fn corrected_online(&self, pose: &WorldFromCamera) -> WorldFromCamera {
-        match self.corrections.last() {
-            None => *pose,
-            Some(c) => (*c * Sim3::from_pose(pose)).rigid(),
-        }
-    }
-
-    /// Every frame of `poses` (the odometry's final estimates) corrected: the pose graph
-    /// optimised once more over them, each frame moved with the keyframe at or before it. With
-    /// no loop, `poses` as they are.
-    pub fn corrected_trajectory(&mut self, poses: &[WorldFromCamera]) -> Vec<WorldFromCamera> {
-        if self.loops.is_empty() || self.optimise(poses).is_none() {
-            return poses.to_vec();
-        }
-        let mut k = 0;
-        poses
-            .iter()
-            .enumerate()
-            .map(|(f, pose)| {
-                while k + 1 < self.keyframes.len() && self.keyframes[k + 1].frame <= f {
-                    k += 1;
-                }
-                (self.corrections[k] * Sim3::from_pose(pose)).rigid()
-            })
-            .collect()
+        closer.tracking_lost(0);
+        assert!(closer.add_keyframe(keyframe(1), &poses, &mut rng).is_none());
+        assert_eq!(closer.maps(), 1);
+        closer.tracking_lost(5);
+        closer.tracking_lost(7);
+        closer.map_begins(9);
+        assert_eq!(closer.maps(), 1, "a map begins at a keyframe");
+        closer.add_keyframe(keyframe(12), &poses, &mut rng);
+        assert_eq!(closer.maps(), 2);
+        assert_eq!(
+            closer.starts,
+            vec![MapStart {
+                lost: 5,
+                first_posed: 9,
+                first_keyframe: 1
+            }]
+        );
+        closer.add_keyframe(keyframe(14), &poses, &mut rng);
+        assert_eq!(closer.maps(), 2);
+        assert_eq!(
+            closer.corrected_trajectory(&poses),
+            poses,
+            "no loop, no change"
+        );
     }
 }
