@@ -159,6 +159,7 @@ class VisualOdometry:
     def map_points(self) -> npt.NDArray[np.float64]:
         """(M, 3) landmarks."""
     reinitialisations: int
+    maps: int
     config: Config
 
 def evaluate(

@@ -158,6 +158,13 @@ impl VisualOdometry {
         self.inner.reinitialisations()
     }
 
+    /// The maps the trajectory is made of: 1, plus one per re-initialisation that no loop
+    /// relocalised into an earlier map.
+    #[getter]
+    fn maps(&self) -> usize {
+        self.inner.maps()
+    }
+
     /// The configuration in use (a copy).
     #[getter]
     fn config(&self) -> Config {

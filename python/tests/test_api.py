@@ -145,6 +145,9 @@ def test_trajectory_map_and_evaluation_match_the_cli(rendered, cli, tmp_path):
     cli_poses = np.loadtxt(out / "trajectory.kitti").reshape(-1, 3, 4)
     np.testing.assert_allclose(traj[:, :3, :], cli_poses, atol=1e-9, rtol=0)
     assert vo.map_points().shape[1] == 3 and len(vo.map_points()) > 100
+    cli_stats = json.loads((out / "stats.json").read_text())
+    assert (vo.reinitialisations, vo.maps) == (cli_stats["reinitialisations"], cli_stats["maps"])
+    assert vo.maps == 1
     figures = monocle.evaluate(traj, ds.ground_truth())
     cli_figures = json.loads((out / "eval.json").read_text())
     assert figures["ate"]["rmse"] == pytest.approx(cli_figures["ate"]["rmse"], abs=1e-9)
