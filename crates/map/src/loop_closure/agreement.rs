@@ -77,13 +77,7 @@ impl LoopCloser {
                 .centre(matched, frame, poses)
                 .is_some_and(|m| (q - m).norm() <= allowance);
         }
-        // The first keyframe of the query's map, and the last one before it.
-        let first = self
-            .keyframes
-            .iter()
-            .position(|k| k.map == current)
-            .unwrap_or(query);
-        let Some(before) = first.checked_sub(1) else {
+        let Some((first, before)) = self.across_the_loss() else {
             return false;
         };
         if self.root(self.keyframes[before].map) != self.root(self.keyframes[matched].map) {
@@ -98,6 +92,18 @@ impl LoopCloser {
         };
         let gap = (f - b).norm();
         ((m - b).norm() - (q - f).norm()).abs() <= allowance + gap
+    }
+
+    /// The first keyframe of the query's map (the query itself if it is the first) and the
+    /// last keyframe before it: the two sides of the loss that began the map.
+    fn across_the_loss(&self) -> Option<(usize, usize)> {
+        let current = self.current_map();
+        let first = self
+            .keyframes
+            .iter()
+            .position(|k| k.map == current)
+            .unwrap_or(self.keyframes.len());
+        Some((first, first.checked_sub(1)?))
     }
 
     /// How far the odometry may have drifted between keyframe `matched` and `frame`:
@@ -127,8 +133,9 @@ impl LoopCloser {
 
     /// Whether a loop from keyframe `matched` to the query at `frame`, measured as
     /// `matched_from_query`, agrees with the odometry within its drift: the two relative
-    /// positions differ by at most [`Self::drift_allowance`]. (A keyframe of a map not linked
-    /// to the query's has no relative position to agree with: [`Self::reachable`] judged it.)
+    /// positions differ by at most [`Self::drift_allowance`]. A keyframe of a map not linked to
+    /// the query's has no relative position to agree with: see
+    /// [`Self::relocalises_near_the_loss`].
     pub(super) fn within_drift(
         &self,
         matched: usize,
@@ -169,13 +176,7 @@ impl LoopCloser {
         poses: &[WorldFromCamera],
     ) -> bool {
         let query = self.keyframes.len();
-        let current = self.current_map();
-        let first = self
-            .keyframes
-            .iter()
-            .position(|k| k.map == current)
-            .unwrap_or(query);
-        let Some(before) = first.checked_sub(1) else {
+        let Some((first, before)) = self.across_the_loss() else {
             return false;
         };
         let (Some(m), Some(q), Some(b), Some(f)) = (
