@@ -158,6 +158,14 @@ impl WorldFromCamera {
     pub fn centre(&self) -> Point3<f64> {
         Point3::from(self.iso.translation.vector)
     }
+
+    /// The pose after `self` if the camera moves again as it moved from `previous` to
+    /// `self` (`self · previous⁻¹ · self`, in the camera's frame), renormalised: extrapolating
+    /// from extrapolations (frames through a loss of tracking) would otherwise grow the
+    /// rounding until the rotation is no rotation.
+    pub fn extrapolated_from(&self, previous: &WorldFromCamera) -> WorldFromCamera {
+        (*self * (previous.inverse() * *self)).renormalised()
+    }
 }
 
 impl CameraFromWorld {
@@ -262,5 +270,27 @@ mod tests {
             .abs()
             .max();
         assert!(dev < 1e-14);
+    }
+
+    /// Hundreds of frames extrapolated from extrapolations (a long blackout) keep a rotation:
+    /// without renormalising, the rounding grows about 2.4 times a frame, and after forty
+    /// frames the "rotation" had axes of 0.1 to 0.6.
+    #[test]
+    fn extrapolating_many_frames_keeps_a_rotation() {
+        let turn = Rotation3::from_euler_angles(0.01, 0.03, -0.02);
+        let mut poses = vec![
+            WorldFromCamera::identity(),
+            Pose::from_parts(turn, Vector3::new(0.1, 0.0, 0.5)),
+        ];
+        for i in 2..500 {
+            poses.push(poses[i - 1].extrapolated_from(&poses[i - 2]));
+        }
+        let r = poses[499].rotation().matrix();
+        let error = (r.transpose() * r - nalgebra::Matrix3::identity()).norm();
+        assert!(error < 1e-12, "{error}");
+        assert!((r.determinant() - 1.0).abs() < 1e-12);
+        // The motion is the first step's, again and again.
+        let step = poses[1].inverse() * poses[2];
+        assert_relative_eq!(step.translation(), poses[1].translation(), epsilon = 1e-12);
     }
 }

@@ -77,11 +77,8 @@ impl Backend {
             0 => Pose::identity(),
             1 => self.poses[0],
             _ => {
-                let (a, b) = (self.poses[index - 2], self.poses[index - 1]);
-                // world_from_b · (a_from_b): the last motion applied once more. Renormalised:
-                // through a loss every frame is extrapolated from two extrapolations, and the
-                // rounding would grow until the rotation is no rotation.
-                (b * (a.inverse() * b)).renormalised()
+                // The last motion applied once more.
+                self.poses[index - 1].extrapolated_from(&self.poses[index - 2])
             }
         }
     }
@@ -184,37 +181,5 @@ impl Backend {
                 .map(|id| sorted_ids.binary_search(id).is_err())
                 .collect(),
         )
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use monocle_camera::Intrinsics;
-    use nalgebra::{Rotation3, Vector3};
-
-    /// Hundreds of frames extrapolated from extrapolations (a long blackout) keep a rotation:
-    /// without renormalising, its rounding grows about 2.4 times a frame, and after forty
-    /// frames the "rotation" had shrunk axes of 0.1 to 0.6.
-    #[test]
-    fn extrapolating_many_frames_keeps_a_rotation() {
-        let camera = Camera::pinhole(
-            640,
-            480,
-            Intrinsics::new(480.0, 480.0, 320.0, 240.0).unwrap(),
-        )
-        .unwrap();
-        let mut backend = Backend::new(&camera, &PipelineConfig::default());
-        backend.push_pose(Pose::identity());
-        let turn = Rotation3::from_euler_angles(0.01, 0.03, -0.02);
-        backend.push_pose(Pose::from_parts(turn, Vector3::new(0.1, 0.0, 0.5)));
-        for i in 2..500 {
-            let p = backend.predict(i);
-            backend.push_pose(p);
-        }
-        let r = backend.poses()[499].rotation().matrix();
-        let error = (r.transpose() * r - nalgebra::Matrix3::identity()).norm();
-        assert!(error < 1e-12, "{error}");
-        assert!((r.determinant() - 1.0).abs() < 1e-12);
     }
 }
