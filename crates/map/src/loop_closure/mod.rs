@@ -229,11 +229,8 @@ impl LoopCloser {
             .count()
     }
 
-    fn root(&self, mut map: usize) -> usize {
-        while self.merged_into[map] != map {
-            map = self.merged_into[map];
-        }
-        map
+    fn root(&self, map: usize) -> usize {
+        root(&self.merged_into, map)
     }
 
     /// The map of the next keyframe.
@@ -315,17 +312,11 @@ impl LoopCloser {
         let keyframes = &self.keyframes;
         let current = self.root(self.current_map());
         let merged_into = &self.merged_into;
-        let root = |mut m: usize| {
-            while merged_into[m] != m {
-                m = merged_into[m];
-            }
-            m
-        };
         // A keyframe of another map shares no landmark with the query's: it is a candidate
         // however recent.
         let eligible = |q: u32| {
             let k = &keyframes[q as usize];
-            root(k.map) != current
+            root(merged_into, k.map) != current
                 || (k.frame + p.min_frames_apart <= frame
                     && q as usize + p.min_keyframes_apart <= id)
         };
@@ -397,6 +388,15 @@ impl LoopCloser {
         self.found = candidates;
         accepted
     }
+}
+
+/// The map `map` was merged into, through every merge since (`merged_into[m]` is `m` for a
+/// map merged into none).
+fn root(merged_into: &[usize], mut map: usize) -> usize {
+    while merged_into[map] != map {
+        map = merged_into[map];
+    }
+    map
 }
 
 #[cfg(test)]
