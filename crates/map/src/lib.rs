@@ -7,15 +7,18 @@
 //!   between the two keyframes' 3D points.
 //! - [`loop_closure`]: the keyframes' places, loops confirmed by consecutive keyframes, and
 //!   the Sim(3) pose graph (`monocle_optim::pose_graph`) whose optimum corrects the trajectory.
+//! - [`saved`]: a map as bytes, versioned and checked, to save and reload.
 //!
 //! How retrieval works and what it measures is in `docs/map.md`.
 
 pub mod loop_closure;
 pub mod places;
+pub mod saved;
 pub mod verify;
 
 pub use loop_closure::{
     KeyframeObservation, LoopCloser, LoopClosureParams, LoopEdge, LoopEvent, Optimisation,
 };
 pub use places::{PlaceId, PlaceIndex, PlaceMatch, QueryWorkspace};
+pub use saved::{MapFormatError, SavedKeyframe, SavedMap};
 pub use verify::{match_descriptors, verify, KeyframeView, Verified, VerifyParams};
