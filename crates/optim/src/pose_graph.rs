@@ -11,6 +11,7 @@
 //! (seven numbers per node, cheap next to the factorisation).
 
 use std::collections::BTreeMap;
+use std::ops::Range;
 
 use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
@@ -65,11 +66,11 @@ pub enum PoseGraphError {
     /// A node, a measurement or a weight that is not finite (or a scale that is not positive).
     #[error("{0} is not finite")]
     NotFinite(String),
-    /// The fixed node does not exist.
-    #[error("fixed node {fixed} of {nodes}")]
+    /// The fixed nodes are none, or do not exist.
+    #[error("fixed nodes {fixed:?} of {nodes}")]
     BadFixed {
         /// The fixed node.
-        fixed: usize,
+        fixed: Range<usize>,
         /// The number of nodes.
         nodes: usize,
     },
@@ -130,11 +131,14 @@ fn jacobians(
 fn check(
     nodes: &[WorldFromKeyframe],
     edges: &[PoseGraphEdge],
-    fixed: usize,
+    fixed: &Range<usize>,
 ) -> Result<(), PoseGraphError> {
     let n = nodes.len();
-    if fixed >= n {
-        return Err(PoseGraphError::BadFixed { fixed, nodes: n });
+    if fixed.is_empty() || fixed.end > n {
+        return Err(PoseGraphError::BadFixed {
+            fixed: fixed.clone(),
+            nodes: n,
+        });
     }
     if let Some(i) = nodes.iter().position(|s| !s.is_valid()) {
         return Err(PoseGraphError::NotFinite(format!("node {i}")));
@@ -155,25 +159,27 @@ fn check(
     Ok(())
 }
 
-/// Optimises `nodes` in place against `edges`, node `fixed` held (the gauge: position,
-/// orientation and scale), for at most `max_iterations` Levenberg–Marquardt steps. A step that
+/// Optimises `nodes` in place against `edges`, the nodes `fixed` held (at least one: the
+/// gauge, position, orientation and scale; more for a map whose poses are given), for at most `max_iterations` Levenberg–Marquardt steps. A step that
 /// does not lower the cost is undone and the damping raised; the nodes never get worse.
 pub fn optimise_pose_graph(
     nodes: &mut [WorldFromKeyframe],
     edges: &[PoseGraphEdge],
-    fixed: usize,
+    fixed: Range<usize>,
     max_iterations: usize,
 ) -> Result<PoseGraphSummary, PoseGraphError> {
-    check(nodes, edges, fixed)?;
+    check(nodes, edges, &fixed)?;
     let initial_cost = cost(nodes, edges);
     let mut summary = PoseGraphSummary {
         initial_cost,
         final_cost: initial_cost,
         iterations: 0,
     };
-    // Free nodes are numbered in order, skipping the fixed one.
-    let free = |i: usize| (i != fixed).then(|| if i < fixed { i } else { i - 1 });
-    let unknowns = 7 * (nodes.len() - 1);
+    // Free nodes are numbered in order, skipping the fixed ones.
+    let held = fixed.len();
+    let free = |i: usize| (!fixed.contains(&i)).then(|| if i < fixed.start { i } else { i - held });
+    let free_nodes = nodes.len() - held;
+    let unknowns = 7 * free_nodes;
     if unknowns == 0 || edges.is_empty() {
         return Ok(summary);
     }
@@ -183,7 +189,7 @@ pub fn optimise_pose_graph(
         summary.iterations += 1;
         // Normal equations, block by block (upper triangle by free index).
         let mut blocks: BTreeMap<(usize, usize), Matrix7> = BTreeMap::new();
-        let mut gradient = vec![Sim3Tangent::zeros(); nodes.len() - 1];
+        let mut gradient = vec![Sim3Tangent::zeros(); free_nodes];
         for e in edges {
             let (a, b) = (&nodes[e.from], &nodes[e.to]);
             let r = edge_error(e, a, b);
@@ -201,7 +207,7 @@ pub fn optimise_pose_graph(
             }
         }
         // Every free node needs a diagonal block, even one no edge reaches.
-        for p in 0..nodes.len() - 1 {
+        for p in 0..free_nodes {
             blocks.entry((p, p)).or_insert_with(Matrix7::zeros);
         }
         let step = loop {
@@ -335,7 +341,7 @@ mod tests {
         };
         let before = error(&drifted);
         let mut nodes = drifted.clone();
-        let summary = optimise_pose_graph(&mut nodes, &edges, 0, 20).unwrap();
+        let summary = optimise_pose_graph(&mut nodes, &edges, 0..1, 20).unwrap();
         let after = error(&nodes);
         assert!(
             summary.final_cost < 0.01 * summary.initial_cost,
@@ -345,11 +351,11 @@ mod tests {
         assert_eq!(nodes[0], drifted[0]);
         // Without the loop edge nothing moves: the odometry alone is already satisfied.
         let mut alone = drifted.clone();
-        optimise_pose_graph(&mut alone, &odometry, 0, 20).unwrap();
+        optimise_pose_graph(&mut alone, &odometry, 0..1, 20).unwrap();
         assert!(error(&alone) > 0.99 * before);
         // The same input gives the same bytes.
         let mut again = drifted.clone();
-        optimise_pose_graph(&mut again, &edges, 0, 20).unwrap();
+        optimise_pose_graph(&mut again, &edges, 0..1, 20).unwrap();
         assert_eq!(again, nodes);
     }
 
@@ -360,20 +366,20 @@ mod tests {
         let e = edge(0, 1, &nodes);
         let bad = PoseGraphEdge { to: 2, ..e };
         assert!(matches!(
-            optimise_pose_graph(&mut n, &[bad], 0, 5),
+            optimise_pose_graph(&mut n, &[bad], 0..1, 5),
             Err(PoseGraphError::BadEdge { .. })
         ));
         let self_loop = PoseGraphEdge { to: 0, ..e };
-        assert!(optimise_pose_graph(&mut n, &[self_loop], 0, 5).is_err());
+        assert!(optimise_pose_graph(&mut n, &[self_loop], 0..1, 5).is_err());
         assert!(matches!(
-            optimise_pose_graph(&mut n, &[e], 2, 5),
+            optimise_pose_graph(&mut n, &[e], 2..3, 5),
             Err(PoseGraphError::BadFixed { .. })
         ));
         let mut nan = nodes.clone();
         nan[1].translation.x = f64::NAN;
-        assert!(optimise_pose_graph(&mut nan, &[e], 0, 5).is_err());
+        assert!(optimise_pose_graph(&mut nan, &[e], 0..1, 5).is_err());
         // A consistent graph is left as it is.
-        let summary = optimise_pose_graph(&mut n, &[e], 0, 5).unwrap();
+        let summary = optimise_pose_graph(&mut n, &[e], 0..1, 5).unwrap();
         assert!(summary.final_cost < 1e-20);
     }
 }
