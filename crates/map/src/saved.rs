@@ -1,5 +1,5 @@
-//! A map as bytes: what a run remembers (its keyframes' poses, descriptors and landmarks, the
-//! camera and the configuration that built it), in a versioned and checked layout that any
+//! A map as bytes: what a run remembers (its keyframes' poses, and at each its descriptors
+//! and the landmarks they see; the camera and the configuration that built it), in a versioned and checked layout that any
 //! later run can read back or refuse with a clear reason.
 //!
 //! The layout is our own, little-endian and written out field by field (`docs/map.md` gives
@@ -47,8 +47,6 @@ pub struct SavedMap {
     pub config: String,
     /// Its keyframes, in the order they were taken.
     pub keyframes: Vec<SavedKeyframe>,
-    /// Every landmark, world coordinates.
-    pub landmarks: Vec<Point3<f64>>,
 }
 
 /// Why bytes are not a map this version reads.
@@ -110,12 +108,6 @@ impl SavedMap {
                 }
             }
         }
-        put_u64(&mut payload, self.landmarks.len() as u64);
-        for p in &self.landmarks {
-            for v in [p.x, p.y, p.z] {
-                put_f64(&mut payload, v);
-            }
-        }
         let mut bytes = Vec::with_capacity(HEADER + payload.len() + CHECKSUM);
         bytes.extend_from_slice(&MAGIC);
         bytes.extend_from_slice(&VERSION.to_le_bytes());
@@ -123,6 +115,18 @@ impl SavedMap {
         bytes.extend_from_slice(&payload);
         bytes.extend_from_slice(&Sha256::digest(&payload));
         bytes
+    }
+
+    /// Whether the map was built with the camera whose identity (`Camera::identity`, exact
+    /// size, model and parameters) is `camera`; the refusal says both.
+    pub fn check_camera(&self, camera: &str) -> Result<(), String> {
+        if self.camera == camera {
+            return Ok(());
+        }
+        Err(format!(
+            "built with the camera `{}`, not `{camera}`",
+            self.camera
+        ))
     }
 
     /// Reads a map from `bytes`, checking magic, version, length and checksum first; any
@@ -194,19 +198,13 @@ fn decode(r: &mut Reader) -> Result<SavedMap, MapFormatError> {
             points,
         });
     }
-    let n = r.count(24)?;
-    let mut landmarks = Vec::with_capacity(n);
-    for _ in 0..n {
-        landmarks.push(Point3::new(r.finite()?, r.finite()?, r.finite()?));
-    }
     if r.at != r.bytes.len() {
-        return Err(r.error("bytes after the landmarks"));
+        return Err(r.error("bytes after the keyframes"));
     }
     Ok(SavedMap {
         camera,
         config,
         keyframes,
-        landmarks,
     })
 }
 
@@ -301,7 +299,6 @@ mod tests {
                     points: vec![Some(Point3::new(0.5, -1.0, 8.25)), None],
                 })
                 .collect(),
-            landmarks: vec![Point3::new(1.0, 2.0, 3.0), Point3::new(-4.0, 0.0, 1e-9)],
         }
     }
 
@@ -311,7 +308,6 @@ mod tests {
         let back = SavedMap::from_bytes(&m.to_bytes()).unwrap();
         assert_eq!(back.camera, m.camera);
         assert_eq!(back.config, m.config);
-        assert_eq!(back.landmarks, m.landmarks);
         for (a, b) in back.keyframes.iter().zip(&m.keyframes) {
             assert_eq!(
                 (a.frame, &a.descriptors, &a.points),

@@ -8,14 +8,20 @@ use nalgebra::Point3;
 use super::{KeyframeObservation, LoopCloser, LOSS_DRIFT};
 
 impl LoopCloser {
-    /// Keyframe `keyframe`'s pose (the query's, at `frame`, when it is not one yet) as the
-    /// newest corrections put it: the odometry's pose in a map that no loop has reached.
+    /// Keyframe `keyframe`'s pose (the query's, at `query_frame`, when `keyframe` is not one
+    /// yet) as the newest corrections put it: the odometry's pose in a map that no loop has
+    /// reached, and a saved keyframe's as saved.
     pub(super) fn corrected(
         &self,
         keyframe: usize,
-        frame: usize,
+        query_frame: usize,
         poses: &[WorldFromCamera],
     ) -> Option<Sim3<World, Camera>> {
+        let k = self.keyframes.get(keyframe);
+        if let Some(saved) = k.and_then(|k| k.saved) {
+            return Some(Sim3::from_pose(&saved));
+        }
+        let frame = k.map_or(query_frame, |k| k.frame);
         let pose = Sim3::from_pose(poses.get(frame)?);
         Some(
             match self.corrections.get(keyframe).or(self.corrections.last()) {
@@ -32,8 +38,7 @@ impl LoopCloser {
         query_frame: usize,
         poses: &[WorldFromCamera],
     ) -> Option<Point3<f64>> {
-        let frame = self.keyframes.get(k).map_or(query_frame, |kf| kf.frame);
-        self.corrected(k, frame, poses)
+        self.corrected(k, query_frame, poses)
             .map(|p| Point3::from(p.translation))
     }
 
@@ -77,6 +82,10 @@ impl LoopCloser {
                 .centre(matched, frame, poses)
                 .is_some_and(|m| (q - m).norm() <= allowance);
         }
+        // A saved map and the run's are unrelated until a loop relates them: no prior.
+        if self.keyframes[matched].saved.is_some() {
+            return true;
+        }
         let Some((first, before)) = self.across_the_loss() else {
             return false;
         };
@@ -109,8 +118,14 @@ impl LoopCloser {
     /// How far the odometry may have drifted between keyframe `matched` and `frame`:
     /// `max_drift` of the path driven between them, plus a typical keyframe step, plus
     /// [`LOSS_DRIFT`] of each step extrapolated across a loss of tracking.
+    /// For a keyframe of a saved map, the path is the run's since its first keyframe.
     fn drift_allowance(&self, matched: usize, frame: usize, poses: &[WorldFromCamera]) -> f64 {
         let query = self.keyframes.len();
+        let matched = if self.keyframes[matched].saved.is_some() {
+            self.saved
+        } else {
+            matched
+        };
         let centres: Vec<_> = (matched..=query)
             .filter_map(|k| self.centre(k, frame, poses))
             .collect();
@@ -145,10 +160,11 @@ impl LoopCloser {
     ) -> bool {
         let query = self.keyframes.len();
         if self.root(self.keyframes[matched].map) != self.root(self.current_map()) {
-            return self.relocalises_near_the_loss(matched, frame, matched_from_query, poses);
+            return self.keyframes[matched].saved.is_some()
+                || self.relocalises_near_the_loss(matched, frame, matched_from_query, poses);
         }
         let (Some(a), Some(b)) = (
-            self.corrected(matched, self.keyframes[matched].frame, poses),
+            self.corrected(matched, frame, poses),
             self.corrected(query, frame, poses),
         ) else {
             return false;
@@ -180,7 +196,7 @@ impl LoopCloser {
             return false;
         };
         let (Some(m), Some(q), Some(b), Some(f)) = (
-            self.corrected(matched, self.keyframes[matched].frame, poses),
+            self.corrected(matched, frame, poses),
             self.corrected(query, frame, poses),
             self.centre(before, frame, poses),
             self.centre(first, frame, poses),

@@ -14,9 +14,11 @@ impl LoopCloser {
         let vo: Vec<WorldFromKeyframe> = self
             .keyframes
             .iter()
-            .map(|k| Some(Sim3::from_pose(poses.get(k.frame)?)))
+            .map(|k| Some(Sim3::from_pose(k.saved.as_ref().or(poses.get(k.frame))?)))
             .collect::<Option<_>>()?;
-        let steps: Vec<f64> = vo
+        // The run's keyframes follow a saved map's, which the graph holds as saved.
+        let run = self.saved;
+        let steps: Vec<f64> = vo[run..]
             .windows(2)
             .map(|w| (w[1].translation - w[0].translation).norm())
             .collect();
@@ -39,7 +41,7 @@ impl LoopCloser {
             20.0 / typical,
             200.0,
         ]);
-        let mut edges: Vec<PoseGraphEdge> = (1..vo.len())
+        let mut edges: Vec<PoseGraphEdge> = (run + 1..vo.len())
             .map(|k| PoseGraphEdge {
                 from: k - 1,
                 to: k,
@@ -63,8 +65,13 @@ impl LoopCloser {
             weight: weight * LOOP_WEIGHT,
         }));
         let mut nodes = vo.clone();
-        let summary =
-            optimise_pose_graph(&mut nodes, &edges, 0, self.params.max_iterations).ok()?;
+        let summary = optimise_pose_graph(
+            &mut nodes,
+            &edges,
+            0..run.max(1),
+            self.params.max_iterations,
+        )
+        .ok()?;
         self.corrections = nodes
             .iter()
             .zip(&vo)
@@ -99,7 +106,8 @@ impl LoopCloser {
         if self.loops.is_empty() || self.optimise(poses).is_none() {
             return poses.to_vec();
         }
-        let mut k = 0;
+        // The run's keyframes only (a saved map's come first).
+        let mut k = self.saved;
         let mut m = 0;
         let mut corrected: Vec<WorldFromCamera> = poses
             .iter()

@@ -14,6 +14,7 @@ use nalgebra::Point3;
 use rand::RngExt;
 
 use crate::places::{PlaceIndex, PlaceMatch, QueryWorkspace};
+use crate::saved::{SavedKeyframe, SavedMap};
 use crate::verify::{verify, KeyframeView, VerifyParams};
 
 mod agreement;
@@ -164,6 +165,8 @@ struct Keyframe {
     points: Vec<Option<Point3<f64>>>,
     /// The map (counted from 0, one more after each loss of tracking) it belongs to.
     map: usize,
+    /// Its pose, for a keyframe of a saved map (held as it was saved).
+    saved: Option<WorldFromCamera>,
 }
 
 /// The keyframes seen, the loops found and the correction they give.
@@ -191,6 +194,8 @@ pub struct LoopCloser {
     pending_loss: Option<usize>,
     /// … whose first frame posed is this one.
     pending_start: Option<usize>,
+    /// The keyframes of a saved map, the first ones (map 0): the run's begin after them.
+    saved: usize,
 }
 
 impl LoopCloser {
@@ -204,11 +209,64 @@ impl LoopCloser {
         }
     }
 
+    /// A memory that starts from a saved map: its keyframes are places and nodes held at
+    /// their saved poses, the run's keyframes a map of their own until a loop relocalises it
+    /// into the saved one (then every pose comes out in the saved map's frame).
+    pub fn with_map(params: LoopClosureParams, map: &SavedMap) -> Self {
+        let mut closer = Self::new(params);
+        if map.keyframes.is_empty() {
+            return closer;
+        }
+        for k in &map.keyframes {
+            closer.index.add(&k.descriptors);
+            closer.keyframes.push(Keyframe {
+                frame: k.frame,
+                points: k.points.clone(),
+                map: 0,
+                saved: Some(k.world_from_camera),
+            });
+        }
+        closer.saved = map.keyframes.len();
+        closer.merged_into.push(1);
+        closer
+    }
+
+    /// The run's keyframes as a saved map, posed by `corrected` (the run's final poses),
+    /// with `camera` and `config` as given. A saved map this memory started from is not in it.
+    pub fn saved_map(
+        &self,
+        corrected: &[WorldFromCamera],
+        camera: String,
+        config: String,
+    ) -> SavedMap {
+        let keyframes = (self.saved..self.keyframes.len())
+            .filter_map(|id| {
+                let k = &self.keyframes[id];
+                Some(SavedKeyframe {
+                    frame: k.frame,
+                    world_from_camera: *corrected.get(k.frame)?,
+                    descriptors: self.index.descriptors(id as u32).to_vec(),
+                    points: k.points.clone(),
+                })
+            })
+            .collect();
+        SavedMap {
+            camera,
+            config,
+            keyframes,
+        }
+    }
+
+    /// Whether the run's current map was relocalised into the saved map it started from.
+    pub fn in_saved_map(&self) -> bool {
+        self.saved > 0 && self.root(self.current_map()) == 0
+    }
+
     /// Tracking was lost: the odometry begins a new map, whose first keyframe is tied to the
     /// old map only by the extrapolation over the lost frames, until a loop relocalises it.
     /// `frame` is the frame of the loss.
     pub fn tracking_lost(&mut self, frame: usize) {
-        if !self.keyframes.is_empty() {
+        if self.keyframes.len() > self.saved {
             self.pending_loss.get_or_insert(frame);
         }
     }
@@ -224,9 +282,13 @@ impl LoopCloser {
     /// The maps the keyframes form: one, plus one per loss of tracking that no loop has
     /// linked back since.
     pub fn maps(&self) -> usize {
-        (0..self.merged_into.len())
-            .filter(|&m| self.root(m) == m)
-            .count()
+        let first = usize::from(self.saved > 0);
+        let mut roots: Vec<usize> = (first..self.merged_into.len())
+            .map(|m| self.root(m))
+            .collect();
+        roots.sort_unstable();
+        roots.dedup();
+        roots.len()
     }
 
     fn root(&self, map: usize) -> usize {
@@ -279,6 +341,7 @@ impl LoopCloser {
             frame: observation.frame,
             points: observation.points,
             map: self.current_map(),
+            saved: None,
         });
         let edge = edge?;
         self.loops.push(edge);
@@ -316,7 +379,8 @@ impl LoopCloser {
         // however recent.
         let eligible = |q: u32| {
             let k = &keyframes[q as usize];
-            root(merged_into, k.map) != current
+            k.saved.is_some()
+                || root(merged_into, k.map) != current
                 || (k.frame + p.min_frames_apart <= frame
                     && q as usize + p.min_keyframes_apart <= id)
         };
