@@ -261,6 +261,12 @@ impl Camera {
             && px.y <= self.height as f64 - 0.5
     }
 
+    /// The size and [`Self::describe`]: two cameras with the same are the same camera (the
+    /// numbers are printed exactly), as a saved map compares them.
+    pub fn identity(&self) -> String {
+        format!("{}x{} {}", self.width(), self.height(), self.describe())
+    }
+
     /// A one-line description, e.g. `pinhole fx 331.37 fy 369.568 cx 320 cy 240`.
     pub fn describe(&self) -> String {
         let k = self.intrinsics();

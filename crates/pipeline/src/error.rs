@@ -47,4 +47,7 @@ pub enum PipelineError {
         /// Pixels of the image.
         total: usize,
     },
+    /// A saved map that this pipeline cannot start from.
+    #[error("the map is refused: {0}")]
+    MapRefused(String),
 }

@@ -5,7 +5,7 @@
 use image::GrayImage;
 use monocle_features::smooth::{gaussian_blur_into, SmoothWorkspace};
 use monocle_features::{describe_into, BriefPattern, Descriptor};
-use monocle_map::{KeyframeObservation, LoopCloser, LoopEdge, LoopEvent};
+use monocle_map::{KeyframeObservation, LoopCloser, LoopEvent, SavedMap};
 use nalgebra::Point3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -13,7 +13,6 @@ use rand_chacha::ChaCha8Rng;
 use crate::backend::Backend;
 use crate::config::PipelineConfig;
 use crate::frontend::{Frontend, CANDIDATE};
-use crate::WorldFromCamera;
 
 /// The pyramid level descriptors are taken on: half size, already smoothed by the pyramid's
 /// binomial filter (σ = 1 full-image pixel), so it costs nothing to prepare, and each 31x31
@@ -33,7 +32,8 @@ const SEED_SALT: u64 = 0x6c6f_6f70; // "loop"
 
 #[derive(Debug)]
 pub(crate) struct Memory {
-    closer: LoopCloser,
+    /// The loop closer, which the pipeline asks for corrections, loops and maps.
+    pub closer: LoopCloser,
     rng: ChaCha8Rng,
     pattern: BriefPattern,
     smooth_ws: SmoothWorkspace,
@@ -44,10 +44,14 @@ pub(crate) struct Memory {
 }
 
 impl Memory {
-    /// The memory of `config`, or `None` when loop closure is off.
-    pub fn new(config: &PipelineConfig) -> Option<Self> {
+    /// The memory of `config`, starting from `map` if given; `None` when loop closure is off.
+    pub fn new(config: &PipelineConfig, map: Option<&SavedMap>) -> Option<Self> {
+        let params = config.loop_closure.params(config.ba.window);
         config.loop_closure.enabled.then(|| Self {
-            closer: LoopCloser::new(config.loop_closure.params(config.ba.window)),
+            closer: map.map_or_else(
+                || LoopCloser::new(params),
+                |m| LoopCloser::with_map(params, m),
+            ),
             rng: ChaCha8Rng::seed_from_u64(config.seed ^ SEED_SALT),
             pattern: BriefPattern::standard(),
             smooth_ws: SmoothWorkspace::default(),
@@ -79,15 +83,10 @@ impl Memory {
             1.0
         };
         // The landmark tracks, every k-th of them to stay within the budget.
+        let landmarks = (0..tracks.len()).filter(|&i| tracks.landmark[i] != CANDIDATE);
+        let stride = landmarks.clone().count().div_ceil(MAX_DESCRIPTORS).max(1);
         self.chosen.clear();
-        self.chosen
-            .extend((0..tracks.len()).filter(|&i| tracks.landmark[i] != CANDIDATE));
-        let stride = self.chosen.len().div_ceil(MAX_DESCRIPTORS).max(1);
-        let mut k = 0;
-        self.chosen.retain(|_| {
-            k += 1;
-            (k - 1) % stride == 0
-        });
+        self.chosen.extend(landmarks.step_by(stride));
         self.pixels.clear();
         self.pixels.extend(
             self.chosen
@@ -115,35 +114,5 @@ impl Memory {
         }
         self.closer
             .add_keyframe(observation, backend.poses(), &mut self.rng)
-    }
-
-    /// `pose` as the newest correction puts it.
-    pub fn corrected_online(&self, pose: &WorldFromCamera) -> WorldFromCamera {
-        self.closer.corrected_online(pose)
-    }
-
-    /// Every pose of `poses`, corrected by a last optimisation over them.
-    pub fn corrected_trajectory(&mut self, poses: &[WorldFromCamera]) -> Vec<WorldFromCamera> {
-        self.closer.corrected_trajectory(poses)
-    }
-
-    /// Tracking was lost on `frame`: the next keyframe begins a new map.
-    pub fn tracking_lost(&mut self, frame: usize) {
-        self.closer.tracking_lost(frame);
-    }
-
-    /// A map was initialised whose first frame posed is `frame`.
-    pub fn map_begins(&mut self, frame: usize) {
-        self.closer.map_begins(frame);
-    }
-
-    /// The maps not yet linked by a loop.
-    pub fn maps(&self) -> usize {
-        self.closer.maps()
-    }
-
-    /// The loops accepted.
-    pub fn loops(&self) -> &[LoopEdge] {
-        self.closer.loops()
     }
 }

@@ -92,7 +92,7 @@ impl VisualOdometry {
             backend: Backend::new(&camera, &config),
             state: State::start(),
             reinitialisations: 0,
-            memory: Memory::new(&config),
+            memory: Memory::new(&config, None),
             config,
             camera,
         })
@@ -159,8 +159,10 @@ impl VisualOdometry {
         self.sync_camera();
         if let Some(memory) = &mut self.memory {
             match result.status {
-                crate::FrameStatus::Lost => memory.tracking_lost(index),
-                crate::FrameStatus::Initialised => memory.map_begins(self.backend.map_start()),
+                crate::FrameStatus::Lost => memory.closer.tracking_lost(index),
+                crate::FrameStatus::Initialised => {
+                    memory.closer.map_begins(self.backend.map_start())
+                }
                 _ => {}
             }
             if result.keyframe {
@@ -169,7 +171,7 @@ impl VisualOdometry {
                     memory.keyframe(index, &prepared, &self.frontend, &self.backend);
                 times.loop_closure = t.elapsed();
             }
-            result.pose = memory.corrected_online(&result.pose);
+            result.pose = memory.closer.corrected_online(&result.pose);
         }
         times.total = start.elapsed();
         result.times = times;
@@ -216,14 +218,47 @@ impl VisualOdometry {
     /// poses as they are. Call it after [`Self::finish`] for the final trajectory.
     pub fn corrected_trajectory(&mut self) -> Vec<WorldFromCamera> {
         match &mut self.memory {
-            Some(memory) => memory.corrected_trajectory(self.backend.poses()),
+            Some(memory) => memory.closer.corrected_trajectory(self.backend.poses()),
             None => self.backend.poses().to_vec(),
         }
     }
 
+    /// Starts from a saved map (before the first frame): its keyframes are places to
+    /// relocalise into, held at their saved poses, and once a loop links the run to them
+    /// every pose comes out in the map's frame. Refused for a camera other than the map's,
+    /// with loop closure off, or after the first frame.
+    pub fn load_map(&mut self, map: &monocle_map::SavedMap) -> Result<(), PipelineError> {
+        let refuse = |why: String| Err(PipelineError::MapRefused(why));
+        let given = self.camera.identity();
+        if map.camera != given {
+            return refuse(format!(
+                "built with the camera `{}`, not `{given}`",
+                map.camera
+            ));
+        }
+        if self.memory.is_none() || self.backend.frames() > 0 {
+            return refuse("it needs [loop_closure] enabled, before the first frame".into());
+        }
+        self.memory = Memory::new(&self.config, Some(map));
+        Ok(())
+    }
+
+    /// The run's keyframes as a map to save, posed by `corrected` (the final trajectory:
+    /// [`Self::corrected_trajectory`]); `None` with loop closure off. A map loaded with
+    /// [`Self::load_map`] is not in it.
+    pub fn saved_map(&self, corrected: &[WorldFromCamera]) -> Option<monocle_map::SavedMap> {
+        let (camera, config) = (self.camera.identity(), self.config.to_toml_string());
+        Some(
+            self.memory
+                .as_ref()?
+                .closer
+                .saved_map(corrected, camera, config),
+        )
+    }
+
     /// The loops closed so far.
     pub fn loops(&self) -> &[monocle_map::LoopEdge] {
-        self.memory.as_ref().map_or(&[], |m| m.loops())
+        self.memory.as_ref().map_or(&[], |m| m.closer.loops())
     }
 
     /// The maps the run's keyframes form: one, plus one per loss of tracking that no loop
@@ -232,7 +267,7 @@ impl VisualOdometry {
     pub fn maps(&self) -> usize {
         self.memory
             .as_ref()
-            .map_or(1 + self.reinitialisations, |m| m.maps())
+            .map_or(1 + self.reinitialisations, |m| m.closer.maps())
     }
 
     /// Every landmark triangulated so far that bundle adjustment did not reject.
