@@ -12,6 +12,9 @@ mod stats;
 mod time_stats;
 
 pub use live::{run_live, LiveOutput};
-pub use run::{run_dataset, run_dataset_from, FrameSource, KeyframeTimes, RunError, RunOutput};
+pub use run::{
+    run_dataset, run_dataset_from, run_dataset_with, FrameSource, KeyframeTimes, MapUse, RunError,
+    RunOutput,
+};
 pub use stats::{AccuracyStats, RunStats, StageStats};
 pub use time_stats::TimeStats;

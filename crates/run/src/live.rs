@@ -96,6 +96,7 @@ pub fn run_live(
             landmarks: vo.landmarks().map(|p| p.position).collect(),
             reinitialisations: vo.reinitialisations(),
             maps: vo.maps(),
+            saved_map: None,
             self_calibrated: (vo.camera() != camera).then(|| vo.camera().clone()),
             final_loop_closure,
             wall,

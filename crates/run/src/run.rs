@@ -11,7 +11,7 @@ use monocle_io::{IoError, Timestamp};
 use nalgebra::Point3;
 
 use monocle_pipeline::{
-    FrameResult, FrameStatus, PipelineConfig, PipelineError, StageTimes, VisualOdometry,
+    FrameResult, FrameStatus, PipelineConfig, PipelineError, SavedMap, StageTimes, VisualOdometry,
     WorldFromCamera,
 };
 
@@ -60,6 +60,8 @@ pub struct RunOutput {
     /// The camera as the pipeline modelled it at the end, when self-calibration
     /// (`ba.self_calibrate`) changed the dataset's.
     pub self_calibrated: Option<monocle_camera::Camera>,
+    /// The run's map, when [`MapUse::save`] asked for it (and loop closure is on).
+    pub saved_map: Option<SavedMap>,
     /// The pose graph's last optimisation, after the last frame (zero without a loop).
     pub final_loop_closure: std::time::Duration,
     /// Wall time from the first frame's processing to the end of the last one's work
@@ -175,6 +177,28 @@ pub fn run_dataset_from(
     range: Range<usize>,
     config: &PipelineConfig,
     source: FrameSource,
+    on_frame: impl FnMut(&FrameResult, &VisualOdometry, &image::GrayImage) -> ControlFlow<()>,
+) -> Result<RunOutput, RunError> {
+    run_dataset_with(dataset, range, config, source, &MapUse::default(), on_frame)
+}
+
+/// A saved map to start from ([`VisualOdometry::load_map`]), and whether to keep the run's
+/// map in its output ([`RunOutput::saved_map`]).
+#[derive(Debug, Clone, Default)]
+pub struct MapUse {
+    /// The map the run starts from.
+    pub load: Option<SavedMap>,
+    /// Keep the run's map.
+    pub save: bool,
+}
+
+/// [`run_dataset_from`] with a saved map to start from, or the run's map to keep.
+pub fn run_dataset_with(
+    dataset: Arc<dyn Dataset>,
+    range: Range<usize>,
+    config: &PipelineConfig,
+    source: FrameSource,
+    map: &MapUse,
     mut on_frame: impl FnMut(&FrameResult, &VisualOdometry, &image::GrayImage) -> ControlFlow<()>,
 ) -> Result<RunOutput, RunError> {
     let end = range.end.min(dataset.len());
@@ -188,6 +212,9 @@ pub fn run_dataset_from(
     let range = range.start..end;
     let mut vo =
         VisualOdometry::with_mask(dataset.camera().clone(), config.clone(), dataset.mask())?;
+    if let Some(saved) = &map.load {
+        vo.load_map(saved)?;
+    }
     let mut frames = Vec::with_capacity(range.len());
     let mut step = |image: &image::GrayImage| -> Result<ControlFlow<()>, RunError> {
         let result = vo.process(image)?;
@@ -256,6 +283,7 @@ pub fn run_dataset_from(
         reinitialisations: vo.reinitialisations(),
         maps: vo.maps(),
         self_calibrated: (vo.camera() != dataset.camera()).then(|| vo.camera().clone()),
+        saved_map: map.save.then(|| vo.saved_map(&corrected)).flatten(),
         final_loop_closure,
         wall,
     })
