@@ -267,3 +267,44 @@ fn calibrate_checks_its_output_folder_first() {
     assert!(!stdout.contains("views"), "{stdout}");
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "mine");
 }
+
+/// `--save-map` then `--map`: the map written reads back and the second run starts from it.
+/// A random file, a truncated map and a map of another camera are refused before the run,
+/// naming the file and the reason; so is `--save-map` over the `--map` input, and a map
+/// file is not replaced by a failed run.
+#[test]
+fn a_saved_map_reloads_and_a_wrong_one_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    render(&seq, "30");
+    let map = dir.path().join("m.bin");
+    let m = map.to_str().unwrap();
+    let o = run(&seq, &dir.path().join("o1"), &["--save-map", m]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let saved = std::fs::read(&map).unwrap();
+    assert!(saved.starts_with(b"MONOCLEM"));
+    let o = run(&seq, &dir.path().join("o2"), &["--map", m]);
+    assert!(o.status.success(), "{}", text(&o).1);
+
+    let refused = |file: &Path, extra: &[&str], reason: &str| {
+        let f = file.to_str().unwrap();
+        let mut args = vec!["--map", f];
+        args.extend_from_slice(extra);
+        let o = run(&seq, &dir.path().join("o3"), &args);
+        let (_, stderr) = text(&o);
+        assert!(!o.status.success());
+        assert!(stderr.contains(f) && stderr.contains(reason), "{stderr}");
+    };
+    let random = dir.path().join("random.bin");
+    std::fs::write(&random, (0..997u32).map(|i| (i * 7919 % 251) as u8).collect::<Vec<_>>())
+        .unwrap();
+    refused(&random, &[], "not a monocle map");
+    let truncated = dir.path().join("truncated.bin");
+    std::fs::write(&truncated, &saved[..saved.len() - 10]).unwrap();
+    refused(&truncated, &[], "truncated");
+    let camera = dir.path().join("other.txt");
+    std::fs::write(&camera, "400 0 320\n0 400 240\n0 0 1\n").unwrap();
+    refused(&map, &["--camera", camera.to_str().unwrap()], "built with the camera");
+    refused(&map, &["--save-map", m], "is an input");
+    assert_eq!(std::fs::read(&map).unwrap(), saved);
+}

@@ -91,6 +91,7 @@ pub fn run(args: &DemoArgs, progress: bool) -> Result<(), Box<dyn std::error::Er
     let ds: Arc<dyn Dataset> = Arc::from(monocle_datasets::open_dataset(&dataset_dir)?);
     let label = format!("rendered {} sequence ({} frames)", sim.motion, sim.frames);
     let (line, output) = run_and_write(Job {
+        map: monocle_run::MapUse::default(),
         ds,
         range: 0..usize::MAX,
         config: &config,

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use monocle_datasets::{open_dataset_with, Dataset, OpenOptions};
 use monocle_pipeline::PipelineConfig;
-use monocle_run::{run_dataset_from, FrameSource, KeyframeTimes, RunOutput, TimeStats};
+use monocle_run::{run_dataset_with, FrameSource, KeyframeTimes, MapUse, RunOutput, TimeStats};
 
 use crate::config_file::{load_configs, ConfigSource};
 use crate::fusion::OdometryInput;
@@ -72,6 +72,7 @@ pub fn run(
         args.mask.as_deref(),
         args.config.as_deref(),
         args.odometry.as_deref(),
+        args.map.as_deref(),
     ]
     .into_iter()
     .flatten()
@@ -82,6 +83,7 @@ pub fn run(
         .map(|p| crate::record::Recorder::create(p, args.force, &*ds, &inputs, range.start))
         .transpose()?;
     let rerun = rerun_log(args, ds.camera(), &inputs, range.start)?;
+    let map = map_use(args, &*ds, &inputs)?;
     let job = Job {
         ds: ds.clone(),
         range,
@@ -95,9 +97,22 @@ pub fn run(
         record,
         rerun,
         odometry,
+        map,
     };
     let (summary, output) = run_and_write(job)?;
     say(summary);
+    if let Some(path) = &args.save_map {
+        let saved = output
+            .saved_map
+            .as_ref()
+            .ok_or("--save-map needs [loop_closure] enabled")?;
+        monocle_io::atomic::write_atomic(path, &saved.to_bytes())?;
+        say(format!(
+            "map: {} keyframes -> {}",
+            saved.keyframes.len(),
+            path.display()
+        ));
+    }
     if let Some(v) = viz {
         say(format!("viz: {}", v.finish()?));
     }
@@ -197,6 +212,37 @@ pub(crate) struct Job<'a> {
     pub rerun: Option<RerunLog>,
     /// Wheel odometry to fuse into a metric trajectory.
     pub odometry: Option<OdometryInput>,
+    /// The saved map to start from, and whether to keep the run's.
+    pub map: MapUse,
+}
+
+/// `--map` read and checked against the dataset's camera, and `--save-map` checked before
+/// the run, so that a long run does not fail at its end.
+fn map_use(
+    args: &RunArgs,
+    ds: &dyn Dataset,
+    inputs: &[&Path],
+) -> Result<MapUse, Box<dyn std::error::Error>> {
+    if let Some(path) = &args.save_map {
+        let kind = crate::output::SingleFile::Map;
+        crate::output::check_single_file(path, "--save-map", kind, inputs, args.force)?;
+    }
+    let load = args
+        .map
+        .as_deref()
+        .map(|path| {
+            let named = |e: String| format!("--map {}: {e}", path.display());
+            let bytes = std::fs::read(path).map_err(|e| named(e.to_string()))?;
+            let map =
+                monocle_pipeline::SavedMap::from_bytes(&bytes).map_err(|e| named(e.to_string()))?;
+            map.check_camera(&ds.camera().identity()).map_err(named)?;
+            Ok::<_, String>(map)
+        })
+        .transpose()?;
+    Ok(MapUse {
+        load,
+        save: args.save_map.is_some(),
+    })
 }
 
 /// Runs the pipeline, writes the output files into `job.out`; returns the summary line and
@@ -215,6 +261,7 @@ pub(crate) fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std
         mut record,
         mut rerun,
         odometry,
+        map,
     } = job;
     // Every output is written beside the folder and put in place whole at the end: a run that
     // fails, or dies, leaves the previous results as they were.
@@ -237,7 +284,7 @@ pub(crate) fn run_and_write(job: Job) -> Result<(String, RunOutput), Box<dyn std
     let mut viz_error = None;
     let mut record_error = None;
     let mut rerun_error = None;
-    let output = run_dataset_from(ds.clone(), range, config, source, |r, vo, image| {
+    let output = run_dataset_with(ds.clone(), range, config, source, &map, |r, vo, image| {
         bar.inc(1);
         if let Some(v) = viz.as_deref_mut() {
             if let Err(e) = v.frame(r, vo, image) {

@@ -93,6 +93,17 @@ pub struct RunArgs {
     /// With --viz: draw every N-th frame (at least 1).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     pub viz_every: u64,
+    /// Start from the map saved in FILE by `--save-map`, of the same camera: the run
+    /// relocalises into it, and its poses come out in the map's frame, without alignment.
+    /// The file is not changed.
+    #[arg(long, value_name = "FILE", conflicts_with = "live")]
+    pub map: Option<PathBuf>,
+    /// Save the run's map into FILE at the end: its keyframes (final poses), their
+    /// descriptors and landmarks, the camera and the configuration, versioned and checked
+    /// (docs/map.md). Never over an input; over a file monocle did not write only with
+    /// --force.
+    #[arg(long, value_name = "FILE", conflicts_with = "live")]
+    pub save_map: Option<PathBuf>,
     /// Replace files in --out (and --viz) that monocle did not write, or that were edited
     /// since it wrote them (never an input).
     #[arg(long)]

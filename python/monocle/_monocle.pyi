@@ -184,7 +184,10 @@ def run_folder(
     odometry: Optional[_Path] = None,
     force: bool = False,
     threads: Optional[int] = None,
+    map: Optional[_Path] = None,
+    save_map: Optional[_Path] = None,
 ) -> list[str]:
     """`monocle run DATASET --out OUT ...`: writes the same folder, byte for byte (`threads`:
-    a pool of that many threads; the results are the same at any count). Returns the lines
-    the CLI prints; ValueError with its message when the run fails."""
+    a pool of that many threads; the results are the same at any count; `save_map` and `map`:
+    `--save-map` and `--map`). Returns the lines the CLI prints; ValueError with its message
+    when the run fails."""

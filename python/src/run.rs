@@ -14,12 +14,15 @@ use crate::convert::value_error;
 /// (trajectory.tum, trajectory.kitti, map.ply, stats.json, frames.csv, report.html and, with
 /// ground truth, eval.json). `config` is a TOML file or `preset` a preset's name (`default`,
 /// `fast`); `frames` is `(start, end)`, end exclusive; `threads` runs it on a pool of that
-/// many threads (results are the same at any count). Returns the lines `monocle run` prints.
+/// many threads (results are the same at any count). `save_map` saves the run's map into
+/// that file, `map` starts from a saved one (`monocle run --save-map`, `--map`). Returns the
+/// lines `monocle run` prints.
 /// Raises `ValueError` with the command line's message when the run fails.
 #[pyfunction]
 #[pyo3(signature = (
     dataset, out, *, config = None, preset = None, seed = None, frames = None, camera = None,
-    mask = None, topic = None, odometry = None, force = false, threads = None
+    mask = None, topic = None, odometry = None, force = false, threads = None, map = None,
+    save_map = None
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn run_folder(
@@ -36,6 +39,8 @@ pub fn run_folder(
     odometry: Option<PathBuf>,
     force: bool,
     threads: Option<usize>,
+    map: Option<PathBuf>,
+    save_map: Option<PathBuf>,
 ) -> PyResult<Vec<String>> {
     if config.is_some() && preset.is_some() {
         return Err(value_error("give config or preset, not both"));
@@ -84,6 +89,8 @@ pub fn run_folder(
         rerun_connect: None,
         odometry,
         viz_every: 1,
+        map,
+        save_map,
         force,
     };
     py.detach(|| {

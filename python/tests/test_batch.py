@@ -159,3 +159,13 @@ def test_run_folder_writes_what_the_cli_writes(sequences, cli, tmp_path):
         monocle.run_folder(sequences[1], tmp_path / "x", preset="slow")
     with pytest.raises(ValueError, match="no such|No such|not found|does not exist"):
         monocle.run_folder(tmp_path / "missing", tmp_path / "y")
+
+
+def test_run_folder_saves_a_map_and_starts_from_it(sequences, tmp_path):
+    lines = monocle.run_folder(sequences[1], tmp_path / "a", save_map=tmp_path / "m.map")
+    assert any(line.startswith("map: ") for line in lines)
+    assert (tmp_path / "m.map").read_bytes().startswith(b"MONOCLEM")
+    monocle.run_folder(sequences[1], tmp_path / "b", map=tmp_path / "m.map")
+    (tmp_path / "junk.map").write_bytes(b"not a map at all")
+    with pytest.raises(ValueError, match="junk.map: not a monocle map"):
+        monocle.run_folder(sequences[1], tmp_path / "c", map=tmp_path / "junk.map")

@@ -15,6 +15,8 @@ pub enum SingleFile {
     SimulatedOdometry,
     /// `monocle run --record`: an MCAP file whose header names monocle as its library.
     Recording,
+    /// `monocle run --save-map`: a monocle map (`monocle_map::saved`).
+    Map,
     /// `monocle run --rerun`: a Rerun recording (RRF2) of the application `monocle`.
     #[cfg_attr(not(feature = "rerun"), allow(dead_code))]
     RerunRecording,
@@ -34,6 +36,7 @@ impl SingleFile {
                 .and_then(|v| v.get("written_by")?.as_str().map(str::to_owned))
                 .is_some_and(|w| w == EVAL_WRITTEN_BY),
             Self::SimulatedOdometry => bytes.starts_with(SIMULATED_ODOMETRY_HEADER.as_bytes()),
+            Self::Map => bytes.starts_with(&monocle_map::saved::MAGIC),
             Self::RerunRecording => {
                 let head = &bytes[..bytes.len().min(256)];
                 bytes.starts_with(b"RRF2") && head.windows(7).any(|w| w == b"monocle")
