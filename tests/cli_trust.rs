@@ -296,15 +296,24 @@ fn a_saved_map_reloads_and_a_wrong_one_is_refused() {
         assert!(stderr.contains(f) && stderr.contains(reason), "{stderr}");
     };
     let random = dir.path().join("random.bin");
-    std::fs::write(&random, (0..997u32).map(|i| (i * 7919 % 251) as u8).collect::<Vec<_>>())
-        .unwrap();
+    std::fs::write(
+        &random,
+        (0..997u32)
+            .map(|i| (i * 7919 % 251) as u8)
+            .collect::<Vec<_>>(),
+    )
+    .unwrap();
     refused(&random, &[], "not a monocle map");
     let truncated = dir.path().join("truncated.bin");
     std::fs::write(&truncated, &saved[..saved.len() - 10]).unwrap();
     refused(&truncated, &[], "truncated");
     let camera = dir.path().join("other.txt");
     std::fs::write(&camera, "400 0 320\n0 400 240\n0 0 1\n").unwrap();
-    refused(&map, &["--camera", camera.to_str().unwrap()], "built with the camera");
+    refused(
+        &map,
+        &["--camera", camera.to_str().unwrap()],
+        "built with the camera",
+    );
     refused(&map, &["--save-map", m], "is an input");
     assert_eq!(std::fs::read(&map).unwrap(), saved);
 }

@@ -40,8 +40,8 @@ pub struct SavedKeyframe {
 /// A saved map.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SavedMap {
-    /// The camera the map was built with, as its user describes it (a run refuses a map of
-    /// another camera by comparing these).
+    /// The camera the map was built with: its identity (`Camera::identity`: size, model and
+    /// every parameter, exactly); a run refuses a map of another camera by comparing these.
     pub camera: String,
     /// The configuration that built it (TOML).
     pub config: String,
