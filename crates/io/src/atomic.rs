@@ -22,6 +22,18 @@ pub fn temp_path(path: &Path) -> PathBuf {
     path.with_file_name(format!("{TEMP_PREFIX}{name}"))
 }
 
+/// A temporary-file builder whose files get the mode `std::fs::File::create` gives (0666 less
+/// the umask), not tempfile's private 0600: an output is for whoever may read its folder.
+pub fn output_builder<'a, 'b>() -> tempfile::Builder<'a, 'b> {
+    let mut builder = tempfile::Builder::new();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    builder
+}
+
 /// Writes `bytes` to `path` atomically; the error names `path`. The temporary file (named
 /// [`TEMP_PREFIX`] + the file name + a random suffix, so that two writers never share one) is
 /// removed on any failure.
@@ -34,7 +46,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let mut file = tempfile::Builder::new()
+    let mut file = output_builder()
         .prefix(&format!("{TEMP_PREFIX}{name}."))
         .tempfile_in(dir)
         .map_err(|e| IoError::file(path, e))?;
@@ -49,6 +61,19 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A file written atomically can be read by whom a plainly written one can.
+    #[cfg(unix)]
+    #[test]
+    fn a_written_file_has_the_mode_of_a_plainly_created_one() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let (atomic, plain) = (dir.path().join("a.txt"), dir.path().join("p.txt"));
+        write_atomic(&atomic, b"x").unwrap();
+        std::fs::write(&plain, b"x").unwrap();
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&atomic), mode(&plain));
+    }
 
     #[test]
     fn a_written_file_replaces_the_old_one_whole_and_leaves_no_temporary() {

@@ -232,7 +232,7 @@ impl Ros2Writer {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .ok_or_else(|| IoError::layout(path, "not a file name".to_string()))?;
-        let temp = tempfile::Builder::new()
+        let temp = monocle_io::atomic::output_builder()
             .prefix(&format!(".{file_name}."))
             .suffix(".partial")
             .tempfile_in(&dir)
