@@ -150,8 +150,12 @@ class VisualOdometry:
         camera: Camera,
         config: Optional[Config] = None,
         mask: Optional[npt.NDArray[np.uint8]] = None,
+        map: Optional[_Path] = None,
     ) -> None:
-        """`mask`: uint8 (H, W), white pixels used, black ones never yield corners or tracks."""
+        """`mask`: uint8 (H, W), white pixels used, black ones never yield corners or tracks.
+        `map`: a saved map to start from (`save_map`); poses come out in its frame."""
+    def save_map(self, path: _Path) -> int:
+        """Saves the map so far into `path` (never over a file that is no map); its keyframes."""
     def process(self, image: npt.NDArray[np.uint8]) -> FrameResult:
         """The next frame; releases the GIL while it is processed."""
     def trajectory(self) -> npt.NDArray[np.float64]:

@@ -1,5 +1,8 @@
 //! `monocle.VisualOdometry`: the pipeline fed one numpy frame at a time.
 
+use std::path::PathBuf;
+
+use monocle_map::saved::{SavedMap, MAGIC};
 use monocle_pipeline::PipelineConfig;
 use numpy::{PyArray2, PyArray3};
 use pyo3::prelude::*;
@@ -70,13 +73,17 @@ impl FrameResult {
 impl VisualOdometry {
     /// A pipeline for frames of `camera`, with `config` (the defaults when None) and `mask`
     /// (a uint8 (H, W) array: white pixels are used, black ones never yield corners or
-    /// tracks; e.g. `ds.mask`).
+    /// tracks; e.g. `ds.mask`), starting from the map saved in the file `map` if given
+    /// (`save_map`, `monocle run --save-map`): poses then come out in its frame once the
+    /// stream relocalises into it. A file that is no map, a damaged one or a map of another
+    /// camera raises ValueError naming the file.
     #[new]
-    #[pyo3(signature = (camera, config = None, mask = None))]
+    #[pyo3(signature = (camera, config = None, mask = None, map = None))]
     fn new(
         camera: &Camera,
         config: Option<&Config>,
         mask: Option<&Bound<'_, PyAny>>,
+        map: Option<PathBuf>,
     ) -> PyResult<Self> {
         let config: PipelineConfig = config.map(|c| c.inner.clone()).unwrap_or_default();
         let mask = mask
@@ -89,7 +96,38 @@ impl VisualOdometry {
             mask.as_ref(),
         )
         .map_err(value_error)?;
-        Ok(Self { inner })
+        let mut vo = Self { inner };
+        if let Some(path) = map {
+            let named = |e: String| value_error(format!("{}: {e}", path.display()));
+            let bytes = std::fs::read(&path).map_err(|e| named(e.to_string()))?;
+            let saved = SavedMap::from_bytes(&bytes).map_err(|e| named(e.to_string()))?;
+            vo.inner
+                .load_map(&saved)
+                .map_err(|e| named(e.to_string()))?;
+        }
+        Ok(vo)
+    }
+
+    /// Saves the map so far (every keyframe with its final pose, its descriptors and
+    /// landmarks, the camera and the config) into the file `path`, whole or not at all;
+    /// returns its keyframes. Never replaces a file that is not a monocle map; needs
+    /// `[loop_closure] enabled`.
+    fn save_map(&mut self, path: PathBuf) -> PyResult<usize> {
+        let named = |e: String| value_error(format!("{}: {e}", path.display()));
+        if std::fs::read(&path).is_ok_and(|b| !b.starts_with(&MAGIC)) || path.is_dir() {
+            return Err(named(
+                "exists and is not a monocle map; refusing to replace it".into(),
+            ));
+        }
+        self.inner.finish();
+        let poses = self.inner.corrected_trajectory();
+        let saved = self
+            .inner
+            .saved_map(&poses)
+            .ok_or_else(|| named("saving a map needs [loop_closure] enabled".into()))?;
+        monocle_io::atomic::write_atomic(&path, &saved.to_bytes())
+            .map_err(|e| value_error(e.to_string()))?;
+        Ok(saved.keyframes.len())
     }
 
     /// Processes the next frame: a C-contiguous uint8 array of shape (H, W), or (H, W, 3)

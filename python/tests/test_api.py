@@ -161,6 +161,29 @@ def test_trajectory_map_and_evaluation_match_the_cli(rendered, cli, tmp_path):
         monocle.evaluate(np.zeros((5, 2, 4)), np.zeros((5, 2, 4)))
 
 
+def test_a_saved_map_is_started_from_and_a_wrong_file_refused(rendered, cli, tmp_path):
+    ds = monocle.open_dataset(rendered)
+    vo = monocle.VisualOdometry(ds.camera)
+    for frame in ds:
+        vo.process(frame.image)
+    path = tmp_path / "seq.map"
+    assert vo.save_map(path) > 0
+    again = monocle.VisualOdometry(ds.camera, map=path)
+    for frame in ds:
+        again.process(frame.image)
+    assert again.maps == 1
+    np.testing.assert_allclose(again.trajectory()[:, :3, 3], vo.trajectory()[:, :3, 3], atol=0.05)
+    # The CLI reads the same file.
+    run_cli(cli, "run", rendered, "--quiet", "--out", tmp_path / "o", "--map", path)
+    notes = tmp_path / "notes.txt"
+    notes.write_text("mine")
+    with pytest.raises(ValueError, match="notes.txt: exists and is not a monocle map"):
+        vo.save_map(notes)
+    assert notes.read_text() == "mine"
+    with pytest.raises(ValueError, match="notes.txt: not a monocle map"):
+        monocle.VisualOdometry(ds.camera, map=notes)
+
+
 def test_process_runs_on_a_worker_thread(rendered):
     ds = monocle.open_dataset(rendered)
     frames = [f.image for f in list(ds)[:8]]
