@@ -229,13 +229,7 @@ impl VisualOdometry {
     /// with loop closure off, or after the first frame.
     pub fn load_map(&mut self, map: &monocle_map::SavedMap) -> Result<(), PipelineError> {
         let refuse = |why: String| Err(PipelineError::MapRefused(why));
-        let given = self.camera.identity();
-        if map.camera != given {
-            return refuse(format!(
-                "built with the camera `{}`, not `{given}`",
-                map.camera
-            ));
-        }
+        map.check_camera(&self.camera.identity()).or_else(refuse)?;
         if self.memory.is_none() || self.backend.frames() > 0 {
             return refuse("it needs [loop_closure] enabled, before the first frame".into());
         }
