@@ -285,6 +285,17 @@ fn a_saved_map_reloads_and_a_wrong_one_is_refused() {
     assert!(saved.starts_with(b"MONOCLEM"));
     let o = run(&seq, &dir.path().join("o2"), &["--map", m]);
     assert!(o.status.success(), "{}", text(&o).1);
+    // The first loop relocalises the run into the saved map; stats.json and the report say so.
+    let stats: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("o2").join("stats.json")).unwrap())
+            .unwrap();
+    let first = &stats["loops"][0];
+    assert_eq!(first["relocalises"], true, "{stats}");
+    assert_eq!(first["match_saved"], true, "{stats}");
+    assert_eq!(stats["maps"], 1);
+    let report = std::fs::read_to_string(dir.path().join("o2").join("report.html")).unwrap();
+    assert!(report.contains("<h2>Loops and relocalisations</h2>"));
+    assert!(report.contains("relocalisation into the saved map"));
 
     let refused = |file: &Path, extra: &[&str], reason: &str| {
         let f = file.to_str().unwrap();

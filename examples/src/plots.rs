@@ -81,15 +81,26 @@ fn extent(points: &[Point3<f64>], k: usize) -> Option<(f64, f64)> {
     (hi >= lo).then_some((lo, hi))
 }
 
-/// The top-down trajectory (estimate aligned to the reference), equal axes.
-pub fn trajectory(path: &Path, estimate: &[Point3<f64>], reference: &[Point3<f64>]) -> PlotResult {
-    trajectories(
+/// The top-down trajectory (estimate aligned to the reference), equal axes, with the loops
+/// closed drawn as segments between the two places each one joined.
+pub fn trajectory(
+    path: &Path,
+    estimate: &[Point3<f64>],
+    reference: &[Point3<f64>],
+    loops: &[(Point3<f64>, Point3<f64>)],
+) -> PlotResult {
+    let lines: &[(&str, RGBColor, &[Point3<f64>])] = &[
+        ("ground truth", BLACK, reference),
+        ("monocle", RED, estimate),
+    ];
+    naming(
         path,
-        "trajectory (top-down, estimate Sim(3)-aligned)",
-        &[
-            ("ground truth", BLACK, reference),
-            ("monocle", RED, estimate),
-        ],
+        draw_trajectories(
+            path,
+            "trajectory (top-down, estimate Sim(3)-aligned)",
+            lines,
+            loops,
+        ),
     )
 }
 
@@ -100,13 +111,14 @@ pub fn trajectories(
     caption: &str,
     lines: &[(&str, RGBColor, &[Point3<f64>])],
 ) -> PlotResult {
-    naming(path, draw_trajectories(path, caption, lines))
+    naming(path, draw_trajectories(path, caption, lines, &[]))
 }
 
 fn draw_trajectories(
     path: &Path,
     caption: &str,
     lines: &[(&str, RGBColor, &[Point3<f64>])],
+    links: &[(Point3<f64>, Point3<f64>)],
 ) -> PlotResult {
     let (w, h) = (900u32, 700u32);
     let mut canvas = vec![0u8; 3 * w as usize * h as usize];
@@ -152,6 +164,22 @@ fn draw_trajectories(
                 .map(|p| (p[a], p[b]))
                 .collect::<Vec<_>>()
         };
+        // Under the trajectories: after a loop its two places coincide.
+        let links: Vec<_> = links
+            .iter()
+            .filter(|(p, q)| is_finite(p) && is_finite(q))
+            .map(|(p, q)| PathElement::new([(p[a], p[b]), (q[a], q[b])], LINK.stroke_width(2)))
+            .collect();
+        if !links.is_empty() {
+            let n = links.len();
+            let s = chart.draw_series(links)?;
+            if has_font() {
+                s.label(format!("loops closed ({n})"))
+                    .legend(move |(x, y)| {
+                        PathElement::new([(x, y), (x + 20, y)], LINK.stroke_width(2))
+                    });
+            }
+        }
         for &(name, color, pts) in lines {
             if pts.is_empty() {
                 continue;
@@ -169,6 +197,9 @@ fn draw_trajectories(
     }
     save_png(path, w, h, canvas)
 }
+
+/// The colour of a loop's link between its two places.
+const LINK: RGBColor = RGBColor(30, 90, 220);
 
 type Chart<'a, 'b> = ChartContext<
     'a,
@@ -271,9 +302,11 @@ mod tests {
             p(1.0, 3.0),
         ];
         let reference = [p(0.0, 0.0), p(0.5, 1.5), p(1.0, 3.0), p(1.0, 3.0)];
-        trajectory(&dir.path().join("some.png"), &estimate, &reference).unwrap();
+        // A loop to a non-finite place is left out too.
+        let loops = [(estimate[0], estimate[3]), (estimate[1], estimate[3])];
+        trajectory(&dir.path().join("some.png"), &estimate, &reference, &loops).unwrap();
         let none = [p(f64::NAN, 0.0), p(f64::NEG_INFINITY, 1.0)];
-        trajectory(&dir.path().join("none.png"), &none, &none).unwrap();
+        trajectory(&dir.path().join("none.png"), &none, &none, &[]).unwrap();
         assert!(dir.path().join("some.png").exists() && dir.path().join("none.png").exists());
     }
 }

@@ -71,7 +71,12 @@ pub fn write_all(run: &Run) -> Res<()> {
         match fusion {
             // Metric poses: each trajectory as it is, with the VO Sim(3)-aligned.
             Some(f) => fusion_plot(&out.join("trajectory.png"), f, output, &reference)?,
-            None => plots::trajectory(&out.join("trajectory.png"), &aligned, &reference)?,
+            None => plots::trajectory(
+                &out.join("trajectory.png"),
+                &aligned,
+                &reference,
+                &loop_links(run, &aligned),
+            )?,
         }
         plots::series(
             &out.join("error.png"),
@@ -79,14 +84,22 @@ pub fn write_all(run: &Run) -> Res<()> {
             "error",
             &[("error", RGBColor(200, 30, 30), ate.per_pose.clone())],
         )?;
-        images.push(("trajectory.png", "Top-down trajectory: estimate (red, Sim(3)-aligned) and ground truth (black), equal axes"));
+        images.push(("trajectory.png", "Top-down trajectory: estimate (red, Sim(3)-aligned) and ground truth (black), equal axes; each loop closed joins its two places (blue)"));
         images.push(("error.png", "Position error per frame after alignment"));
     } else if let Some(f) = fusion {
         fusion_plot(&out.join("trajectory.png"), f, output, &[])?;
         images.push(("trajectory.png", "Top-down trajectory: fused (red), dead reckoning (blue), VO Sim(3)-aligned to the fused (green)"));
     } else {
-        plots::trajectory(&out.join("trajectory.png"), &estimate, &[])?;
-        images.push(("trajectory.png", "Top-down trajectory (no ground truth)"));
+        plots::trajectory(
+            &out.join("trajectory.png"),
+            &estimate,
+            &[],
+            &loop_links(run, &estimate),
+        )?;
+        images.push((
+            "trajectory.png",
+            "Top-down trajectory (no ground truth); each loop closed joins its two places (blue)",
+        ));
     }
     let keypoints: Vec<f64> = output.frames.iter().map(|f| f.keypoints as f64).collect();
     let candidates: Vec<f64> = output.frames.iter().map(|f| f.candidates as f64).collect();
@@ -111,6 +124,58 @@ pub fn write_all(run: &Run) -> Res<()> {
     }
     write(&out.join("report.html"), html(run, &images)?)?;
     Ok(())
+}
+
+/// The two places each loop joined, for the loops within the run (not those into a saved
+/// map, whose matched frame is another run's): `centres` holds one point per frame of the run.
+fn loop_links(run: &Run, centres: &[Point3<f64>]) -> Vec<(Point3<f64>, Point3<f64>)> {
+    let at = |frame: usize| {
+        let i = run.output.frames.iter().position(|f| f.index == frame)?;
+        centres.get(i).copied()
+    };
+    run.stats
+        .loops
+        .iter()
+        .filter(|l| !l.match_saved)
+        .filter_map(|l| Some((at(l.frame)?, at(l.match_frame)?)))
+        .collect()
+}
+
+/// The loops section: each loop's frames, the similarity it measured and what it did.
+fn loops_section(h: &mut String, stats: &RunStats) -> std::fmt::Result {
+    writeln!(h, "<h2>Loops and relocalisations</h2>")?;
+    let relocalisations = stats.loops.iter().filter(|l| l.relocalises).count();
+    writeln!(
+        h,
+        "<p>{} loops closed, {relocalisations} of them relocalisations (a map begun after a loss of tracking joined to an earlier one); the trajectory is made of {} map{}. The last pose-graph optimisation, after the last frame, took {:.1} ms.</p>",
+        stats.loops.len(),
+        stats.maps,
+        if stats.maps == 1 { "" } else { "s" },
+        stats.loop_closure_final_ms
+    )?;
+    if stats.loops.is_empty() {
+        return Ok(());
+    }
+    writeln!(h, "<table><tr><th>frame</th><th>matched frame</th><th>matches</th><th>inliers</th><th>scale</th><th>rotation (°)</th><th>translation</th><th>kind</th><th>optimised keyframes</th><th>shift</th><th>ms</th></tr>")?;
+    for l in &stats.loops {
+        let kind = match (l.relocalises, l.match_saved) {
+            (true, true) => "relocalisation into the saved map",
+            (true, false) => "relocalisation",
+            (false, true) => "loop into the saved map",
+            (false, false) => "loop",
+        };
+        let (keyframes, shift) = l
+            .optimisation
+            .map_or(("—".to_string(), "—".to_string()), |o| {
+                (o.keyframes.to_string(), format!("{:.3}", o.shift))
+            });
+        writeln!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.4}</td><td>{:.2}</td><td>{:.3}</td><td>{kind}</td><td>{keyframes}</td><td>{shift}</td><td>{:.1}</td></tr>",
+            l.frame, l.match_frame, l.matches, l.inliers, l.scale, l.rotation_deg, l.translation, l.ms
+        )?;
+    }
+    writeln!(h, "</table><p>The scale, rotation and translation are the similarity from the query keyframe's camera into the matched one's (the drift between the visits); shift is how far the optimisation moved the newest keyframe, in the map's units.</p>")
 }
 
 /// The top-down plot of a fused run: ground truth, fused, dead reckoning, and the VO
@@ -206,6 +271,7 @@ fn html(run: &Run, images: &[(&str, &str)]) -> Res<String> {
         ground_truth,
         alignment: evaluation.map(|e| e.ate.alignment),
     });
+    loops_section(&mut h, stats)?;
     writeln!(h, "<h2>Time per frame (ms)</h2><table><tr><th>stage</th><th>median</th><th>p90</th><th>total</th></tr>")?;
     let row = |h: &mut String, name: &str, t: &TimeStats| {
         let _ = writeln!(
@@ -221,6 +287,7 @@ fn html(run: &Run, images: &[(&str, &str)]) -> Res<String> {
         ("localisation", &s.localisation),
         ("mapping", &s.mapping),
         ("ba", &s.ba),
+        ("loop_closure", &s.loop_closure),
     ] {
         row(&mut h, stage, t);
     }

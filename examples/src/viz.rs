@@ -1,7 +1,8 @@
 //! The VAMR screencast view (the figure of the VAMR mini-project statement), one PNG
 //! per frame: the image with keypoints (green), candidates (red) and their motion since the
 //! previous frame; the last 20 camera positions with the current landmarks (top-down); the
-//! keypoint count over the last 20 frames; the full trajectory. Assembled into an MP4 when
+//! keypoint count over the last 20 frames; the full trajectory, with the loops closed so far
+//! as segments between the places they joined. Assembled into an MP4 when
 //! ffmpeg is on PATH.
 
 use std::collections::VecDeque;
@@ -24,6 +25,10 @@ pub(crate) struct Viz {
     dir: PathBuf,
     every: usize,
     counts: VecDeque<(usize, usize)>,
+    /// The loops closed so far: (the keyframe that found it, the frame it found, within this
+    /// run), and how the last one reads.
+    loops: Vec<(usize, Option<usize>)>,
+    last_loop: Option<String>,
     written: usize,
 }
 
@@ -42,6 +47,8 @@ impl Viz {
             folder,
             every: every.max(1),
             counts: VecDeque::new(),
+            loops: Vec::new(),
+            last_loop: None,
             written: 0,
         })
     }
@@ -51,6 +58,26 @@ impl Viz {
         self.counts.push_back((r.index, r.keypoints));
         while self.counts.len() > HISTORY {
             self.counts.pop_front();
+        }
+        if let Some(event) = &r.loop_closure {
+            let e = &event.edge;
+            // A saved map's frame is a frame of the run that saved it: no place here.
+            let matched = (!e.match_saved).then_some(e.match_frame);
+            self.loops.push((e.query_frame, matched));
+            let kind = if e.relocalises {
+                "relocalisation"
+            } else {
+                "loop"
+            };
+            let into = if e.match_saved {
+                " of the saved map"
+            } else {
+                ""
+            };
+            self.last_loop = Some(format!(
+                "last {kind}: frame {} to frame {}{into}, {} inliers",
+                e.query_frame, e.match_frame, e.inliers
+            ));
         }
         if !r.index.is_multiple_of(self.every) {
             return Ok(());
@@ -80,10 +107,20 @@ impl Viz {
                 "last 20 positions and current landmarks (x-z)",
                 recent,
                 &landmarks,
+                &[],
                 text,
             )?;
             count_panel(&bottom_left, &self.counts, text)?;
-            xz_panel(&bottom_right, "full trajectory (x-z)", &centres, &[], text)?;
+            let links: Vec<_> = self
+                .loops
+                .iter()
+                .filter_map(|&(q, m)| Some((*centres.get(q)?, *centres.get(m?)?)))
+                .collect();
+            let title = match &self.last_loop {
+                Some(last) => format!("full trajectory (x-z); {last}"),
+                None => "full trajectory (x-z)".to_string(),
+            };
+            xz_panel(&bottom_right, &title, &centres, &[], &links, text)?;
             root.present()?;
         }
         let path = self.dir.join(format!("frame_{:06}.png", self.written));
@@ -186,14 +223,19 @@ fn line(canvas: &mut RgbImage, a: (f64, f64), b: (f64, f64), c: Rgb<u8>) {
     }
 }
 
+/// A segment between two positions of the x-z plane.
+type Link = ((f64, f64), (f64, f64));
+
 type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
 
-/// Positions (line) and landmarks (dots) in the x-z plane, equal axes.
+/// Positions (line), landmarks (dots) and links between positions (loops) in the x-z plane,
+/// equal axes.
 fn xz_panel(
     area: &Area,
     title: &str,
     path: &[(f64, f64)],
     points: &[(f64, f64)],
+    links: &[Link],
     text: bool,
 ) -> Res<()> {
     let all = path.iter().chain(points);
@@ -234,6 +276,11 @@ fn xz_panel(
             .draw()?;
     }
     chart.draw_series(points.iter().map(|&p| Circle::new(p, 1, BLACK.filled())))?;
+    chart.draw_series(
+        links
+            .iter()
+            .map(|&(a, b)| PathElement::new([a, b], MAGENTA.stroke_width(1))),
+    )?;
     chart.draw_series(LineSeries::new(path.iter().copied(), BLUE.stroke_width(2)))?;
     if let Some(&last) = path.last() {
         chart.draw_series(std::iter::once(Circle::new(last, 4, RED.filled())))?;

@@ -17,7 +17,8 @@ pub mod saved;
 pub mod verify;
 
 pub use loop_closure::{
-    KeyframeObservation, LoopCloser, LoopClosureParams, LoopEdge, LoopEvent, Optimisation,
+    KeyframeObservation, LoopCloser, LoopClosureCost, LoopClosureParams, LoopEdge, LoopEvent,
+    Optimisation,
 };
 pub use places::{PlaceId, PlaceIndex, PlaceMatch, QueryWorkspace};
 pub use saved::{MapFormatError, SavedKeyframe, SavedMap};

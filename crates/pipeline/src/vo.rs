@@ -250,6 +250,11 @@ impl VisualOdometry {
         )
     }
 
+    /// What loop closure has cost so far, per stage (`None` with it off).
+    pub fn loop_closure_cost(&self) -> Option<monocle_map::LoopClosureCost> {
+        self.memory.as_ref().map(|m| m.closer.cost())
+    }
+
     /// The loops closed so far.
     pub fn loops(&self) -> &[monocle_map::LoopEdge] {
         self.memory.as_ref().map_or(&[], |m| m.closer.loops())

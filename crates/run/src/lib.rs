@@ -16,5 +16,5 @@ pub use run::{
     run_dataset, run_dataset_from, run_dataset_with, FrameSource, KeyframeTimes, MapUse, RunError,
     RunOutput,
 };
-pub use stats::{AccuracyStats, RunStats, StageStats};
+pub use stats::{AccuracyStats, LoopClosureCostStats, RunStats, StageStats};
 pub use time_stats::TimeStats;

@@ -99,6 +99,7 @@ pub fn run_live(
             saved_map: None,
             self_calibrated: (vo.camera() != camera).then(|| vo.camera().clone()),
             final_loop_closure,
+            loop_closure_cost: vo.loop_closure_cost(),
             wall,
         },
         received,

@@ -64,6 +64,8 @@ pub struct RunOutput {
     pub saved_map: Option<SavedMap>,
     /// The pose graph's last optimisation, after the last frame (zero without a loop).
     pub final_loop_closure: std::time::Duration,
+    /// What loop closure cost over the run, per stage (`None` with it off).
+    pub loop_closure_cost: Option<monocle_pipeline::LoopClosureCost>,
     /// Wall time from the first frame's processing to the end of the last one's work
     /// (background work included; preloading, when the frames are preloaded, excluded).
     pub wall: std::time::Duration,
@@ -285,6 +287,7 @@ pub fn run_dataset_with(
         self_calibrated: (vo.camera() != dataset.camera()).then(|| vo.camera().clone()),
         saved_map: map.save.then(|| vo.saved_map(&corrected)).flatten(),
         final_loop_closure,
+        loop_closure_cost: vo.loop_closure_cost(),
         wall,
     })
 }

@@ -82,6 +82,9 @@ pub struct RunStats {
     /// The pose graph's last optimisation, after the last frame, ms (0 without a loop).
     #[serde(default)]
     pub loop_closure_final_ms: f64,
+    /// Loop closure's time over the run, per stage (absent with loop closure off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loop_closure_cost: Option<LoopClosureCostStats>,
     /// Accuracy, when the dataset has ground truth.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ate_sim3: Option<AccuracyStats>,
@@ -89,6 +92,22 @@ pub struct RunStats {
     /// k1 (`ba.self_calibrate`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub self_calibrated_camera: Option<String>,
+}
+
+/// Loop closure's time over a run, per stage, summed over its keyframes (ms).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct LoopClosureCostStats {
+    /// Keyframes looked up.
+    pub keyframes: usize,
+    /// Descriptors at the keyframes' tracks: the loop-closure stage's time less the others.
+    pub describe_ms: f64,
+    /// Querying the place index and adding each keyframe to it.
+    pub retrieve_ms: f64,
+    /// The gates and the geometric verification of the candidates.
+    pub verify_ms: f64,
+    /// The pose-graph optimisations the loops started (the last one, after the last frame,
+    /// is `loop_closure_final_ms`).
+    pub optimise_ms: f64,
 }
 
 /// One loop closed.
@@ -113,6 +132,10 @@ pub struct LoopStats {
     /// Whether it relocalised a map begun after a loss of tracking into an earlier one.
     #[serde(default)]
     pub relocalises: bool,
+    /// Whether the keyframe it found is a saved map's (`--map`): `match_frame` is then a
+    /// frame of the run that saved the map.
+    #[serde(default)]
+    pub match_saved: bool,
     /// The keyframe's loop-closure time, ms (with the optimisation, if one ran).
     pub ms: f64,
     /// The pose-graph optimisation it started, if one ran.
@@ -153,6 +176,7 @@ impl LoopStats {
             rotation_deg: s.rotation.angle().to_degrees(),
             translation: s.translation.norm(),
             relocalises: e.relocalises,
+            match_saved: e.match_saved,
             ms: frame.times.loop_closure.as_secs_f64() * 1e3,
             optimisation: event.optimisation.map(|o| OptimisationStats {
                 keyframes: o.keyframes,
@@ -205,6 +229,18 @@ impl RunStats {
                 .filter_map(|f| f.loop_closure.as_ref().map(|e| LoopStats::of(f, e)))
                 .collect(),
             loop_closure_final_ms: output.final_loop_closure.as_secs_f64() * 1e3,
+            loop_closure_cost: output.loop_closure_cost.map(|c| {
+                let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+                let parts = ms(c.retrieve) + ms(c.verify) + ms(c.optimise);
+                let stage: f64 = output.frames.iter().map(|f| ms(f.times.loop_closure)).sum();
+                LoopClosureCostStats {
+                    keyframes: c.keyframes,
+                    describe_ms: (stage - parts).max(0.0),
+                    retrieve_ms: ms(c.retrieve),
+                    verify_ms: ms(c.verify),
+                    optimise_ms: ms(c.optimise),
+                }
+            }),
             ate_sim3,
         }
     }

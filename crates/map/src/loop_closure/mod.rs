@@ -12,6 +12,7 @@ use monocle_features::Descriptor;
 use monocle_geometry::{Camera, Sim3, World, WorldFromCamera};
 use nalgebra::Point3;
 use rand::RngExt;
+use std::time::{Duration, Instant};
 
 use crate::places::{PlaceIndex, PlaceMatch, QueryWorkspace};
 use crate::saved::{SavedKeyframe, SavedMap};
@@ -117,6 +118,9 @@ pub struct LoopEdge {
     /// The matched keyframe belongs to a map begun before a loss of tracking that no earlier
     /// loop links to the query's: this loop relocalises the query's map into that one.
     pub relocalises: bool,
+    /// The matched keyframe is one of a saved map's ([`LoopCloser::with_map`]): its frame is
+    /// a frame of the run that saved the map, not of this one.
+    pub match_saved: bool,
 }
 
 /// One optimisation of the pose graph.
@@ -146,6 +150,20 @@ pub struct LoopEvent {
     pub edge: LoopEdge,
     /// The optimisation it started, if one ran.
     pub optimisation: Option<Optimisation>,
+}
+
+/// What loop closure has cost so far, per stage, summed over the keyframes (wall time: it is
+/// measured, never used in a decision, so it leaves the results as they are).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LoopClosureCost {
+    /// Keyframes added.
+    pub keyframes: usize,
+    /// Retrieval: querying the place index and adding the keyframe to it.
+    pub retrieve: Duration,
+    /// The gates and the geometric verification of the candidates retrieved.
+    pub verify: Duration,
+    /// The pose-graph optimisations started by loops (not the one after the last frame).
+    pub optimise: Duration,
 }
 
 /// A map begun after a loss of tracking.
@@ -196,6 +214,7 @@ pub struct LoopCloser {
     pending_start: Option<usize>,
     /// The keyframes of a saved map, the first ones (map 0): the run's begin after them.
     saved: usize,
+    cost: LoopClosureCost,
 }
 
 impl LoopCloser {
@@ -336,7 +355,10 @@ impl LoopCloser {
             });
         }
         let edge = self.find_loop(id, &observation, poses, rng);
+        let t = Instant::now();
         self.index.add(&observation.descriptors);
+        self.cost.retrieve += t.elapsed();
+        self.cost.keyframes += 1;
         self.keyframes.push(Keyframe {
             frame: observation.frame,
             points: observation.points,
@@ -358,7 +380,9 @@ impl LoopCloser {
             || self
                 .optimised_at
                 .is_none_or(|k| id >= k + self.params.optimise_every);
+        let t = Instant::now();
         let optimisation = due.then(|| self.optimise(poses)).flatten();
+        self.cost.optimise += t.elapsed();
         Some(LoopEvent { edge, optimisation })
     }
 
@@ -377,6 +401,7 @@ impl LoopCloser {
         let merged_into = &self.merged_into;
         // A keyframe of another map shares no landmark with the query's: it is a candidate
         // however recent.
+        let t = Instant::now();
         let eligible = |q: u32| {
             let k = &keyframes[q as usize];
             k.saved.is_some()
@@ -391,9 +416,11 @@ impl LoopCloser {
             &mut self.query_ws,
             &mut self.found,
         );
+        self.cost.retrieve += t.elapsed();
         if self.found.is_empty() {
             return None;
         }
+        let t = Instant::now();
         let candidates = std::mem::take(&mut self.found);
         // The previous keyframe shares most of the query's view: the scale of a revisit's
         // similarity.
@@ -445,12 +472,19 @@ impl LoopCloser {
                     inliers: v.inliers,
                     similarity: c.similarity,
                     relocalises: self.root(self.keyframes[k].map) != current,
+                    match_saved: self.keyframes[k].saved.is_some(),
                 });
             }
             break;
         }
         self.found = candidates;
+        self.cost.verify += t.elapsed();
         accepted
+    }
+
+    /// What loop closure has cost so far, per stage.
+    pub fn cost(&self) -> LoopClosureCost {
+        self.cost
     }
 }
 
