@@ -296,6 +296,26 @@ fn a_saved_map_reloads_and_a_wrong_one_is_refused() {
     let report = std::fs::read_to_string(dir.path().join("o2").join("report.html")).unwrap();
     assert!(report.contains("<h2>Loops and relocalisations</h2>"));
     assert!(report.contains("relocalisation into the saved map"));
+    // --extend-map saves the map started from with this run's keyframes where it had none
+    // (the same frames: next to nothing), into another file; it needs --map and --save-map.
+    let extended = dir.path().join("extended.bin");
+    let e = extended.to_str().unwrap();
+    let o = run(
+        &seq,
+        &dir.path().join("o4"),
+        &["--map", m, "--extend-map", "--save-map", e],
+    );
+    assert!(o.status.success(), "{}", text(&o).1);
+    let bigger =
+        monocle_pipeline::SavedMap::from_bytes(&std::fs::read(&extended).unwrap()).unwrap();
+    let first = monocle_pipeline::SavedMap::from_bytes(&saved).unwrap();
+    assert_eq!(
+        bigger.keyframes[..first.keyframes.len()],
+        first.keyframes[..]
+    );
+    assert!(bigger.keyframes.len() <= first.keyframes.len() + 3);
+    let o = run(&seq, &dir.path().join("o5"), &["--map", m, "--extend-map"]);
+    assert!(!o.status.success() && text(&o).1.contains("--save-map"));
 
     let refused = |file: &Path, extra: &[&str], reason: &str| {
         let f = file.to_str().unwrap();

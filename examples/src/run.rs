@@ -84,6 +84,7 @@ pub fn run(
         .transpose()?;
     let rerun = rerun_log(args, ds.camera(), &inputs, range.start)?;
     let map = map_use(args, &*ds, &inputs)?;
+    let loaded = map.load.as_ref().map_or(0, |m| m.keyframes.len());
     let job = Job {
         ds: ds.clone(),
         range,
@@ -107,8 +108,14 @@ pub fn run(
             .as_ref()
             .ok_or("--save-map needs [loop_closure] enabled")?;
         monocle_io::atomic::write_atomic(path, &saved.to_bytes())?;
+        let added = saved.keyframes.len().saturating_sub(loaded);
+        let what = if args.extend_map {
+            format!("{loaded} of --map, {added} of this run where it had none")
+        } else {
+            "of this run".to_string()
+        };
         say(format!(
-            "map: {} keyframes -> {}",
+            "map: {} keyframes ({what}) -> {}",
             saved.keyframes.len(),
             path.display()
         ));
@@ -223,6 +230,9 @@ fn map_use(
     ds: &dyn Dataset,
     inputs: &[&Path],
 ) -> Result<MapUse, Box<dyn std::error::Error>> {
+    if args.extend_map && (args.map.is_none() || args.save_map.is_none()) {
+        return Err("--extend-map needs --map FILE (the map to extend) and --save-map FILE (where the extended map goes)".into());
+    }
     if let Some(path) = &args.save_map {
         let kind = crate::output::SingleFile::Map;
         crate::output::check_single_file(path, "--save-map", kind, inputs, args.force)?;
@@ -241,7 +251,13 @@ fn map_use(
         .transpose()?;
     Ok(MapUse {
         load,
-        save: args.save_map.is_some(),
+        save: args.save_map.as_ref().map(|_| {
+            if args.extend_map {
+                monocle_pipeline::MapScope::Extended
+            } else {
+                monocle_pipeline::MapScope::Run
+            }
+        }),
     })
 }
 

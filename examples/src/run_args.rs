@@ -104,6 +104,11 @@ pub struct RunArgs {
     /// --force.
     #[arg(long, value_name = "FILE", conflicts_with = "live")]
     pub save_map: Option<PathBuf>,
+    /// With --map and --save-map: save the map started from, extended by this run's
+    /// keyframes relocalised into it (in its frame), instead of this run's keyframes alone.
+    /// --map's file is not changed.
+    #[arg(long, requires_all = ["map", "save_map"])]
+    pub extend_map: bool,
     /// Replace files in --out (and --viz) that monocle did not write, or that were edited
     /// since it wrote them (never an input).
     #[arg(long)]

@@ -154,8 +154,9 @@ class VisualOdometry:
     ) -> None:
         """`mask`: uint8 (H, W), white pixels used, black ones never yield corners or tracks.
         `map`: a saved map to start from (`save_map`); poses come out in its frame."""
-    def save_map(self, path: _Path) -> int:
-        """Saves the map so far into `path` (never over a file that is no map); its keyframes."""
+    def save_map(self, path: _Path, extend: bool = False) -> int:
+        """Saves the map so far into `path` (never over a file that is no map); its keyframes.
+        `extend`: the map started from (`map=`), with this stream's keyframes where it had none."""
     def process(self, image: npt.NDArray[np.uint8]) -> FrameResult:
         """The next frame; releases the GIL while it is processed."""
     def trajectory(self) -> npt.NDArray[np.float64]:
@@ -190,8 +191,9 @@ def run_folder(
     threads: Optional[int] = None,
     map: Optional[_Path] = None,
     save_map: Optional[_Path] = None,
+    extend_map: bool = False,
 ) -> list[str]:
     """`monocle run DATASET --out OUT ...`: writes the same folder, byte for byte (`threads`:
-    a pool of that many threads; the results are the same at any count; `save_map` and `map`:
-    `--save-map` and `--map`). Returns the lines the CLI prints; ValueError with its message
+    a pool of that many threads; the results are the same at any count; `save_map`, `map` and
+    `extend_map`: `--save-map`, `--map` and `--extend-map`). Returns the lines the CLI prints; ValueError with its message
     when the run fails."""

@@ -15,14 +15,15 @@ use crate::convert::value_error;
 /// ground truth, eval.json). `config` is a TOML file or `preset` a preset's name (`default`,
 /// `fast`); `frames` is `(start, end)`, end exclusive; `threads` runs it on a pool of that
 /// many threads (results are the same at any count). `save_map` saves the run's map into
-/// that file, `map` starts from a saved one (`monocle run --save-map`, `--map`). Returns the
+/// that file, `map` starts from a saved one (`monocle run --save-map`, `--map`), and
+/// `extend_map` saves the map started from, extended by the run (`--extend-map`). Returns the
 /// lines `monocle run` prints.
 /// Raises `ValueError` with the command line's message when the run fails.
 #[pyfunction]
 #[pyo3(signature = (
     dataset, out, *, config = None, preset = None, seed = None, frames = None, camera = None,
     mask = None, topic = None, odometry = None, force = false, threads = None, map = None,
-    save_map = None
+    save_map = None, extend_map = false
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn run_folder(
@@ -41,6 +42,7 @@ pub fn run_folder(
     threads: Option<usize>,
     map: Option<PathBuf>,
     save_map: Option<PathBuf>,
+    extend_map: bool,
 ) -> PyResult<Vec<String>> {
     if config.is_some() && preset.is_some() {
         return Err(value_error("give config or preset, not both"));
@@ -91,6 +93,7 @@ pub fn run_folder(
         viz_every: 1,
         map,
         save_map,
+        extend_map,
         force,
     };
     py.detach(|| {

@@ -19,6 +19,8 @@ use crate::convert::{gray_from_array, pose_array, poses_array, rows_array, value
 #[pyclass(module = "monocle")]
 pub struct VisualOdometry {
     inner: monocle_pipeline::VisualOdometry,
+    /// Whether it started from a saved map (`map=`), which `save_map(extend=True)` extends.
+    from_map: bool,
 }
 
 /// What the pipeline reports for one frame.
@@ -96,7 +98,10 @@ impl VisualOdometry {
             mask.as_ref(),
         )
         .map_err(value_error)?;
-        let mut vo = Self { inner };
+        let mut vo = Self {
+            inner,
+            from_map: map.is_some(),
+        };
         if let Some(path) = map {
             let named = |e: String| value_error(format!("{}: {e}", path.display()));
             let bytes = std::fs::read(&path).map_err(|e| named(e.to_string()))?;
@@ -110,20 +115,34 @@ impl VisualOdometry {
 
     /// Saves the map so far (every keyframe with its final pose, its descriptors and
     /// landmarks, the camera and the config) into the file `path`, whole or not at all;
-    /// returns its keyframes. Never replaces a file that is not a monocle map; needs
-    /// `[loop_closure] enabled`.
-    fn save_map(&mut self, path: PathBuf) -> PyResult<usize> {
+    /// returns its keyframes. With `extend=True`, the map this one started from (`map=`),
+    /// extended by the keyframes relocalised into it where it had none. Never replaces a
+    /// file that is not a monocle map; needs `[loop_closure] enabled`.
+    #[pyo3(signature = (path, extend = false))]
+    fn save_map(&mut self, path: PathBuf, extend: bool) -> PyResult<usize> {
         let named = |e: String| value_error(format!("{}: {e}", path.display()));
         if std::fs::read(&path).is_ok_and(|b| !b.starts_with(&MAGIC)) || path.is_dir() {
             return Err(named(
                 "exists and is not a monocle map; refusing to replace it".into(),
             ));
         }
+        if extend && !self.from_map {
+            return Err(named(
+                "extend=True needs a map to extend: VisualOdometry(..., map=PATH)".into(),
+            ));
+        }
         self.inner.finish();
         let poses = self.inner.corrected_trajectory();
         let saved = self
             .inner
-            .saved_map(&poses)
+            .saved_map(
+                &poses,
+                if extend {
+                    monocle_pipeline::MapScope::Extended
+                } else {
+                    monocle_pipeline::MapScope::Run
+                },
+            )
             .ok_or_else(|| named("saving a map needs [loop_closure] enabled".into()))?;
         monocle_io::atomic::write_atomic(&path, &saved.to_bytes())
             .map_err(|e| value_error(e.to_string()))?;

@@ -167,12 +167,18 @@ def test_a_saved_map_is_started_from_and_a_wrong_file_refused(rendered, cli, tmp
     for frame in ds:
         vo.process(frame.image)
     path = tmp_path / "seq.map"
-    assert vo.save_map(path) > 0
+    saved = vo.save_map(path)
+    assert saved > 0
     again = monocle.VisualOdometry(ds.camera, map=path)
     for frame in ds:
         again.process(frame.image)
     assert again.maps == 1
     np.testing.assert_allclose(again.trajectory()[:, :3, 3], vo.trajectory()[:, :3, 3], atol=0.05)
+    # Extended by the same frames: the map as it was, and next to nothing more.
+    extended = tmp_path / "extended.map"
+    assert saved <= again.save_map(extended, extend=True) <= saved + 3
+    with pytest.raises(ValueError, match="extend=True needs a map"):
+        vo.save_map(extended, extend=True)
     # The CLI reads the same file.
     run_cli(cli, "run", rendered, "--quiet", "--out", tmp_path / "o", "--map", path)
     notes = tmp_path / "notes.txt"

@@ -166,6 +166,12 @@ def test_run_folder_saves_a_map_and_starts_from_it(sequences, tmp_path):
     assert any(line.startswith("map: ") for line in lines)
     assert (tmp_path / "m.map").read_bytes().startswith(b"MONOCLEM")
     monocle.run_folder(sequences[1], tmp_path / "b", map=tmp_path / "m.map")
+    lines = monocle.run_folder(
+        sequences[1], tmp_path / "e", map=tmp_path / "m.map", save_map=tmp_path / "e.map", extend_map=True
+    )
+    assert any(" of --map, " in line for line in lines)
+    with pytest.raises(ValueError, match="--extend-map needs --map"):
+        monocle.run_folder(sequences[1], tmp_path / "f", save_map=tmp_path / "f.map", extend_map=True)
     (tmp_path / "junk.map").write_bytes(b"not a map at all")
     with pytest.raises(ValueError, match="junk.map: not a monocle map"):
         monocle.run_folder(sequences[1], tmp_path / "c", map=tmp_path / "junk.map")

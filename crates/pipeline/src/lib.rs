@@ -31,5 +31,5 @@ pub use config::{ConfigError, PipelineConfig};
 pub use error::PipelineError;
 pub use frame::{FrameResult, FrameStatus, Stage, StageFailure, StageTimes};
 pub use monocle_geometry::WorldFromCamera;
-pub use monocle_map::{LoopClosureCost, LoopEdge, LoopEvent, Optimisation, SavedMap};
+pub use monocle_map::{LoopClosureCost, LoopEdge, LoopEvent, MapScope, Optimisation, SavedMap};
 pub use vo::{TrackView, VisualOdometry};

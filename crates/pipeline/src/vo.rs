@@ -238,15 +238,19 @@ impl VisualOdometry {
     }
 
     /// The run's keyframes as a map to save, posed by `corrected` (the final trajectory:
-    /// [`Self::corrected_trajectory`]); `None` with loop closure off. A map loaded with
-    /// [`Self::load_map`] is not in it.
-    pub fn saved_map(&self, corrected: &[WorldFromCamera]) -> Option<monocle_map::SavedMap> {
+    /// [`Self::corrected_trajectory`]); `None` with loop closure off. `scope` says whether a
+    /// map loaded with [`Self::load_map`] is in it (extended by the run's keyframes).
+    pub fn saved_map(
+        &self,
+        corrected: &[WorldFromCamera],
+        scope: monocle_map::MapScope,
+    ) -> Option<monocle_map::SavedMap> {
         let (camera, config) = (self.camera.identity(), self.config.to_toml_string());
         Some(
             self.memory
                 .as_ref()?
                 .closer
-                .saved_map(corrected, camera, config),
+                .saved_map(corrected, camera, config, scope),
         )
     }
 

@@ -11,8 +11,8 @@ use monocle_io::{IoError, Timestamp};
 use nalgebra::Point3;
 
 use monocle_pipeline::{
-    FrameResult, FrameStatus, PipelineConfig, PipelineError, SavedMap, StageTimes, VisualOdometry,
-    WorldFromCamera,
+    FrameResult, FrameStatus, MapScope, PipelineConfig, PipelineError, SavedMap, StageTimes,
+    VisualOdometry, WorldFromCamera,
 };
 
 use crate::time_stats::TimeStats;
@@ -190,8 +190,8 @@ pub fn run_dataset_from(
 pub struct MapUse {
     /// The map the run starts from.
     pub load: Option<SavedMap>,
-    /// Keep the run's map.
-    pub save: bool,
+    /// Keep the run's map, with these keyframes.
+    pub save: Option<MapScope>,
 }
 
 /// [`run_dataset_from`] with a saved map to start from, or the run's map to keep.
@@ -285,7 +285,7 @@ pub fn run_dataset_with(
         reinitialisations: vo.reinitialisations(),
         maps: vo.maps(),
         self_calibrated: (vo.camera() != dataset.camera()).then(|| vo.camera().clone()),
-        saved_map: map.save.then(|| vo.saved_map(&corrected)).flatten(),
+        saved_map: map.save.and_then(|scope| vo.saved_map(&corrected, scope)),
         final_loop_closure,
         loop_closure_cost: vo.loop_closure_cost(),
         wall,

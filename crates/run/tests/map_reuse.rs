@@ -1,33 +1,40 @@
 //! A saved map reused: the loop drive is run once and its map saved (as bytes, read back),
 //! then the same frames are run again from that map. The second run relocalises into the
 //! saved map at its first keyframes, and every pose comes out in the saved map's frame, with
-//! no alignment: within 0.1 % of the path of the first run's final poses, every frame.
+//! no alignment: within 0.1 % of the path of the first run's final poses, every frame. A
+//! map extended by a run that drove further covers the new stretch too.
 
 use monocle_camera::{Camera, Intrinsics};
 use monocle_datasets::Dataset;
 use monocle_eval::path_length;
-use monocle_pipeline::{PipelineConfig, PipelineError, SavedMap, VisualOdometry};
+use monocle_pipeline::{MapScope, PipelineConfig, PipelineError, SavedMap, VisualOdometry};
 use monocle_sim::{Motion, SimConfig, SimSequence};
 
+type Poses = Vec<monocle_pipeline::WorldFromCamera>;
+
 /// Runs `seq` from `map` (if any); the final poses and the map the run would save.
-fn run(
+fn run(seq: &SimSequence, map: Option<&SavedMap>) -> (Poses, SavedMap, VisualOdometry) {
+    run_frames(seq, 0..seq.len(), map, MapScope::Run)
+}
+
+/// Runs `frames` of `seq` from `map` (if any); the final poses (the first frame's is the
+/// first) and the map the run would save with `scope`.
+fn run_frames(
     seq: &SimSequence,
+    frames: std::ops::Range<usize>,
     map: Option<&SavedMap>,
-) -> (
-    Vec<monocle_pipeline::WorldFromCamera>,
-    SavedMap,
-    VisualOdometry,
-) {
+    scope: MapScope,
+) -> (Poses, SavedMap, VisualOdometry) {
     let mut vo = VisualOdometry::new(seq.camera().clone(), PipelineConfig::default()).unwrap();
     if let Some(map) = map {
         vo.load_map(map).unwrap();
     }
-    for i in 0..seq.len() {
+    for i in frames {
         vo.process(&seq.frame(i).unwrap().image).unwrap();
     }
     vo.finish();
     let poses = vo.corrected_trajectory();
-    let saved = vo.saved_map(&poses).unwrap();
+    let saved = vo.saved_map(&poses, scope).unwrap();
     (poses, saved, vo)
 }
 
@@ -59,6 +66,54 @@ fn a_saved_map_gives_the_same_poses_in_its_frame() {
         relocalised.map(|l| (l.query_frame, l.match_frame))
     );
     assert!(relocalised.is_some_and(|l| l.query_frame <= 30));
+    assert_eq!(vo.maps(), 1);
+    assert!(worst <= 0.001 * length, "{worst} over {length} m");
+}
+
+/// A map of the first half of the drive, extended by a run of the whole drive from it, holds
+/// the first map's keyframes as they were and the second half's in the same frame, and
+/// nothing more of the first half (which the map already held): a third
+/// run over the second half alone relocalises into it and poses that stretch where the
+/// extending run did, with no alignment.
+#[test]
+fn an_extended_map_covers_the_stretch_it_was_extended_by() {
+    let seq = SimSequence::new(&SimConfig {
+        motion: Motion::Loop,
+        frames: 300,
+        ..SimConfig::default()
+    })
+    .unwrap();
+    let length = path_length(seq.ground_truth().unwrap());
+    let (_, first_half, _) = run_frames(&seq, 0..150, None, MapScope::Run);
+    let (whole, extended, vo) = run_frames(&seq, 0..300, Some(&first_half), MapScope::Extended);
+    assert_eq!(vo.maps(), 1);
+    let n = first_half.keyframes.len();
+    assert_eq!(extended.keyframes[..n], first_half.keyframes[..]);
+    let added = &extended.keyframes[n..];
+    let own = vo.saved_map(&whole, MapScope::Run).unwrap();
+    let first_new = added.iter().map(|k| k.frame).min().unwrap();
+    eprintln!(
+        "the run's {} keyframes, {} added from frame {first_new}",
+        own.keyframes.len(),
+        added.len()
+    );
+    assert!(added.iter().any(|k| k.frame >= 290));
+    assert!((140..=160).contains(&first_new), "{first_new}");
+
+    let map = SavedMap::from_bytes(&extended.to_bytes()).unwrap();
+    let (second_half, _, vo) = run_frames(&seq, 200..300, Some(&map), MapScope::Run);
+    let relocalised = vo.loops().iter().find(|l| l.relocalises);
+    let worst = second_half
+        .iter()
+        .zip(&whole[200..])
+        .map(|(a, b)| (a.centre() - b.centre()).norm())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "{n} keyframes extended by {}; frames 200..300 relocalised at {:?}; worst pose {worst:.4} over {length:.0} m",
+        added.len(),
+        relocalised.map(|l| (l.query_frame, l.match_frame))
+    );
+    assert!(relocalised.is_some_and(|l| l.match_frame >= 200));
     assert_eq!(vo.maps(), 1);
     assert!(worst <= 0.001 * length, "{worst} over {length} m");
 }
