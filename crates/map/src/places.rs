@@ -25,6 +25,9 @@ const CHUNKS: usize = 16;
 const SKIP_FRACTION: usize = 8;
 /// The shortest posting ever skipped.
 const MIN_SKIPPED_POSTING: usize = 16;
+/// How many postings ahead a query reads the next one's first entry: the postings are far
+/// apart in memory, and reading ahead lets the processor fetch several at once.
+const READ_AHEAD: usize = 8;
 
 /// The places seen so far and their descriptors.
 #[derive(Debug, Clone, Default)]
@@ -128,22 +131,37 @@ impl PlaceIndex {
         let skip_above = (n / SKIP_FRACTION).max(MIN_SKIPPED_POSTING);
         // The weight a substring found in no place would have: the rarest word's.
         let unseen = ((n + 1) as f32).ln();
+        // Each substring's posting first, then the votes in the same order: the lookups
+        // depend on nothing before them, so the processor overlaps their cache misses, where
+        // a vote's walk between two lookups would keep it waiting on each.
+        let lists: Vec<Option<&[PlaceId]>> = descriptors
+            .iter()
+            .flat_map(|d| {
+                self.postings
+                    .iter()
+                    .enumerate()
+                    .map(|(k, postings)| postings.get(&d.chunk(k)).map(Vec::as_slice))
+            })
+            .collect();
         let mut potential = 0.0f32;
-        for d in descriptors {
-            for (k, postings) in self.postings.iter().enumerate() {
-                match postings.get(&d.chunk(k)) {
-                    None => potential += unseen,
-                    Some(list) if list.len() > skip_above => {}
-                    Some(list) => {
-                        let weight = (n as f32 / list.len() as f32).ln();
-                        potential += weight;
-                        for &p in list {
-                            ws.scores[p as usize] += weight;
-                        }
+        let mut ahead = 0u32;
+        for (i, list) in lists.iter().enumerate() {
+            if let Some(Some(next)) = lists.get(i + READ_AHEAD) {
+                ahead ^= next.first().copied().unwrap_or(0);
+            }
+            match list {
+                None => potential += unseen,
+                Some(list) if list.len() > skip_above => {}
+                Some(list) => {
+                    let weight = (n as f32 / list.len() as f32).ln();
+                    potential += weight;
+                    for &p in *list {
+                        ws.scores[p as usize] += weight;
                     }
                 }
             }
         }
+        std::hint::black_box(ahead);
         ws.potential = potential;
         if !(potential > 0.0) || max_results == 0 {
             return;
