@@ -45,6 +45,8 @@ def test_a_recording_holds_the_run(rendered, tmp_path):
     rec, out = tmp_path / "run.rrd", tmp_path / "out"
     r = run_cli(pathlib.Path(RERUN_BIN), "run", rendered, "--out", out, "--rerun", rec)
     assert "rerun: " in r.stdout and "40 frames" in r.stdout
+    # Readable as any file the user creates there: the mode 0666 less the umask, as trajectory.tum.
+    assert rec.stat().st_mode & 0o777 == (out / "trajectory.tum").stat().st_mode & 0o777
     entities = chunks_by_entity(rec)
     for path in ["/world", "/world/camera", "/world/camera/image", "/world/camera/image/keypoints",
                  "/world/camera/image/candidates", "/world/trajectory", "/world/map", "/world/final",

@@ -97,7 +97,8 @@ impl RerunLog {
                     .parent()
                     .filter(|d| !d.as_os_str().is_empty())
                     .unwrap_or(Path::new("."));
-                let temp = tempfile::Builder::new()
+                // The mode a plainly created file gets, not tempfile's private 0600.
+                let temp = monocle_io::atomic::output_builder()
                     .prefix(".monocle-rerun-")
                     .suffix(".rrd")
                     .tempfile_in(dir)
