@@ -12,6 +12,18 @@ use monocle_sim::{Motion, SimConfig, SimSequence};
 
 type Poses = Vec<monocle_pipeline::WorldFromCamera>;
 
+/// The 300-frame loop drive, and its path's length.
+fn loop_drive() -> (SimSequence, f64) {
+    let seq = SimSequence::new(&SimConfig {
+        motion: Motion::Loop,
+        frames: 300,
+        ..SimConfig::default()
+    })
+    .unwrap();
+    let length = path_length(seq.ground_truth().unwrap());
+    (seq, length)
+}
+
 /// Runs `seq` from `map` (if any); the final poses and the map the run would save.
 fn run(seq: &SimSequence, map: Option<&SavedMap>) -> (Poses, SavedMap, VisualOdometry) {
     run_frames(seq, 0..seq.len(), map, MapScope::Run)
@@ -40,13 +52,7 @@ fn run_frames(
 
 #[test]
 fn a_saved_map_gives_the_same_poses_in_its_frame() {
-    let seq = SimSequence::new(&SimConfig {
-        motion: Motion::Loop,
-        frames: 300,
-        ..SimConfig::default()
-    })
-    .unwrap();
-    let length = path_length(seq.ground_truth().unwrap());
+    let (seq, length) = loop_drive();
     let (first, saved, _) = run(&seq, None);
     let bytes = saved.to_bytes();
     let map = SavedMap::from_bytes(&bytes).unwrap();
@@ -77,13 +83,7 @@ fn a_saved_map_gives_the_same_poses_in_its_frame() {
 /// extending run did, with no alignment.
 #[test]
 fn an_extended_map_covers_the_stretch_it_was_extended_by() {
-    let seq = SimSequence::new(&SimConfig {
-        motion: Motion::Loop,
-        frames: 300,
-        ..SimConfig::default()
-    })
-    .unwrap();
-    let length = path_length(seq.ground_truth().unwrap());
+    let (seq, length) = loop_drive();
     let (_, first_half, _) = run_frames(&seq, 0..150, None, MapScope::Run);
     let (whole, extended, vo) = run_frames(&seq, 0..300, Some(&first_half), MapScope::Extended);
     assert_eq!(vo.maps(), 1);
