@@ -224,7 +224,7 @@ impl FusionRun {
                 .map(|s| s.map_or(f64::NAN, f))
                 .collect()
         };
-        crate::plots::series(
+        monocle_plot::series(
             path,
             "visual scale (metres per VO unit) estimated from the odometry",
             "scale",

@@ -15,7 +15,6 @@ mod live;
 pub mod odometry;
 mod opencv_bench;
 mod output;
-mod plots;
 mod record;
 pub mod render;
 mod report;

@@ -13,8 +13,8 @@ use plotters::style::RGBColor;
 
 use crate::eval::Evaluation;
 use crate::fusion::FusionRun;
-use crate::plots;
 use monocle_pipeline::WorldFromCamera;
+use monocle_plot as plots;
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
 

@@ -101,7 +101,7 @@ impl Viz {
             let (top, bottom) = root.split_vertically(TOP);
             let (_, top_right) = top.split_horizontally(W / 2);
             let (bottom_left, bottom_right) = bottom.split_horizontally(W / 2);
-            let text = crate::plots::has_font();
+            let text = monocle_plot::has_font();
             xz_panel(
                 &top_right,
                 "last 20 positions and current landmarks (x-z)",

@@ -1,7 +1,8 @@
-//! PNG plots of a run (plotters, bitmap backend): the top-down trajectory against the aligned
-//! ground truth with equal axes, the trajectory error over time, and the keypoint and candidate
-//! counts over time. Text needs a TrueType font: the first of a few common system fonts found
-//! is used, and without one the plots are drawn without labels.
+//! PNG plots of a run (plotters' bitmap backend), each written atomically: the top-down
+//! trajectory against the aligned ground truth with equal axes and the loops closed, the
+//! trajectory error over time, and the keypoint and candidate counts over time. Text needs a
+//! TrueType font: the first of a few common system fonts found is used, and without one the
+//! plots are drawn without labels.
 
 use std::path::Path;
 use std::sync::OnceLock;
@@ -9,7 +10,8 @@ use std::sync::OnceLock;
 use nalgebra::Point3;
 use plotters::prelude::*;
 
-type PlotResult = Result<(), Box<dyn std::error::Error>>;
+/// A plot written, or why not (naming the file).
+pub type PlotResult = Result<(), Box<dyn std::error::Error>>;
 
 /// Writes an RGB canvas as PNG, with `image`'s encoder (plotters' own encoder would build a
 /// second, older version of `image`).
