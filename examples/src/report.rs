@@ -141,6 +141,16 @@ fn loop_links(run: &Run, centres: &[Point3<f64>]) -> Vec<(Point3<f64>, Point3<f6
         .collect()
 }
 
+/// How a loop reads: a loop or a relocalisation, within the run or into the saved map.
+pub(crate) fn loop_kind(relocalises: bool, match_saved: bool) -> &'static str {
+    match (relocalises, match_saved) {
+        (true, true) => "relocalisation into the saved map",
+        (true, false) => "relocalisation",
+        (false, true) => "loop into the saved map",
+        (false, false) => "loop",
+    }
+}
+
 /// The loops section: each loop's frames, the similarity it measured and what it did.
 fn loops_section(h: &mut String, stats: &RunStats) -> std::fmt::Result {
     writeln!(h, "<h2>Loops and relocalisations</h2>")?;
@@ -158,12 +168,7 @@ fn loops_section(h: &mut String, stats: &RunStats) -> std::fmt::Result {
     }
     writeln!(h, "<table><tr><th>frame</th><th>matched frame</th><th>matches</th><th>inliers</th><th>scale</th><th>rotation (°)</th><th>translation</th><th>kind</th><th>optimised keyframes</th><th>shift</th><th>ms</th></tr>")?;
     for l in &stats.loops {
-        let kind = match (l.relocalises, l.match_saved) {
-            (true, true) => "relocalisation into the saved map",
-            (true, false) => "relocalisation",
-            (false, true) => "loop into the saved map",
-            (false, false) => "loop",
-        };
+        let kind = loop_kind(l.relocalises, l.match_saved);
         let (keyframes, shift) = l
             .optimisation
             .map_or(("—".to_string(), "—".to_string()), |o| {

@@ -25,9 +25,9 @@ pub(crate) struct Viz {
     dir: PathBuf,
     every: usize,
     counts: VecDeque<(usize, usize)>,
-    /// The loops closed so far: (the keyframe that found it, the frame it found, within this
-    /// run), and how the last one reads.
-    loops: Vec<(usize, Option<usize>)>,
+    /// The loops closed so far within this run (the keyframe that found it, the frame it
+    /// found), and how the last one reads.
+    loops: Vec<(usize, usize)>,
     last_loop: Option<String>,
     written: usize,
 }
@@ -62,21 +62,15 @@ impl Viz {
         if let Some(event) = &r.loop_closure {
             let e = &event.edge;
             // A saved map's frame is a frame of the run that saved it: no place here.
-            let matched = (!e.match_saved).then_some(e.match_frame);
-            self.loops.push((e.query_frame, matched));
-            let kind = if e.relocalises {
-                "relocalisation"
-            } else {
-                "loop"
-            };
-            let into = if e.match_saved {
-                " of the saved map"
-            } else {
-                ""
-            };
+            if !e.match_saved {
+                self.loops.push((e.query_frame, e.match_frame));
+            }
             self.last_loop = Some(format!(
-                "last {kind}: frame {} to frame {}{into}, {} inliers",
-                e.query_frame, e.match_frame, e.inliers
+                "last {}: frame {} to frame {}, {} inliers",
+                crate::report::loop_kind(e.relocalises, e.match_saved),
+                e.query_frame,
+                e.match_frame,
+                e.inliers
             ));
         }
         if !r.index.is_multiple_of(self.every) {
@@ -114,7 +108,7 @@ impl Viz {
             let links: Vec<_> = self
                 .loops
                 .iter()
-                .filter_map(|&(q, m)| Some((*centres.get(q)?, *centres.get(m?)?)))
+                .filter_map(|&(q, m)| Some((*centres.get(q)?, *centres.get(m)?)))
                 .collect();
             let title = match &self.last_loop {
                 Some(last) => format!("full trajectory (x-z); {last}"),

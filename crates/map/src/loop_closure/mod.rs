@@ -282,10 +282,14 @@ impl LoopCloser {
     ) -> SavedMap {
         let extended = scope == MapScope::Extended && self.saved > 0;
         let first = if extended { 0 } else { self.saved };
-        let saved: Vec<&WorldFromCamera> = self.keyframes[..self.saved]
-            .iter()
-            .filter_map(|k| k.saved.as_ref())
-            .collect();
+        // The saved keyframes' poses, against which an extension's keyframes are new ground.
+        let saved: Vec<&WorldFromCamera> = match extended {
+            true => self.keyframes[..self.saved]
+                .iter()
+                .filter_map(|k| k.saved.as_ref())
+                .collect(),
+            false => Vec::new(),
+        };
         let mut steps: Vec<f64> = saved
             .windows(2)
             .map(|w| (w[1].centre() - w[0].centre()).norm())
