@@ -18,7 +18,7 @@ pub mod verify;
 
 pub use loop_closure::{
     KeyframeObservation, LoopCloser, LoopClosureCost, LoopClosureParams, LoopEdge, LoopEvent,
-    MapScope, Optimisation,
+    MapScope, Optimisation, Relocalisation,
 };
 pub use places::{PlaceId, PlaceIndex, PlaceMatch, QueryWorkspace};
 pub use saved::{MapFormatError, SavedKeyframe, SavedMap};

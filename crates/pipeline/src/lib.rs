@@ -21,6 +21,7 @@ mod error;
 mod frame;
 mod frontend;
 mod memory;
+mod relocalise;
 mod state;
 mod support;
 mod tracking;

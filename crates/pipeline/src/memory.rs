@@ -5,7 +5,7 @@
 use image::GrayImage;
 use monocle_features::smooth::{gaussian_blur_into, SmoothWorkspace};
 use monocle_features::{describe_into, BriefPattern, Descriptor};
-use monocle_map::{KeyframeObservation, LoopCloser, LoopEvent, SavedMap};
+use monocle_map::{KeyframeObservation, LoopCloser, LoopEvent, Relocalisation, SavedMap};
 use nalgebra::Point3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -71,34 +71,7 @@ impl Memory {
         backend: &Backend,
     ) -> Option<LoopEvent> {
         let tracks = frontend.tracks();
-        let scale = if frontend.level_gray(DESCRIPTOR_LEVEL, &mut self.smoothed) {
-            1.0 / (1u32 << DESCRIPTOR_LEVEL) as f32
-        } else {
-            gaussian_blur_into(
-                image,
-                DESCRIPTOR_SIGMA,
-                &mut self.smooth_ws,
-                &mut self.smoothed,
-            );
-            1.0
-        };
-        // The landmark tracks, every k-th of them to stay within the budget.
-        let landmarks = (0..tracks.len()).filter(|&i| tracks.landmark[i] != CANDIDATE);
-        let stride = landmarks.clone().count().div_ceil(MAX_DESCRIPTORS).max(1);
-        self.chosen.clear();
-        self.chosen.extend(landmarks.step_by(stride));
-        self.pixels.clear();
-        self.pixels.extend(
-            self.chosen
-                .iter()
-                .map(|&i| (tracks.px[i][0] * scale, tracks.px[i][1] * scale)),
-        );
-        describe_into(
-            &self.smoothed,
-            &self.pixels,
-            &self.pattern,
-            &mut self.descriptors,
-        );
+        self.describe(image, frontend, |i| tracks.landmark[i] != CANDIDATE);
         let camera_from_world = backend.poses()[index].inverse();
         let mut observation = KeyframeObservation {
             frame: index,
@@ -114,5 +87,75 @@ impl Memory {
         }
         self.closer
             .add_keyframe(observation, backend.poses(), &mut self.rng)
+    }
+
+    /// After a loss of tracking, frame `index` (seen in `image`, its extrapolated pose the
+    /// backend's last) posed against the places seen before it, through its tracks; with the
+    /// inliers' landmarks given by track. The next keyframe is then linked to the place.
+    pub fn relocalise(
+        &mut self,
+        index: usize,
+        image: &GrayImage,
+        frontend: &Frontend,
+        backend: &Backend,
+        config: &PipelineConfig,
+    ) -> Option<Relocalisation> {
+        let tracks = frontend.tracks();
+        self.describe(image, frontend, |_| true);
+        let (mut found, mut bearings, mut corners) = (Vec::new(), Vec::new(), Vec::new());
+        for (d, &i) in self.descriptors.iter().zip(&self.chosen) {
+            if let Some(d) = d {
+                found.push(*d);
+                bearings.push(tracks.bearing[i]);
+                corners.push(i);
+            }
+        }
+        let mut r = self.closer.relocalise(
+            index,
+            &found,
+            &bearings,
+            &config.localisation.ransac(),
+            backend.focal(),
+            backend.poses(),
+            &mut self.rng,
+        )?;
+        // Per inlier, the track instead of the descriptor.
+        for (corner, _) in &mut r.landmarks {
+            *corner = corners[*corner];
+        }
+        Some(r)
+    }
+
+    /// Descriptors (in `self.descriptors`) at the tracks `select` keeps (in `self.chosen`),
+    /// every k-th of them to stay within the budget, on the current frame `image`.
+    fn describe(&mut self, image: &GrayImage, frontend: &Frontend, select: impl Fn(usize) -> bool) {
+        let tracks = frontend.tracks();
+        let scale = if frontend.level_gray(DESCRIPTOR_LEVEL, &mut self.smoothed) {
+            1.0 / (1u32 << DESCRIPTOR_LEVEL) as f32
+        } else {
+            gaussian_blur_into(
+                image,
+                DESCRIPTOR_SIGMA,
+                &mut self.smooth_ws,
+                &mut self.smoothed,
+            );
+            1.0
+        };
+        let selected = (0..tracks.len()).filter(|&i| select(i));
+        let stride = selected.clone().count().div_ceil(MAX_DESCRIPTORS).max(1);
+        self.chosen.clear();
+        self.chosen.extend(selected.step_by(stride));
+        self.pixels.clear();
+        self.pixels.extend(
+            self.chosen
+                .iter()
+                .map(|&i| (tracks.px[i][0] * scale, tracks.px[i][1] * scale)),
+        );
+        describe_into(
+            &self.smoothed,
+            &self.pixels,
+            &self.pattern,
+            &mut self.descriptors,
+        );
     }
 }

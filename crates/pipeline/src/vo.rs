@@ -16,7 +16,7 @@ use crate::error::PipelineError;
 use crate::frame::{FrameResult, StageTimes};
 use crate::frontend::{binary_mask, Frontend, CANDIDATE};
 use crate::memory::Memory;
-use crate::state::State;
+use crate::state::{Event, State};
 use crate::support::pixel;
 use crate::WorldFromCamera;
 
@@ -137,7 +137,7 @@ impl VisualOdometry {
             image: &prepared,
             times: &mut times,
         };
-        let (mut result, event) = match &mut self.state {
+        let (mut result, mut event) = match &mut self.state {
             State::Bootstrapping(bootstrap) => {
                 let (result, outcome) = bootstrap.step(&mut step, None);
                 (result, outcome.into())
@@ -148,6 +148,34 @@ impl VisualOdometry {
             }
             State::Tracking => crate::tracking::step(&mut step),
         };
+        // After a loss, each frame the new map's bootstrap waits on is first tried against
+        // the places seen before it: relocalised, it resumes on the old map.
+        let waiting = matches!(event, Event::Waiting | Event::NewReference { .. });
+        if let (State::Reinitialising { .. }, true, Some(memory)) =
+            (&self.state, waiting, &mut self.memory)
+        {
+            let t = Instant::now();
+            let (f, b) = (&self.frontend, &self.backend);
+            if let Some(r) = memory.relocalise(index, &prepared, f, b, &self.config) {
+                let mut step = Step {
+                    config: &self.config,
+                    frontend: &mut self.frontend,
+                    backend: &mut self.backend,
+                    rng: &mut self.rng,
+                    index,
+                    image: &prepared,
+                    times: &mut times,
+                };
+                crate::relocalise::resume(
+                    &mut step,
+                    r.world_from_camera,
+                    &r.landmarks,
+                    &mut result,
+                );
+                event = Event::Initialised;
+            }
+            times.loop_closure += t.elapsed();
+        }
         if let Err(e) = &landed {
             result.fail(crate::frame::Stage::BundleAdjustment, e);
         }
@@ -169,7 +197,7 @@ impl VisualOdometry {
                 let t = Instant::now();
                 result.loop_closure =
                     memory.keyframe(index, &prepared, &self.frontend, &self.backend);
-                times.loop_closure = t.elapsed();
+                times.loop_closure += t.elapsed();
             }
             result.pose = memory.closer.corrected_online(&result.pose);
         }

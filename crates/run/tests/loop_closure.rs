@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use monocle_datasets::Dataset;
 use monocle_eval::{absolute_trajectory_error, path_length, Alignment};
-use monocle_pipeline::PipelineConfig;
+use monocle_pipeline::{FrameStatus, PipelineConfig};
 use monocle_run::{run_dataset, RunOutput};
 use monocle_sim::{Motion, SimConfig, SimSequence};
 
@@ -118,5 +118,51 @@ fn a_blackout_is_relocalised_into_one_map() {
     assert_eq!(out.maps, 1);
     assert!(!relocalisations.is_empty());
     assert_eq!(out.trajectory.len(), frames);
+    assert!(ate <= 0.002 * length, "ATE {ate} over {length} m");
+}
+
+/// A blackout in the second lap, over road the first lap mapped: the first frames after it
+/// are posed against the first lap's landmarks (retrieval, then P3P) and the odometry resumes
+/// on them, in the old map's world and scale, instead of bootstrapping a new map.
+#[test]
+fn a_blackout_over_mapped_road_resumes_on_the_old_map() {
+    let frames = 800;
+    let blackout = 500..520;
+    let ds: Arc<dyn Dataset> = Arc::new(
+        SimSequence::new(&SimConfig {
+            motion: Motion::Loop,
+            frames,
+            blackout: Some(blackout.clone()),
+            ..SimConfig::default()
+        })
+        .unwrap(),
+    );
+    let length = path_length(ds.ground_truth().unwrap());
+    let (out, ate) = run(&ds, &PipelineConfig::default());
+    let resumed = out.frames[blackout.end..]
+        .iter()
+        .find(|f| f.status != FrameStatus::Bootstrapping)
+        .unwrap();
+    let relocalisation = resumed.loop_closure.as_ref().map(|l| l.edge);
+    eprintln!(
+        "loop drive with a blackout at {blackout:?}, {frames} frames, {length:.0} m: ATE {ate:.4} m; resumed at frame {} ({:?}), relocalised {:?}, {} maps",
+        resumed.index,
+        resumed.status,
+        relocalisation.map(|e| (e.query_frame, e.match_frame, e.inliers)),
+        out.maps
+    );
+    assert_eq!(resumed.status, FrameStatus::Initialised);
+    assert!(resumed.index <= blackout.end + 3, "{}", resumed.index);
+    let edge = relocalisation.expect("the resumed frame is linked to the place it saw");
+    assert!(edge.relocalises);
+    // The same stretch of road, one lap earlier (the second lap starts at `frames / 2`).
+    let lap = (edge.query_frame as i64 - edge.match_frame as i64 - frames as i64 / 2).abs();
+    assert!(
+        lap <= 30,
+        "relocalised from {} to {}",
+        edge.query_frame,
+        edge.match_frame
+    );
+    assert_eq!(out.maps, 1);
     assert!(ate <= 0.002 * length, "ATE {ate} over {length} m");
 }

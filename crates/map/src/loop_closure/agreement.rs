@@ -119,7 +119,12 @@ impl LoopCloser {
     /// `max_drift` of the path driven between them, plus a typical keyframe step, plus
     /// [`LOSS_DRIFT`] of each step extrapolated across a loss of tracking.
     /// For a keyframe of a saved map, the path is the run's since its first keyframe.
-    fn drift_allowance(&self, matched: usize, frame: usize, poses: &[WorldFromCamera]) -> f64 {
+    pub(super) fn drift_allowance(
+        &self,
+        matched: usize,
+        frame: usize,
+        poses: &[WorldFromCamera],
+    ) -> f64 {
         let query = self.keyframes.len();
         let matched = if self.keyframes[matched].saved.is_some() {
             self.saved

@@ -1,0 +1,57 @@
+//! Resuming after a loss on the map of before it: a frame relocalised against a place seen
+//! before the loss (`Memory::relocalise`: retrieval, then P3P on the place's landmarks)
+//! becomes the first keyframe of a new window, its inlier tracks keypoints of those
+//! landmarks, in the old map's world and scale. No new map is bootstrapped.
+
+use monocle_geometry::WorldFromCamera;
+use nalgebra::Point3;
+
+use crate::backend::FrameRecord;
+use crate::context::Step;
+use crate::frame::{FrameResult, Stage};
+use crate::frontend::TrackChanges;
+use crate::support::pixel;
+
+/// Frame `step.index`, posed at `pose`, resumes tracking on `landmarks` (per one, the track
+/// that sees it and its position): the other tracks are dropped and new candidates detected.
+pub(crate) fn resume(
+    step: &mut Step,
+    pose: WorldFromCamera,
+    landmarks: &[(usize, Point3<f64>)],
+    result: &mut FrameResult,
+) {
+    let (index, backend) = (step.index, &mut *step.backend);
+    backend.begin_map(index);
+    backend.set_pose(index, pose);
+    let tracks = step.frontend.tracks();
+    let mut changes = TrackChanges::keep(vec![false; tracks.len()]);
+    for &(track, position) in landmarks {
+        let landmark = backend.add_landmark(position, tracks.id[track]);
+        changes.keep[track] = true;
+        changes.promoted.push((track, landmark));
+    }
+    step.frontend.apply(&changes);
+    let keypoints = step.frontend.tracks().count_landmarks();
+    let cap = step.config.mapping.max_candidates;
+    if let Err(e) = step.frontend.detect_candidates(step.image, index, cap) {
+        result.fail(Stage::Detection, &e);
+    }
+    let tracks = step.frontend.tracks();
+    let observations = tracks
+        .id
+        .iter()
+        .zip(&tracks.px)
+        .map(|(&id, &p)| (id, pixel(p)))
+        .collect();
+    let record = FrameRecord {
+        index,
+        observations,
+    };
+    step.backend.start_window(vec![record], keypoints);
+    result.pose = pose;
+    result.inliers = keypoints;
+    result.keypoints = keypoints;
+    result.candidates = tracks.len() - keypoints;
+    result.keyframe = true;
+    tracing::info!(frame = index, keypoints, "relocalised after the loss");
+}
