@@ -6,11 +6,9 @@
 use monocle_geometry::WorldFromCamera;
 use nalgebra::Point3;
 
-use crate::backend::FrameRecord;
 use crate::context::Step;
 use crate::frame::{FrameResult, Stage};
 use crate::frontend::TrackChanges;
-use crate::support::pixel;
 
 /// Frame `step.index`, posed at `pose`, resumes tracking on `landmarks` (per one, the track
 /// that sees it and its position): the other tracks are dropped and new candidates detected.
@@ -36,18 +34,10 @@ pub(crate) fn resume(
     if let Err(e) = step.frontend.detect_candidates(step.image, index, cap) {
         result.fail(Stage::Detection, &e);
     }
+    // A window of this keyframe alone.
+    step.backend.start_window(Vec::new(), keypoints);
     let tracks = step.frontend.tracks();
-    let observations = tracks
-        .id
-        .iter()
-        .zip(&tracks.px)
-        .map(|(&id, &p)| (id, pixel(p)))
-        .collect();
-    let record = FrameRecord {
-        index,
-        observations,
-    };
-    step.backend.start_window(vec![record], keypoints);
+    step.backend.record_keyframe(index, tracks, &step.config.ba);
     result.pose = pose;
     result.inliers = keypoints;
     result.keypoints = keypoints;
