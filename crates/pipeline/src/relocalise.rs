@@ -10,17 +10,21 @@ use crate::context::Step;
 use crate::frame::{FrameResult, Stage};
 use crate::frontend::TrackChanges;
 
-/// Frame `step.index`, posed at `pose`, resumes tracking on `landmarks` (per one, the track
+/// Frame `step.index`, posed at `pose` (the one before at `previous`), resumes tracking on `landmarks` (per one, the track
 /// that sees it and its position): the other tracks are dropped and new candidates detected.
 pub(crate) fn resume(
     step: &mut Step,
     pose: WorldFromCamera,
+    previous: WorldFromCamera,
     landmarks: &[(usize, Point3<f64>)],
     result: &mut FrameResult,
 ) {
     let (index, backend) = (step.index, &mut *step.backend);
     backend.begin_map(index);
     backend.set_pose(index, pose);
+    // The frame before was posed against the same place: with this one, the velocity that
+    // predicts the next frame (the extrapolation over the loss may be far off).
+    backend.set_pose(index - 1, previous);
     let tracks = step.frontend.tracks();
     let mut changes = TrackChanges::keep(vec![false; tracks.len()]);
     for &(track, position) in landmarks {

@@ -169,6 +169,7 @@ impl VisualOdometry {
                 crate::relocalise::resume(
                     &mut step,
                     r.world_from_camera,
+                    r.previous,
                     &r.landmarks,
                     &mut result,
                 );

@@ -219,8 +219,9 @@ pub struct LoopCloser {
     /// The keyframes of a saved map, the first ones (map 0): the run's begin after them.
     saved: usize,
     cost: LoopClosureCost,
-    /// The last frame relocalised after a loss, and the keyframe it was posed against.
-    relocalisation_streak: Option<(usize, usize)>,
+    /// The last frame relocalised after a loss, the keyframe it was posed against, and its
+    /// pose.
+    relocalisation_streak: Option<(usize, usize, WorldFromCamera)>,
     /// The relocalisation whose frame is to be the next keyframe.
     pending_relocalisation: Option<relocalise::PendingRelocalisation>,
 }

@@ -33,6 +33,10 @@ pub struct Relocalisation {
     pub landmarks: Vec<(usize, Point3<f64>)>,
     /// Descriptor matches with a landmark.
     pub matches: usize,
+    /// The frame before, as it was posed against the same stretch of the map (a
+    /// relocalisation takes two that agree): with the frame, the velocity to predict the
+    /// next one by, which the extrapolation over the loss does not give.
+    pub previous: WorldFromCamera,
 }
 
 /// A relocalisation waiting for its keyframe, which becomes the query of a loop edge.
@@ -104,13 +108,15 @@ impl LoopCloser {
             return None;
         };
         let k = relocalisation.match_keyframe;
-        let agrees = self.relocalisation_streak.is_some_and(|(f, last)| {
+        let agreeing = self.relocalisation_streak.filter(|&(f, last, _)| {
             f + 1 == frame && last.abs_diff(k) <= self.params.consistency_keyframes
         });
-        self.relocalisation_streak = Some((frame, k));
-        if !agrees {
-            return None;
-        }
+        self.relocalisation_streak = Some((frame, k, relocalisation.world_from_camera));
+        let (_, _, previous) = agreeing?;
+        let relocalisation = Relocalisation {
+            previous,
+            ..relocalisation
+        };
         let place = poses[relocalisation.match_frame];
         self.pending_relocalisation = Some(PendingRelocalisation {
             frame,
@@ -201,6 +207,7 @@ impl LoopCloser {
                 world_from_camera,
                 landmarks,
                 matches: matches.len(),
+                previous: world_from_camera,
             },
             found.num_inliers,
         ))
@@ -337,6 +344,8 @@ mod tests {
         assert!(found.landmarks.len() >= 100, "{}", found.landmarks.len());
         let error = (found.world_from_camera.translation() - truth.translation()).norm();
         assert!(error < 1e-6, "{error}");
+        let previous = (found.previous.translation() - truth.translation()).norm();
+        assert!(previous < 1e-6, "the frame before: {previous}");
         for &(i, p) in &found.landmarks {
             assert!((p - points[i]).norm() < 1e-9);
         }
