@@ -17,8 +17,8 @@ pub mod saved;
 pub mod verify;
 
 pub use loop_closure::{
-    KeyframeObservation, LoopCloser, LoopClosureCost, LoopClosureParams, LoopEdge, LoopEvent,
-    MapScope, Optimisation, Relocalisation,
+    FrameCorners, KeyframeObservation, LoopCloser, LoopClosureCost, LoopClosureParams, LoopEdge,
+    LoopEvent, MapScope, Optimisation, Relocalisation,
 };
 pub use places::{PlaceId, PlaceIndex, PlaceMatch, QueryWorkspace};
 pub use saved::{MapFormatError, SavedKeyframe, SavedMap};

@@ -194,12 +194,13 @@ pub fn verify<R: RngExt + ?Sized>(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use nalgebra::Rotation3;
     use rand::SeedableRng;
 
-    fn descriptor(seed: u64) -> Descriptor {
+    /// A pseudo-random descriptor, one per seed.
+    pub(crate) fn descriptor(seed: u64) -> Descriptor {
         let mut s = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ 0x1234_5678;
         let mut next = || {
             s ^= s << 13;

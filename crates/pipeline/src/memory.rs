@@ -5,7 +5,9 @@
 use image::GrayImage;
 use monocle_features::smooth::{gaussian_blur_into, SmoothWorkspace};
 use monocle_features::{describe_into, BriefPattern, Descriptor};
-use monocle_map::{KeyframeObservation, LoopCloser, LoopEvent, Relocalisation, SavedMap};
+use monocle_map::{
+    FrameCorners, KeyframeObservation, LoopCloser, LoopEvent, Relocalisation, SavedMap,
+};
 use nalgebra::Point3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -110,15 +112,16 @@ impl Memory {
                 corners.push(i);
             }
         }
-        let mut r = self.closer.relocalise(
-            index,
-            &found,
-            &bearings,
-            &config.localisation.ransac(),
-            backend.focal(),
-            backend.poses(),
-            &mut self.rng,
-        )?;
+        let frame = FrameCorners {
+            frame: index,
+            descriptors: &found,
+            bearings: &bearings,
+            focal: backend.focal(),
+        };
+        let pnp = config.localisation.ransac();
+        let mut r = self
+            .closer
+            .relocalise(&frame, &pnp, backend.poses(), &mut self.rng)?;
         // Per inlier, the track instead of the descriptor.
         for (corner, _) in &mut r.landmarks {
             *corner = corners[*corner];

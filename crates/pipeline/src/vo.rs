@@ -10,6 +10,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::backend::{Backend, MapPoint};
+use crate::bootstrap::Outcome;
 use crate::config::PipelineConfig;
 use crate::context::Step;
 use crate::error::PipelineError;
@@ -137,46 +138,24 @@ impl VisualOdometry {
             image: &prepared,
             times: &mut times,
         };
-        let (mut result, mut event) = match &mut self.state {
+        let (mut result, event) = match &mut self.state {
             State::Bootstrapping(bootstrap) => {
                 let (result, outcome) = bootstrap.step(&mut step, None);
                 (result, outcome.into())
             }
             State::Reinitialising { bootstrap, speed } => {
-                let (result, outcome) = bootstrap.step(&mut step, Some(*speed));
-                (result, outcome.into())
+                let (mut result, outcome) = bootstrap.step(&mut step, Some(*speed));
+                let resumed = outcome != Outcome::Initialised
+                    && self.memory.as_mut().is_some_and(|memory| {
+                        crate::relocalise::try_resume(&mut step, memory, &mut result)
+                    });
+                match resumed {
+                    true => (result, Event::Initialised),
+                    false => (result, outcome.into()),
+                }
             }
             State::Tracking => crate::tracking::step(&mut step),
         };
-        // After a loss, each frame the new map's bootstrap waits on is first tried against
-        // the places seen before it: relocalised, it resumes on the old map.
-        let waiting = matches!(event, Event::Waiting | Event::NewReference { .. });
-        if let (State::Reinitialising { .. }, true, Some(memory)) =
-            (&self.state, waiting, &mut self.memory)
-        {
-            let t = Instant::now();
-            let (f, b) = (&self.frontend, &self.backend);
-            if let Some(r) = memory.relocalise(index, &prepared, f, b, &self.config) {
-                let mut step = Step {
-                    config: &self.config,
-                    frontend: &mut self.frontend,
-                    backend: &mut self.backend,
-                    rng: &mut self.rng,
-                    index,
-                    image: &prepared,
-                    times: &mut times,
-                };
-                crate::relocalise::resume(
-                    &mut step,
-                    r.world_from_camera,
-                    r.previous,
-                    &r.landmarks,
-                    &mut result,
-                );
-                event = Event::Initialised;
-            }
-            times.loop_closure += t.elapsed();
-        }
         if let Err(e) = &landed {
             result.fail(crate::frame::Stage::BundleAdjustment, e);
         }

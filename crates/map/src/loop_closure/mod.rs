@@ -22,7 +22,7 @@ mod correction;
 mod relocalise;
 mod saved_map;
 
-pub use relocalise::Relocalisation;
+pub use relocalise::{FrameCorners, Relocalisation};
 pub use saved_map::MapScope;
 
 /// A loop edge's weight relative to an odometry edge's.

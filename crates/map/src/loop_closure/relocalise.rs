@@ -39,6 +39,20 @@ pub struct Relocalisation {
     pub previous: WorldFromCamera,
 }
 
+/// A frame's corners as relocalisation takes them: `descriptors[i]` taken at the corner whose
+/// unit bearing is `bearings[i]`.
+#[derive(Debug, Clone, Copy)]
+pub struct FrameCorners<'a> {
+    /// The frame's index.
+    pub frame: usize,
+    /// The corners' descriptors.
+    pub descriptors: &'a [Descriptor],
+    /// Their unit bearings.
+    pub bearings: &'a [Vector3<f64>],
+    /// The camera's pixels per radian, for the P3P threshold in pixels.
+    pub focal: f64,
+}
+
 /// A relocalisation waiting for its keyframe, which becomes the query of a loop edge.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct PendingRelocalisation {
@@ -52,27 +66,23 @@ pub(super) struct PendingRelocalisation {
 
 impl LoopCloser {
     /// After a loss of tracking ([`Self::tracking_lost`]) and before the next keyframe:
-    /// poses frame `frame` against the run's places. `descriptors[i]` is taken at the corner
-    /// whose unit bearing is `bearings[i]`; `poses` are the odometry's, `poses[frame]` the
-    /// pose extrapolated for the frame. The best places retrieved are matched to the corners
-    /// and the frame posed by P3P RANSAC (`pnp`, thresholds in pixels through `focal`) with at
-    /// least the verification's `min_inliers`, within the drift allowed of where the
-    /// extrapolation puts it; and, as for a loop, the frame before must have found the same
-    /// stretch of the map. `None` otherwise, and always outside a loss.
+    /// poses frame `corners.frame` against the run's places. `poses` are the odometry's,
+    /// `poses[corners.frame]` the pose extrapolated for the frame. The best places retrieved
+    /// are matched to the corners and the frame posed by P3P RANSAC (`pnp`, thresholds in
+    /// pixels) with at least the verification's `min_inliers`, within the drift allowed of
+    /// where the extrapolation puts it; and, as for a loop, the frame before must have found
+    /// the same stretch of the map. `None` otherwise, and always outside a loss.
     ///
     /// The keyframe added next is linked to the place by the pose found.
-    #[allow(clippy::too_many_arguments)]
     pub fn relocalise<R: RngExt + ?Sized>(
         &mut self,
-        frame: usize,
-        descriptors: &[Descriptor],
-        bearings: &[Vector3<f64>],
+        corners: &FrameCorners,
         pnp: &RansacParams,
-        focal: f64,
         poses: &[WorldFromCamera],
         rng: &mut R,
     ) -> Option<Relocalisation> {
-        if self.pending_loss.is_none() || descriptors.len() != bearings.len() {
+        let (frame, descriptors) = (corners.frame, corners.descriptors);
+        if self.pending_loss.is_none() || descriptors.len() != corners.bearings.len() {
             return None;
         }
         let t = Instant::now();
@@ -88,18 +98,15 @@ impl LoopCloser {
         self.cost.retrieve += t.elapsed();
         let t = Instant::now();
         let candidates = std::mem::take(&mut self.found);
+        // The frame's corners have no landmark: each one takes part in the matching.
+        let every = vec![Some(Point3::origin()); descriptors.len()];
+        let query = KeyframeView {
+            descriptors,
+            points: &every,
+        };
         let found = candidates.iter().find_map(|c| {
-            self.pose_against(
-                c.place as usize,
-                frame,
-                descriptors,
-                bearings,
-                pnp,
-                focal,
-                poses,
-                rng,
-            )
-            .map(|r| (r, c.similarity))
+            self.pose_against(c.place as usize, corners, &query, pnp, poses, rng)
+                .map(|r| (r, c.similarity))
         });
         self.found = candidates;
         self.cost.verify += t.elapsed();
@@ -131,30 +138,22 @@ impl LoopCloser {
         Some(relocalisation)
     }
 
-    /// Frame `frame` posed against keyframe `k`'s landmarks, with the inliers' number.
-    #[allow(clippy::too_many_arguments)]
+    /// The frame of `corners` (seen as `query`) posed against keyframe `k`'s landmarks, with
+    /// the inliers' number.
     fn pose_against<R: RngExt + ?Sized>(
         &self,
         k: usize,
-        frame: usize,
-        descriptors: &[Descriptor],
-        bearings: &[Vector3<f64>],
+        corners: &FrameCorners,
+        query: &KeyframeView,
         pnp: &RansacParams,
-        focal: f64,
         poses: &[WorldFromCamera],
         rng: &mut R,
     ) -> Option<(Relocalisation, usize)> {
         let keyframe = &self.keyframes[k];
-        // The frame's corners have no landmark: each one takes part in the matching.
-        let every = vec![Some(Point3::origin()); descriptors.len()];
-        let query = KeyframeView {
-            descriptors,
-            points: &every,
-        };
         // The place's landmarks and its neighbours' (of its map), nearest first: one keyframe
         // sees too few of them to hold the odometry that resumes on them. A corner keeps
         // its first match.
-        let mut matched = vec![false; descriptors.len()];
+        let mut matched = vec![false; corners.descriptors.len()];
         let (mut matches, mut world) = (Vec::new(), Vec::new());
         let nearest = (1..=NEIGHBOURS).flat_map(|d| [k.checked_sub(d), Some(k + d)]);
         for n in std::iter::once(k).chain(nearest.flatten()) {
@@ -171,7 +170,7 @@ impl LoopCloser {
                 descriptors: self.index.descriptors(n as u32),
                 points: &neighbour.points,
             };
-            for (i, j) in match_descriptors(&query, &view, &self.params.verify) {
+            for (i, j) in match_descriptors(query, &view, &self.params.verify) {
                 if !std::mem::replace(&mut matched[i], true) {
                     matches.push((i, j));
                     world.push(
@@ -184,13 +183,13 @@ impl LoopCloser {
             }
         }
         let min_inliers = self.params.verify.min_inliers.max(4);
-        let rays: Vec<Vector3<f64>> = matches.iter().map(|&(i, _)| bearings[i]).collect();
-        let found = solve_pnp_ransac(&rays, &world, focal, pnp, rng).ok()?;
+        let rays: Vec<Vector3<f64>> = matches.iter().map(|&(i, _)| corners.bearings[i]).collect();
+        let found = solve_pnp_ransac(&rays, &world, corners.focal, pnp, rng).ok()?;
         if found.num_inliers < min_inliers {
             return None;
         }
         let world_from_camera = found.camera_from_world.inverse();
-        if !self.near_the_loss(k, frame, &world_from_camera, poses) {
+        if !self.near_the_loss(k, corners.frame, &world_from_camera, poses) {
             return None;
         }
         let landmarks = matches
@@ -268,21 +267,11 @@ impl LoopCloser {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::verify::tests::descriptor;
     use crate::KeyframeObservation;
     use crate::LoopClosureParams;
     use nalgebra::Rotation3;
     use rand::SeedableRng;
-
-    fn descriptor(seed: u64) -> Descriptor {
-        let mut s = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ 0x5151_7777;
-        let mut next = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            s
-        };
-        Descriptor([next(), next(), next(), next()])
-    }
 
     /// A place of 120 landmarks and a stranger; after a loss, a frame that sees the place
     /// from 0.3 m aside is posed there on the second frame that agrees, never outside a loss,
@@ -330,7 +319,13 @@ mod tests {
         };
         poses.extend([truth; 3]);
         let mut relocalise = |closer: &mut LoopCloser, frame, d: &[Descriptor]| {
-            closer.relocalise(frame, d, &bearings, &pnp, 500.0, &poses, &mut rng)
+            let corners = FrameCorners {
+                frame,
+                descriptors: d,
+                bearings: &bearings,
+                focal: 500.0,
+            };
+            closer.relocalise(&corners, &pnp, &poses, &mut rng)
         };
         assert!(relocalise(&mut closer, 3, &seen).is_none(), "not lost");
         closer.tracking_lost(2);
