@@ -102,8 +102,28 @@ impl VisualOdometry {
     /// Processes the next frame: its pose (world = first camera) and the state's counters.
     /// Errors only for a frame of the wrong size; a frame that cannot be localised is reported
     /// as [`crate::FrameStatus::Lost`] and the pipeline re-initialises by itself.
+    ///
+    /// The frame runs on a thread of rayon's pool (the caller waits), so that its parallel
+    /// stages split their work from inside the pool: called from outside, each of them would
+    /// wait for a sleeping worker to wake, which on a 2-core VM cost more than the stage
+    /// itself (parking's median frame 5.6–6.8 ms from the caller's thread, 3.5–3.9 on a worker).
     pub fn process(&mut self, image: &GrayImage) -> Result<FrameResult, PipelineError> {
+        // Timed from here to the return: the hand-overs to the pool and back are part of the
+        // frame's time.
         let start = Instant::now();
+        if rayon::current_thread_index().is_some() {
+            return self.process_on_worker(image, start);
+        }
+        let mut result = rayon::scope(|_| self.process_on_worker(image, start))?;
+        result.times.total = start.elapsed();
+        Ok(result)
+    }
+
+    fn process_on_worker(
+        &mut self,
+        image: &GrayImage,
+        start: Instant,
+    ) -> Result<FrameResult, PipelineError> {
         let index = self.backend.frames();
         if image.width() != self.camera.width() || image.height() != self.camera.height() {
             return Err(PipelineError::ImageSize {
