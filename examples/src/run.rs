@@ -172,7 +172,8 @@ fn bench_line(
     for i in output.range.clone() {
         let image = ds.frame(i)?.image;
         let start = Instant::now();
-        pyramid.rebuild(&image, config.tracking.levels as usize);
+        // On the pool, as the pipeline builds its pyramid (`VisualOdometry::process`).
+        rayon::scope(|_| pyramid.rebuild(&image, config.tracking.levels as usize));
         times.push(start.elapsed());
     }
     let baseline = TimeStats::of(times.into_iter());
