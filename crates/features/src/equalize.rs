@@ -103,27 +103,38 @@ fn blend(img: &GrayImage, luts: &[[u8; 256]], tx: usize, ty: usize) -> GrayImage
             _ => runs.push((x, x + 1, i0, i1)),
         }
     }
+    // A pixel's four mappings, packed one per byte into a word, per tile row (its first
+    // tile, `j0`, decides the second) and run of columns: one lookup per pixel, not four.
+    let mut packed = vec![[0u32; 256]; ty * runs.len()];
+    for (j0, band) in packed.chunks_mut(runs.len().max(1)).enumerate() {
+        let j1 = (j0 + 1).min(ty - 1);
+        for (table, &(_, _, i0, i1)) in band.iter_mut().zip(&runs) {
+            let (t0, t1) = (&luts[j0 * tx + i0], &luts[j0 * tx + i1]);
+            let (b0, b1) = (&luts[j1 * tx + i0], &luts[j1 * tx + i1]);
+            for (v, entry) in table.iter_mut().enumerate() {
+                *entry = u32::from_le_bytes([t0[v], t1[v], b0[v], b1[v]]);
+            }
+        }
+    }
     let mut out = GrayImage::new(w as u32, h as u32);
     let dst: &mut [u8] = &mut out;
     dst.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         let (j0, j1, ay) = tile_blend(y, h, ty);
-        let (top_luts, bottom_luts) =
-            (&luts[j0 * tx..(j0 + 1) * tx], &luts[j1 * tx..(j1 + 1) * tx]);
+        debug_assert_eq!(j1, (j0 + 1).min(ty - 1));
         pulp::Arch::new().dispatch(BlendRow {
             src: &src[y * w..(y + 1) * w],
             row,
             runs: &runs,
             weights: &weights,
-            top_luts,
-            bottom_luts,
+            tables: &packed[j0 * runs.len()..(j0 + 1) * runs.len()],
             ay,
         });
     });
     out
 }
 
-/// Samples per block of [`BlendRow`]: the four mappings' values are looked up one by one,
-/// the blends then run in vectors.
+/// Samples per block of [`BlendRow`]: the packed mappings are looked up one by one, the
+/// blends then run in vectors.
 const BLOCK: usize = 16;
 
 /// One row of [`blend`], compiled by pulp for the widest SIMD the CPU has: the same
@@ -135,8 +146,9 @@ struct BlendRow<'a> {
     runs: &'a [(usize, usize, usize, usize)],
     /// Each column's weight of its second tile.
     weights: &'a [f32],
-    top_luts: &'a [[u8; 256]],
-    bottom_luts: &'a [[u8; 256]],
+    /// Per run, each grey level's four mappings: bytes 0 and 1 the top tiles `i0` and
+    /// `i1`, bytes 2 and 3 the bottom ones.
+    tables: &'a [[u32; 256]],
     /// The row's weight of its second tile row.
     ay: f32,
 }
@@ -151,44 +163,49 @@ impl pulp::WithSimd for BlendRow<'_> {
             row,
             runs,
             weights,
-            top_luts,
-            bottom_luts,
+            tables,
             ay,
         } = self;
-        for &(x0, x1, i0, i1) in runs {
-            let (t0, t1, b0, b1) = (
-                &top_luts[i0],
-                &top_luts[i1],
-                &bottom_luts[i0],
-                &bottom_luts[i1],
-            );
-            let blocks = row[x0..x1]
-                .chunks_mut(BLOCK)
-                .zip(src[x0..x1].chunks(BLOCK))
-                .zip(weights[x0..x1].chunks(BLOCK));
+        for (&(x0, x1, _, _), table) in runs.iter().zip(tables) {
+            let (d, v, ax) = (&mut row[x0..x1], &src[x0..x1], &weights[x0..x1]);
+            let full = d.len() / BLOCK * BLOCK;
+            let blocks = d[..full]
+                .chunks_exact_mut(BLOCK)
+                .zip(v[..full].chunks_exact(BLOCK))
+                .zip(ax[..full].chunks_exact(BLOCK));
             for ((d, v), ax) in blocks {
-                // The four mappings' values, looked up pixel by pixel.
-                let mut taps = [[0f32; BLOCK]; 4];
-                for (k, &v) in v.iter().enumerate() {
-                    let v = v as usize;
-                    taps[0][k] = t0[v] as f32;
-                    taps[1][k] = t1[v] as f32;
-                    taps[2][k] = b0[v] as f32;
-                    taps[3][k] = b1[v] as f32;
-                }
-                let mut a = [0f32; BLOCK];
-                a[..ax.len()].copy_from_slice(ax);
-                let mut blended = [0u8; BLOCK];
-                for k in 0..BLOCK {
-                    let top = taps[0][k] * (1.0 - a[k]) + taps[1][k] * a[k];
-                    let bottom = taps[2][k] * (1.0 - a[k]) + taps[3][k] * a[k];
-                    // Non-negative: adding ½ and truncating rounds (cheaper than `round`).
-                    blended[k] = (top * (1.0 - ay) + bottom * ay + 0.5) as u8;
-                }
-                d.copy_from_slice(&blended[..d.len()]);
+                d.copy_from_slice(&blend_block(table, v, ax, ay));
+            }
+            // The run's last, partial block, padded.
+            let rest = d.len() - full;
+            if rest > 0 {
+                let (mut pv, mut pa) = ([0u8; BLOCK], [0f32; BLOCK]);
+                pv[..rest].copy_from_slice(&v[full..]);
+                pa[..rest].copy_from_slice(&ax[full..]);
+                d[full..].copy_from_slice(&blend_block(table, &pv, &pa, ay)[..rest]);
             }
         }
     }
+}
+
+/// [`BLOCK`] pixels of a run: each one's four mappings looked up at once, then blended.
+#[inline(always)]
+fn blend_block(table: &[u32; 256], v: &[u8], ax: &[f32], ay: f32) -> [u8; BLOCK] {
+    let mut taps = [0u32; BLOCK];
+    for (tap, &v) in taps.iter_mut().zip(v) {
+        *tap = table[v as usize];
+    }
+    let mut a = [0f32; BLOCK];
+    a.copy_from_slice(&ax[..BLOCK]);
+    let mut blended = [0u8; BLOCK];
+    for k in 0..BLOCK {
+        let byte = |b: u32| ((taps[k] >> (8 * b)) & 0xff) as f32;
+        let top = byte(0) * (1.0 - a[k]) + byte(1) * a[k];
+        let bottom = byte(2) * (1.0 - a[k]) + byte(3) * a[k];
+        // Non-negative: adding ½ and truncating rounds (cheaper than `round`).
+        blended[k] = (top * (1.0 - ay) + bottom * ay + 0.5) as u8;
+    }
+    blended
 }
 
 /// The two tiles (of `tiles` along an axis of `len` pixels) whose centres bracket pixel `pos`,
