@@ -74,6 +74,26 @@ impl pulp::WithSimd for EliminatePoints<'_> {
     }
 }
 
+/// One block of the reduced camera system, `S_ab −= Σ W_k1 V⁻¹ W_k2ᵀ` over its terms in
+/// their order (the points'), compiled by pulp as [`EliminatePoints`] is: the same bits.
+struct EliminateBlock<'a> {
+    block: &'a mut Matrix6<f64>,
+    terms: &'a [(u32, u32)],
+    wv: &'a [Matrix6x3],
+    wk: &'a [Matrix6x3],
+}
+
+impl pulp::WithSimd for EliminateBlock<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        for &(k1, k2) in self.terms {
+            sub_a_bt(self.block, &self.wv[k1 as usize], &self.wk[k2 as usize]);
+        }
+    }
+}
+
 /// Camera steps (free cameras, in order) and point steps.
 pub(crate) type Step = (Vec<Vector6<f64>>, Vec<Vector3<f64>>);
 
@@ -91,7 +111,8 @@ pub(crate) fn schur_step(
     let nf = s.num_free;
     let fixed_point = |j: usize| p.fixed_points.get(j).copied().unwrap_or(false);
     let vinv: Vec<Matrix3<f64>> =
-        n.v.iter()
+        n.v.par_iter()
+            .with_min_len(256)
             .map(|v| damp(v, lambda).try_inverse().unwrap_or_else(Matrix3::zeros))
             .collect();
     // Reduced camera system, block by block, on the pattern built once per problem.
@@ -104,15 +125,44 @@ pub(crate) fn schur_step(
         }
     }
     wv.resize(n.wk.len(), Matrix6x3::zeros());
-    pulp::Arch::new().dispatch(EliminatePoints {
-        p,
-        s,
-        n,
-        vinv: &vinv,
-        wv,
-        blocks: &mut blocks,
-        rhs: &mut rhs,
-    });
+    match &s.by_block {
+        None => pulp::Arch::new().dispatch(EliminatePoints {
+            p,
+            s,
+            n,
+            vinv: &vinv,
+            wv,
+            blocks: &mut blocks,
+            rhs: &mut rhs,
+        }),
+        // The same sums, each block from its own terms in parallel.
+        Some(by_block) => {
+            wv.par_iter_mut()
+                .with_min_len(256)
+                .zip(p.observations.par_iter().zip(n.wk.par_iter()))
+                .for_each(|(w, (ob, wk))| {
+                    if !fixed_point(ob.point) {
+                        *w = wk * vinv[ob.point];
+                    }
+                });
+            for j in (0..p.points.len()).filter(|&j| !fixed_point(j)) {
+                for &k in s.observations_of(j) {
+                    if let Some(a) = s.free[p.observations[k].camera] {
+                        rhs[a] += wv[k] * n.gp[j];
+                    }
+                }
+            }
+            let wv = &wv[..];
+            blocks.par_iter_mut().enumerate().for_each(|(b, block)| {
+                pulp::Arch::new().dispatch(EliminateBlock {
+                    block,
+                    terms: by_block.of(b),
+                    wv,
+                    wk: &n.wk,
+                })
+            });
+        }
+    }
     if let Some(prior) = &p.prior {
         for &(k, l, block) in &s.prior_blocks {
             blocks[block] += prior.block(k, l);
@@ -181,6 +231,8 @@ pub(crate) fn schur_step(
     }
     // Back-substitution: δp_j = V_j⁻¹ (−g_p − Σ W_kᵀ δc).
     let dp: Vec<Vector3<f64>> = (0..p.points.len())
+        .into_par_iter()
+        .with_min_len(256)
         .map(|j| {
             if fixed_point(j) {
                 return Vector3::zeros();

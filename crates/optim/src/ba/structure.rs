@@ -14,6 +14,15 @@ pub(crate) struct Linearised {
     pub(crate) valid: bool,
 }
 
+/// The most terms of the reduced camera system per point (pairs of a point's observations)
+/// at which its blocks are formed in parallel, each from its own terms. A point's terms share
+/// its few `W_k V_j⁻¹`, which the point-by-point sweep keeps in cache for all of them; where
+/// points have few terms (a sliding window's short tracks: the pipeline's windows, 14–16
+/// per point, formed twice as fast in parallel on 2 cores) there is little to keep, and where
+/// they have many (every camera seeing every point: BAL problems, 55–230 per point, 1.3–1.8
+/// times slower in parallel) the sweep wins.
+const PARALLEL_BLOCKS_MAX_TERMS: usize = 24;
+
 /// Precomputed structure: free-camera numbering, observations per point, camera pairs.
 pub(crate) struct Structure {
     /// Position of each camera in the reduced system (`None` if fixed).
@@ -30,6 +39,9 @@ pub(crate) struct Structure {
     /// observations from free cameras whose block is `(cam(k1), cam(k2))`.
     pub(crate) contrib_start: Vec<usize>,
     pub(crate) contrib: Vec<(u32, u32, u32)>,
+    /// `contrib` grouped by block (CSR: each block's `(k1, k2)` in the points' order), when
+    /// the blocks are formed in parallel; `None` when they are formed point by point.
+    pub(crate) by_block: Option<BlockTerms>,
     /// `(k, l, block)`: the prior's off-diagonal block `(k, l)` (of free cameras, `k` the
     /// first of the pair in the reduced system) adds to that block.
     pub(crate) prior_blocks: Vec<(usize, usize, usize)>,
@@ -79,10 +91,16 @@ impl Structure {
             diag: Vec::new(),
             contrib_start: vec![0],
             contrib: Vec::new(),
+            by_block: None,
             prior_blocks: Vec::new(),
             sparse: std::sync::OnceLock::new(),
         };
         this.build_pattern(p);
+        if rayon::current_num_threads() > 1
+            && this.contrib.len() <= PARALLEL_BLOCKS_MAX_TERMS * p.points.len()
+        {
+            this.by_block = Some(group_by_block(this.pairs.len(), &this.contrib));
+        }
         this
     }
 
@@ -184,4 +202,34 @@ impl Structure {
     pub(crate) fn observations_of(&self, j: usize) -> &[usize] {
         &self.point_obs[self.point_start[j]..self.point_start[j + 1]]
     }
+}
+
+/// The terms `(k1, k2)` of each block of the reduced camera system (CSR).
+pub(crate) struct BlockTerms {
+    start: Vec<usize>,
+    terms: Vec<(u32, u32)>,
+}
+
+impl BlockTerms {
+    pub(crate) fn of(&self, block: usize) -> &[(u32, u32)] {
+        &self.terms[self.start[block]..self.start[block + 1]]
+    }
+}
+
+/// `contrib`'s `(k1, k2)` grouped by block, each block's in `contrib`'s order.
+pub(crate) fn group_by_block(blocks: usize, contrib: &[(u32, u32, u32)]) -> BlockTerms {
+    let mut start = vec![0usize; blocks + 1];
+    for &(_, _, b) in contrib {
+        start[b as usize + 1] += 1;
+    }
+    for b in 0..blocks {
+        start[b + 1] += start[b];
+    }
+    let mut fill = start.clone();
+    let mut terms = vec![(0, 0); contrib.len()];
+    for &(k1, k2, b) in contrib {
+        terms[fill[b as usize]] = (k1, k2);
+        fill[b as usize] += 1;
+    }
+    BlockTerms { start, terms }
 }

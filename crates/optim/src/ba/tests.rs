@@ -5,7 +5,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::*;
 
-use crate::synthetic::{perturb, window, K};
+use crate::synthetic::{perturb, window, window_with_tracks, K};
 
 #[test]
 fn converges_to_the_noise_level_and_keeps_fixed_poses() {
@@ -69,6 +69,36 @@ fn dense_and_sparse_solvers_agree() {
     .unwrap();
     for (x, y) in a.points.iter().zip(&b.points) {
         assert!((x - y).norm() < 1e-8, "{x} vs {y}");
+    }
+}
+
+/// The reduced system formed block by block in parallel and point by point give the same
+/// bits: short tracks, a fixed camera and a fixed point.
+#[test]
+fn the_blocks_formed_in_parallel_have_the_bits_of_the_sweep() {
+    let (mut p, _, _) = window_with_tracks(3, 8, 400, 0.5, 4);
+    p.fixed_cameras = (0..p.cameras.len()).map(|i| i < 2).collect();
+    p.fixed_points = (0..p.points.len()).map(|j| j % 17 == 0).collect();
+    perturb(&mut p, 4);
+    let mut sweep = Structure::new(&p);
+    sweep.by_block = None;
+    let mut parallel = Structure::new(&p);
+    parallel.by_block = Some(group_by_block(parallel.pairs.len(), &parallel.contrib));
+    let mut lin = vec![Linearised::default(); p.observations.len()];
+    linearise(&p, &[K], &RobustLoss::Huber(1.0), &mut lin);
+    let mut n = Normal {
+        u: vec![Matrix6::zeros(); p.cameras.len()],
+        gc: vec![Vector6::zeros(); p.cameras.len()],
+        v: vec![Matrix3::zeros(); p.points.len()],
+        gp: vec![Vector3::zeros(); p.points.len()],
+        wk: vec![Matrix6x3::zeros(); p.observations.len()],
+    };
+    accumulate(&p, &sweep, &lin, &mut n);
+    for solver in [LinearSolver::Dense, LinearSolver::Sparse] {
+        let a = schur_step(&p, &sweep, &n, 1e-3, solver, &mut Vec::new()).unwrap();
+        let b = schur_step(&p, &parallel, &n, 1e-3, solver, &mut Vec::new()).unwrap();
+        assert!(!a.0.is_empty() && a.0.iter().any(|d| d.norm() > 0.0));
+        assert_eq!(a, b, "{solver:?}");
     }
 }
 
