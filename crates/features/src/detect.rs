@@ -3,6 +3,7 @@
 //! subpixel refinement.
 
 use image::GrayImage;
+use rayon::prelude::*;
 
 use crate::response::{corner_response_into, ResponseMap, ResponseParams, ResponseWorkspace};
 
@@ -253,38 +254,21 @@ pub fn detect_grid_into(
     let floor = (params.min_global_quality * max).max(f32::MIN_POSITIVE);
     let b = resp.border.max(1);
     if w > 2 * b && h > 2 * b {
-        for y in b..h - b {
-            let cy = (y * rows / h).min(rows - 1);
-            for x in b..w - b {
-                let v = resp.data[y * w + x];
-                if v <= floor {
-                    continue;
+        // Each row of cells scanned on its own, in parallel: a cell's candidates are sorted
+        // below by a total order, so the order they are found in does not matter.
+        ws.candidates[..cells]
+            .par_chunks_mut(cols)
+            .enumerate()
+            .for_each(|(cy, row_cells)| {
+                let rows_of = |cy: usize| (cy * h).div_ceil(rows);
+                let (y0, y1) = (rows_of(cy).max(b), rows_of(cy + 1).min(h - b));
+                for y in y0..y1 {
+                    debug_assert_eq!((y * rows / h).min(rows - 1), cy);
+                    local_maxima(resp, y, b, floor, mask, |x, v| {
+                        row_cells[(x * cols / w).min(cols - 1)].push((v, x as u32, y as u32));
+                    });
                 }
-                if let Some(m) = mask {
-                    if m[y * w + x] == 0 {
-                        continue;
-                    }
-                }
-                // A 3x3 local maximum (ties broken towards the top-left).
-                let d = &resp.data;
-                let up = (y - 1) * w + x;
-                let down = (y + 1) * w + x;
-                let mid = y * w + x;
-                if v < d[up - 1]
-                    || v < d[up]
-                    || v < d[up + 1]
-                    || v < d[mid - 1]
-                    || v <= d[mid + 1]
-                    || v <= d[down - 1]
-                    || v <= d[down]
-                    || v <= d[down + 1]
-                {
-                    continue;
-                }
-                let cx = (x * cols / w).min(cols - 1);
-                ws.candidates[cy * cols + cx].push((v, x as u32, y as u32));
-            }
-        }
+            });
     }
     let cell_radius = params.nms_radius.max(params.min_distance).max(1.0);
     ws.occupancy.reset(w, h, cell_radius);
@@ -325,6 +309,40 @@ pub fn detect_grid_into(
         }
     }
     Ok(())
+}
+
+/// The 3x3 local maxima of row `y` of `resp` above `floor` where `mask` allows (ties broken
+/// towards the top-left), `b` pixels from the sides, as `found(x, response)`.
+fn local_maxima(
+    resp: &ResponseMap,
+    y: usize,
+    b: usize,
+    floor: f32,
+    mask: Option<&[u8]>,
+    mut found: impl FnMut(usize, f32),
+) {
+    let (w, d) = (resp.width, &resp.data);
+    for x in b..w - b {
+        let v = d[y * w + x];
+        if v <= floor || mask.is_some_and(|m| m[y * w + x] == 0) {
+            continue;
+        }
+        let up = (y - 1) * w + x;
+        let down = (y + 1) * w + x;
+        let mid = y * w + x;
+        if v < d[up - 1]
+            || v < d[up]
+            || v < d[up + 1]
+            || v < d[mid - 1]
+            || v <= d[mid + 1]
+            || v <= d[down - 1]
+            || v <= d[down]
+            || v <= d[down + 1]
+        {
+            continue;
+        }
+        found(x, v);
+    }
 }
 
 /// The `n` strongest corners of the whole image, at least `min_distance` apart and from
