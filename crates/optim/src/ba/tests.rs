@@ -72,6 +72,25 @@ fn dense_and_sparse_solvers_agree() {
     }
 }
 
+/// `p` linearised through `K` and its normal equations.
+fn normal_equations(
+    p: &BundleProblem,
+    s: &Structure,
+    loss: &RobustLoss,
+) -> (Vec<Linearised>, Normal) {
+    let mut lin = vec![Linearised::default(); p.observations.len()];
+    linearise(p, &[K], loss, &mut lin);
+    let mut n = Normal {
+        u: vec![Matrix6::zeros(); p.cameras.len()],
+        gc: vec![Vector6::zeros(); p.cameras.len()],
+        v: vec![Matrix3::zeros(); p.points.len()],
+        gp: vec![Vector3::zeros(); p.points.len()],
+        wk: vec![Matrix6x3::zeros(); p.observations.len()],
+    };
+    accumulate(p, s, &lin, &mut n);
+    (lin, n)
+}
+
 /// The reduced system formed block by block in parallel and point by point give the same
 /// bits: short tracks, a fixed camera and a fixed point.
 #[test]
@@ -84,16 +103,7 @@ fn the_blocks_formed_in_parallel_have_the_bits_of_the_sweep() {
     sweep.by_block = None;
     let mut parallel = Structure::new(&p);
     parallel.by_block = Some(group_by_block(parallel.pairs.len(), &parallel.contrib));
-    let mut lin = vec![Linearised::default(); p.observations.len()];
-    linearise(&p, &[K], &RobustLoss::Huber(1.0), &mut lin);
-    let mut n = Normal {
-        u: vec![Matrix6::zeros(); p.cameras.len()],
-        gc: vec![Vector6::zeros(); p.cameras.len()],
-        v: vec![Matrix3::zeros(); p.points.len()],
-        gp: vec![Vector3::zeros(); p.points.len()],
-        wk: vec![Matrix6x3::zeros(); p.observations.len()],
-    };
-    accumulate(&p, &sweep, &lin, &mut n);
+    let (_, n) = normal_equations(&p, &sweep, &RobustLoss::Huber(1.0));
     for solver in [LinearSolver::Dense, LinearSolver::Sparse] {
         let a = schur_step(&p, &sweep, &n, 1e-3, solver, &mut Vec::new()).unwrap();
         let b = schur_step(&p, &parallel, &n, 1e-3, solver, &mut Vec::new()).unwrap();
@@ -107,17 +117,7 @@ fn the_schur_step_equals_the_dense_step() {
     let (mut p, _, _) = window(5, 6, 80, 0.5);
     perturb(&mut p, 6);
     let s = Structure::new(&p);
-    let loss = RobustLoss::Huber(1.0);
-    let mut lin = vec![Linearised::default(); p.observations.len()];
-    linearise(&p, &[K], &loss, &mut lin);
-    let mut n = Normal {
-        u: vec![Matrix6::zeros(); p.cameras.len()],
-        gc: vec![Vector6::zeros(); p.cameras.len()],
-        v: vec![Matrix3::zeros(); p.points.len()],
-        gp: vec![Vector3::zeros(); p.points.len()],
-        wk: vec![Matrix6x3::zeros(); p.observations.len()],
-    };
-    accumulate(&p, &s, &lin, &mut n);
+    let (lin, n) = normal_equations(&p, &s, &RobustLoss::Huber(1.0));
     let lambda = 1e-3;
     let (dc, dp) = schur_step(&p, &s, &n, lambda, LinearSolver::Dense, &mut Vec::new()).unwrap();
     // The full damped system over [free cameras | points].
