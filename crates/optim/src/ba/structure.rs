@@ -19,7 +19,7 @@ pub(crate) struct Linearised {
 /// its few `W_k V_j⁻¹`, which the point-by-point sweep keeps in cache for all of them; where
 /// points have few terms (a sliding window's short tracks: the pipeline's windows, 14–16
 /// per point, formed twice as fast in parallel on 2 cores) there is little to keep, and where
-/// they have many (every camera seeing every point: BAL problems, 55–230 per point, 1.3–1.8
+/// they have many (every camera seeing every point: BAL problems, 55–230 per point, 1.2–1.8
 /// times slower in parallel) the sweep wins.
 const PARALLEL_BLOCKS_MAX_TERMS: usize = 24;
 
