@@ -177,7 +177,12 @@ impl Backend {
                 let camera = self.camera.clone();
                 let mut problem = std::mem::take(&mut job.problem);
                 Some(PendingSolver::Thread(std::thread::spawn(move || {
-                    let summary = bundle_adjust(&mut problem, &camera, &options);
+                    // On a pool of its own: every worker of the frames' pool may be waiting
+                    // for an adjustment (`finish_ba`), with none left to help this one.
+                    let summary = match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
+                        Ok(pool) => pool.install(|| bundle_adjust(&mut problem, &camera, &options)),
+                        Err(_) => bundle_adjust(&mut problem, &camera, &options),
+                    };
                     (problem, summary)
                 })))
             }
