@@ -248,6 +248,39 @@ impl Camera {
         }
     }
 
+    /// The radial coefficient k1 of a pinhole (0) or radial-tangential camera, the models
+    /// whose k1 a calibration may re-estimate alone; `None` for the others.
+    pub fn radial_k1(&self) -> Option<f64> {
+        match self.distortion() {
+            Distortion::None => Some(0.0),
+            Distortion::RadialTangential { k1, .. } => Some(k1),
+            _ => None,
+        }
+    }
+
+    /// This camera with its radial k1 replaced (a pinhole camera becomes radial-tangential,
+    /// unless `k1` is 0); `None` for the models [`Self::radial_k1`] does not know.
+    pub fn with_radial_k1(&self, k1: f64) -> Option<Camera> {
+        let (k2, p1, p2, k3) = match self.distortion() {
+            Distortion::None if k1 == 0.0 => return Some(self.clone()),
+            Distortion::None => (0.0, 0.0, 0.0, 0.0),
+            Distortion::RadialTangential { k2, p1, p2, k3, .. } => (k2, p1, p2, k3),
+            _ => return None,
+        };
+        let distortion = Distortion::RadialTangential { k1, k2, p1, p2, k3 };
+        Camera::new(self.width, self.height, self.intrinsics(), distortion).ok()
+    }
+
+    /// Pixels the image's farthest corner moves per unit of k1: `f r³` at the corner's
+    /// normalised radius r.
+    pub fn corner_pixels_per_k1(&self) -> f64 {
+        let k = self.intrinsics();
+        let (w, h) = (self.width as f64 - 1.0, self.height as f64 - 1.0);
+        let x = k.cx.max(w - k.cx) / k.fx;
+        let y = k.cy.max(h - k.cy) / k.fy;
+        0.5 * (k.fx + k.fy) * (x * x + y * y).powf(1.5)
+    }
+
     /// Whether the model has any distortion.
     pub fn is_distorted(&self) -> bool {
         !matches!(self.model, Model::Pinhole(_))

@@ -229,3 +229,27 @@ fn every_published_calibration_is_a_camera() {
         assert!(camera.width() > 0 && camera.intrinsics().fx > 0.0);
     }
 }
+
+#[test]
+fn only_pinhole_and_radial_tangential_cameras_have_a_radial_k1_to_replace() {
+    let k = Intrinsics::new(500.0, 500.0, 320.0, 240.0).unwrap();
+    let pinhole = Camera::pinhole(640, 480, k).unwrap();
+    assert_eq!(pinhole.radial_k1(), Some(0.0));
+    // A pinhole camera stays one at k1 = 0, and becomes radial-tangential otherwise.
+    assert_eq!(pinhole.with_radial_k1(0.0), Some(pinhole.clone()));
+    let bent = pinhole.with_radial_k1(0.02).unwrap();
+    assert_eq!(bent.radial_k1(), Some(0.02));
+    assert_eq!(bent.intrinsics(), k);
+    let kb = Distortion::KannalaBrandt {
+        k1: 0.01,
+        k2: 0.0,
+        k3: 0.0,
+        k4: 0.0,
+    };
+    let fisheye = Camera::new(640, 480, k, kb).unwrap();
+    assert!(fisheye.radial_k1().is_none());
+    assert!(fisheye.with_radial_k1(0.1).is_none());
+    // The corner's lever is f r³.
+    let r2: f64 = (320f64 / 500.0).powi(2) + (240f64 / 500.0).powi(2);
+    assert!((pinhole.corner_pixels_per_k1() - 500.0 * r2.powf(1.5)).abs() < 1.0);
+}

@@ -18,7 +18,7 @@
 //! by the projections moved along `∂π/∂k1 ε`, and what stays unexplained, `r̃`, gives
 //! `H_eff = |r̃|² / ε²` and `b = r̃ᵀ r / ε` (r the window's residuals).
 
-use monocle_camera::{Camera, CameraModel, Distortion};
+use monocle_camera::{Camera, CameraModel};
 use monocle_optim::{bundle_adjust_in, BaOptions, BaWorkspace, BundleProblem, RobustLoss};
 use nalgebra::Point2;
 
@@ -61,45 +61,6 @@ pub(crate) struct SelfCalibration {
     since: usize,
 }
 
-/// The radial coefficient of a camera whose model has k1 as its only self-calibrated term:
-/// `None` for models other than pinhole and radial-tangential.
-fn radial_k1(camera: &Camera) -> Option<f64> {
-    match camera.distortion() {
-        Distortion::None => Some(0.0),
-        Distortion::RadialTangential { k1, .. } => Some(k1),
-        _ => None,
-    }
-}
-
-/// `camera` with its radial k1 replaced (a pinhole camera becomes radial-tangential).
-fn with_k1(camera: &Camera, k1: f64) -> Option<Camera> {
-    let (k2, p1, p2, k3) = match camera.distortion() {
-        Distortion::None => (0.0, 0.0, 0.0, 0.0),
-        Distortion::RadialTangential { k2, p1, p2, k3, .. } => (k2, p1, p2, k3),
-        _ => return None,
-    };
-    if k1 == 0.0 && matches!(camera.distortion(), Distortion::None) {
-        return Some(camera.clone());
-    }
-    Camera::new(
-        camera.width(),
-        camera.height(),
-        camera.intrinsics(),
-        Distortion::RadialTangential { k1, k2, p1, p2, k3 },
-    )
-    .ok()
-}
-
-/// Pixels the image's farthest corner moves per unit of k1: `f r³` at the corner's
-/// normalised radius r.
-fn corner_pixels_per_k1(camera: &Camera) -> f64 {
-    let k = camera.intrinsics();
-    let (w, h) = (camera.width() as f64 - 1.0, camera.height() as f64 - 1.0);
-    let x = k.cx.max(w - k.cx) / k.fx;
-    let y = k.cy.max(h - k.cy) / k.fy;
-    0.5 * (k.fx + k.fy) * (x * x + y * y).powf(1.5)
-}
-
 /// The largest angle between the orientation of the window's last camera and any other.
 fn rotation_span(problem: &BundleProblem) -> f64 {
     let Some(last) = problem.cameras.last() else {
@@ -123,7 +84,7 @@ impl SelfCalibration {
             min_rotation: config.self_calibration_min_rotation_deg.to_radians(),
             min_correction_px: config.self_calibration_min_correction_px,
             loss: RobustLoss::Huber(config.huber),
-            prior_k1: radial_k1(camera)?,
+            prior_k1: camera.radial_k1()?,
             since: EVERY - 1,
         })
     }
@@ -139,7 +100,7 @@ impl SelfCalibration {
         workspace: &mut BaWorkspace,
     ) -> Option<Camera> {
         let prior_k1 = self.prior_k1;
-        let k1 = radial_k1(camera)?;
+        let k1 = camera.radial_k1()?;
         if rotation_span(problem) < self.min_rotation {
             return None;
         }
@@ -151,7 +112,7 @@ impl SelfCalibration {
         let (h, b, variance) = self.normal_equation(camera, problem, workspace)?;
         let prior = 1.0 / (PRIOR_SIGMA * PRIOR_SIGMA);
         let estimate = k1 + (b + prior * (prior_k1 - k1)) / (h + prior);
-        let moved = corner_pixels_per_k1(camera) * (estimate - prior_k1).abs();
+        let moved = camera.corner_pixels_per_k1() * (estimate - prior_k1).abs();
         // The estimate's standard deviation: the residuals' variance over the information.
         let sigma = (variance / (h + prior * variance)).sqrt();
         let significant = (estimate - prior_k1).abs() > SIGNIFICANCE * sigma;
@@ -160,7 +121,7 @@ impl SelfCalibration {
         } else {
             prior_k1
         };
-        with_k1(camera, k1)
+        camera.with_radial_k1(k1)
     }
 
     /// `(H_eff, b, s²)` of k1 in the adjusted window (see the module's comment), Huber-weighted
@@ -222,7 +183,7 @@ impl SelfCalibration {
 
 #[cfg(test)]
 mod tests {
-    use monocle_camera::Intrinsics;
+    use monocle_camera::{Distortion, Intrinsics};
     use monocle_geometry::CameraFromWorld;
     use monocle_optim::Observation;
     use nalgebra::{Point3, Rotation3, Vector3};
@@ -238,7 +199,10 @@ mod tests {
 
     fn camera(k1: f64) -> Camera {
         let k = Intrinsics::new(500.0, 500.0, 320.0, 240.0).unwrap();
-        with_k1(&Camera::pinhole(640, 480, k).unwrap(), k1).unwrap()
+        Camera::pinhole(640, 480, k)
+            .unwrap()
+            .with_radial_k1(k1)
+            .unwrap()
     }
 
     fn settings() -> SelfCalibration {
@@ -326,7 +290,7 @@ mod tests {
     }
 
     fn k1_of(camera: &Camera) -> f64 {
-        radial_k1(camera).unwrap()
+        camera.radial_k1().unwrap()
     }
 
     #[test]
@@ -378,14 +342,8 @@ mod tests {
             },
         )
         .unwrap();
-        assert!(radial_k1(&fisheye).is_none());
-        assert!(with_k1(&fisheye, 0.1).is_none());
         assert!(settings()
             .update_alone(&fisheye, &window(&camera(0.0), 40.0))
             .is_none());
-        // A pinhole camera stays one at k1 = 0, and the corner's lever is f r³.
-        assert_eq!(with_k1(&camera(0.0), 0.0), Some(camera(0.0)));
-        let r2: f64 = (320f64 / 500.0).powi(2) + (240f64 / 500.0).powi(2);
-        assert!((corner_pixels_per_k1(&camera(0.0)) - 500.0 * r2.powf(1.5)).abs() < 1.0);
     }
 }
