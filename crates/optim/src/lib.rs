@@ -22,8 +22,8 @@ pub mod synthetic;
 
 pub use ba::{
     bundle_adjust, bundle_adjust_cameras, bundle_adjust_cameras_in, bundle_adjust_in, marginalise,
-    motion_only, BaOptions, BaSummary, BaWorkspace, BundleProblem, LinearSolver, Observation,
-    OptimError, PosePrior,
+    motion_only, BaOptions, BaRun, BaSummary, BaWorkspace, BundleProblem, LinearSolver,
+    Observation, OptimError, PosePrior,
 };
 pub use loss::RobustLoss;
 pub use pose_graph::{

@@ -37,7 +37,7 @@ pub use problem::{BaOptions, BaSummary, BundleProblem, LinearSolver, Observation
 pub(crate) use schur::*;
 pub use solve::{
     bundle_adjust, bundle_adjust_cameras, bundle_adjust_cameras_in, bundle_adjust_in, motion_only,
-    BaWorkspace,
+    BaRun, BaWorkspace,
 };
 pub(crate) use structure::*;
 

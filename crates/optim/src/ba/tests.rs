@@ -428,3 +428,53 @@ fn a_reused_workspace_changes_no_bit_of_any_adjustment() {
         }
     }
 }
+
+/// Iterations spread over calls (`BaRun`), with other work between them, give the bits of
+/// one call; a run ended after k iterations is the call with `max_iterations = k`.
+#[test]
+fn a_run_spread_over_calls_gives_the_bits_of_one_call() {
+    let (mut start, _, _) = crate::synthetic::window_with_tracks(3, 10, 300, 0.5, 5);
+    perturb(&mut start, 13);
+    let options = BaOptions {
+        loss: RobustLoss::Huber(1.0),
+        max_iterations: 4,
+        ..BaOptions::default()
+    };
+    let same = |a: &BundleProblem, b: &BundleProblem| {
+        let bits = |p: &BundleProblem| -> Vec<u64> {
+            let points = p.points.iter().flat_map(|x| x.coords.iter().copied());
+            let cameras = p
+                .cameras
+                .iter()
+                .flat_map(|c| c.translation().iter().copied().collect::<Vec<_>>());
+            points.chain(cameras).map(f64::to_bits).collect()
+        };
+        bits(a) == bits(b)
+    };
+    for stop_after in [1, 2, 4] {
+        let mut whole = start.clone();
+        let capped = BaOptions {
+            max_iterations: stop_after,
+            ..options
+        };
+        let expected = bundle_adjust(&mut whole, &K, &capped).unwrap();
+        let mut spread = start.clone();
+        let mut ws = BaWorkspace::default();
+        let projectors = std::slice::from_ref(&K);
+        let mut run = BaRun::start(&spread, projectors, &options, &mut ws).unwrap();
+        for i in 0..stop_after {
+            // Another problem solved between two iterations, in a workspace of its own.
+            let mut other = start.clone();
+            bundle_adjust(&mut other, &K, &options).unwrap();
+            let left = run.iterate(&mut spread, projectors, &options, &mut ws);
+            assert_eq!(left, i + 1 < options.max_iterations, "iteration {i}");
+        }
+        let got = run.finish(&spread, projectors, &options);
+        assert!(same(&whole, &spread), "after {stop_after} iterations");
+        assert_eq!(got.final_cost.to_bits(), expected.final_cost.to_bits());
+        assert_eq!(
+            (got.iterations, got.outliers),
+            (stop_after, expected.outliers)
+        );
+    }
+}
