@@ -43,6 +43,9 @@ pub(crate) struct Memory {
     chosen: Vec<usize>,
     pixels: Vec<(f32, f32)>,
     descriptors: Vec<Option<Descriptor>>,
+    /// A keyframe whose look-up waits for its adjustment to land at the start of the next
+    /// frame, with its image if the pyramid has no descriptor level.
+    deferred: Option<(usize, Option<GrayImage>)>,
 }
 
 impl Memory {
@@ -61,6 +64,7 @@ impl Memory {
             chosen: Vec::new(),
             pixels: Vec::new(),
             descriptors: Vec::new(),
+            deferred: None,
         })
     }
 
@@ -89,6 +93,21 @@ impl Memory {
         }
         self.closer
             .add_keyframe(observation, backend.poses(), &mut self.rng)
+    }
+
+    /// Keyframe `index` (seen in `image`), looked up by [`Self::take_deferred`] at the start
+    /// of the next frame, once the keyframe's adjustment has landed and before the next
+    /// image replaces the pyramid: what [`Self::keyframe`] would find after the adjustment.
+    pub fn defer(&mut self, index: usize, image: &GrayImage, frontend: &Frontend) {
+        let copy = (!frontend.has_level(DESCRIPTOR_LEVEL)).then(|| image.clone());
+        self.deferred = Some((index, copy));
+    }
+
+    /// The deferred keyframe's look-up ([`Self::defer`]), if one waits.
+    pub fn take_deferred(&mut self, frontend: &Frontend, backend: &Backend) -> Option<LoopEvent> {
+        let (index, image) = self.deferred.take()?;
+        let image = image.unwrap_or_else(|| GrayImage::new(0, 0));
+        self.keyframe(index, &image, frontend, backend)
     }
 
     /// After a loss of tracking, frame `index` (seen in `image`, its extrapolated pose the

@@ -135,10 +135,9 @@ impl VisualOdometry {
             });
         }
         let mut times = StageTimes::default();
-        let prepared = self.frontend.prepare(image);
-        times.pyramid = start.elapsed();
-        // The last keyframe's adjustment (`ba.schedule = "next-frame"`) lands before this
-        // frame reads the map: the same computation, in the same order, as on the keyframe.
+        // The last keyframe's adjustment (`ba.schedule = "next-frame"` or `"split"`) lands
+        // before this frame reads the map, and the keyframe's place is looked up then: the
+        // same computations, in the same order, as on the keyframe.
         let mut landed = Ok(());
         if self.backend.ba_deferred() {
             let t = Instant::now();
@@ -149,6 +148,14 @@ impl VisualOdometry {
             self.sync_camera();
             times.ba = t.elapsed();
         }
+        let t = Instant::now();
+        let looked_up = self
+            .memory
+            .as_mut()
+            .and_then(|memory| memory.take_deferred(&self.frontend, &self.backend));
+        times.loop_closure = t.elapsed();
+        let prepared = self.frontend.prepare(image);
+        times.pyramid = start.elapsed() - times.ba - times.loop_closure;
         let mut step = Step {
             config: &self.config,
             frontend: &mut self.frontend,
@@ -193,12 +200,15 @@ impl VisualOdometry {
                 }
                 _ => {}
             }
-            if result.keyframe {
+            if result.keyframe && self.backend.ba_deferred() {
+                memory.defer(index, &prepared, &self.frontend);
+            } else if result.keyframe {
                 let t = Instant::now();
                 result.loop_closure =
                     memory.keyframe(index, &prepared, &self.frontend, &self.backend);
                 times.loop_closure += t.elapsed();
             }
+            result.loop_closure = result.loop_closure.take().or(looked_up);
             result.pose = memory.closer.corrected_online(&result.pose);
         }
         times.total = start.elapsed();
@@ -230,6 +240,9 @@ impl VisualOdometry {
             self.frontend.apply(&changes);
         }
         self.sync_camera();
+        if let Some(memory) = &mut self.memory {
+            memory.take_deferred(&self.frontend, &self.backend);
+        }
     }
 
     /// Every frame's pose so far as the odometry has it (camera-to-world, world = first

@@ -205,19 +205,26 @@ fn a_background_adjustment_is_deterministic_and_accurate() {
     assert_drive_accurate("background BA", &*ds, &a, &ate);
 }
 
-/// The keyframe's adjustment at the start of the next frame (`ba.schedule = "next-frame"`)
-/// is the same computation in the same order as on the keyframe: the same trajectory and
-/// map bit for bit (only the time moves, to the frame after each keyframe).
+/// The keyframe's adjustment at the start of the next frame (`ba.schedule = "next-frame"`),
+/// or half on the keyframe and half there (`"split"`), is the same computation in the same
+/// order as on the keyframe: the same trajectory and map bit for bit (only the time moves,
+/// to the frame after each keyframe).
 #[test]
-fn an_adjustment_on_the_next_frame_gives_the_keyframes_result() {
+fn an_adjustment_on_the_next_frame_or_split_gives_the_keyframes_result() {
     let ds = sim(Motion::Forward, 100);
     let config = PipelineConfig::default();
-    let mut next = config.clone();
-    next.ba.schedule = BaSchedule::NextFrame;
     let (a, _) = run_configured(ds.clone(), &config, Alignment::Sim3);
-    let (b, _) = run_configured(ds.clone(), &next, Alignment::Sim3);
-    assert_eq!(tum_string(&a.trajectory), tum_string(&b.trajectory));
-    assert_eq!(a.landmarks, b.landmarks);
+    for schedule in [BaSchedule::NextFrame, BaSchedule::Split] {
+        let mut moved = config.clone();
+        moved.ba.schedule = schedule;
+        let (b, _) = run_configured(ds.clone(), &moved, Alignment::Sim3);
+        assert_eq!(
+            tum_string(&a.trajectory),
+            tum_string(&b.trajectory),
+            "{schedule:?}"
+        );
+        assert_eq!(a.landmarks, b.landmarks, "{schedule:?}");
+    }
 }
 
 /// Re-aligned tracks (the default) give the same trajectory on every run. Whether they drift

@@ -5,14 +5,14 @@
 //!
 //! The adjustment runs on the keyframe and is applied at once (`ba.schedule = "keyframe"`),
 //! at the start of the next frame before it reads the map (`"next-frame"`: the same
-//! result), or on a thread of its own and is applied at the next keyframe (`"background"`):
+//! result), half on the keyframe and half there (`"split"`: the same result), or on a thread of its own and is applied at the next keyframe (`"background"`):
 //! the frames tracked meanwhile take their keyframe's correction, and no landmark is born in
 //! between (mapping happens on keyframes, after the result is applied).
 
 use monocle_geometry::{CameraFromWorld, Pose, World};
 use monocle_optim::{
-    bundle_adjust, bundle_adjust_in, BaOptions, BaSummary, BundleProblem, Observation, OptimError,
-    RobustLoss,
+    bundle_adjust, bundle_adjust_in, BaOptions, BaRun, BaSummary, BundleProblem, Observation,
+    OptimError, RobustLoss,
 };
 use nalgebra::Point3;
 
@@ -47,6 +47,8 @@ enum PendingSolver {
     Thread(std::thread::JoinHandle<(BundleProblem, Result<BaSummary, OptimError>)>),
     /// On the tracking thread when it lands, with these settings.
     Later(BaOptions),
+    /// Begun on the tracking thread, its remaining iterations when it lands.
+    Begun(Box<BaRun>, BaOptions),
 }
 
 /// The LM settings of bundle adjustment in the pipeline.
@@ -173,6 +175,15 @@ impl Backend {
         let solver = match cfg.schedule {
             BaSchedule::Keyframe => None,
             BaSchedule::NextFrame => Some(PendingSolver::Later(options)),
+            BaSchedule::Split => {
+                let ws = &mut self.ba_workspace;
+                let camera = std::slice::from_ref(&self.camera);
+                let mut run = BaRun::start(&job.problem, camera, &options, ws)?;
+                for _ in 0..options.max_iterations.div_ceil(2) {
+                    run.iterate(&mut job.problem, camera, &options, ws);
+                }
+                Some(PendingSolver::Begun(Box::new(run), options))
+            }
             BaSchedule::Background => {
                 let camera = self.camera.clone();
                 let mut problem = std::mem::take(&mut job.problem);
@@ -210,16 +221,12 @@ impl Backend {
         self.pending_ba.is_some()
     }
 
-    /// Whether an adjustment waits to be solved on the tracking thread
-    /// (`ba.schedule = "next-frame"`).
+    /// Whether an adjustment waits to be solved (or finished) on the tracking thread at the
+    /// start of the next frame (`ba.schedule = "next-frame"` or `"split"`).
     pub fn ba_deferred(&self) -> bool {
-        matches!(
-            self.pending_ba,
-            Some(PendingBa {
-                solver: PendingSolver::Later(_),
-                ..
-            })
-        )
+        self.pending_ba
+            .as_ref()
+            .is_some_and(|p| matches!(p.solver, PendingSolver::Later(_) | PendingSolver::Begun(..)))
     }
 
     /// Solves (or waits for) the pending adjustment, if any, and applies it to every frame
@@ -249,6 +256,12 @@ impl Backend {
                 &options,
                 &mut self.ba_workspace,
             ),
+            PendingSolver::Begun(mut run, options) => {
+                let camera = std::slice::from_ref(&self.camera);
+                let problem = &mut pending.job.problem;
+                while run.iterate(problem, camera, &options, &mut self.ba_workspace) {}
+                Ok(run.finish(problem, camera, &options))
+            }
         };
         Ok(self.apply_ba(
             &pending.job,

@@ -40,6 +40,10 @@ pub enum BaSchedule {
     /// same computation in the same order as `Keyframe`, so the same output bit for bit,
     /// but the keyframe carries its mapping and the next frame the adjustment.
     NextFrame,
+    /// Its first half of the Levenberg–Marquardt iterations on the keyframe, after its
+    /// mapping, the rest at the start of the next frame, before that frame reads the map:
+    /// the same output bit for bit as `Keyframe`, with each of the two frames carrying half.
+    Split,
     /// On a thread of its own while the next frames are tracked against the map as it was,
     /// applied at the next keyframe (or at `finish`).
     Background,
@@ -417,8 +421,8 @@ pub struct BaConfig {
     /// Marginalise the keyframes that leave the window into a prior on the others (they are
     /// otherwise forgotten).
     pub marginalise: bool,
-    /// When the keyframe's adjustment runs: at once, on the frame after it, or on a thread
-    /// of its own. Every schedule lands at a fixed frame, so the output never depends on
+    /// When the keyframe's adjustment runs: at once, on the frame after it, half on each,
+    /// or on a thread of its own. Every schedule lands at a fixed frame, so the output never depends on
     /// thread timing.
     pub schedule: BaSchedule,
     /// Re-estimate the lens's radial coefficient k1 from the window (pinhole and

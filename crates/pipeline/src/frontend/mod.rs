@@ -172,6 +172,11 @@ impl Frontend {
         }
     }
 
+    /// Whether the current frame's pyramid has level `level`.
+    pub fn has_level(&self, level: usize) -> bool {
+        level < self.current.levels().len()
+    }
+
     /// The pyramid of an image prepared earlier, as [`Self::prepare`] builds it.
     pub fn pyramid_of(&self, image: &GrayImage) -> Pyramid {
         Pyramid::new(image, self.levels)
