@@ -10,8 +10,6 @@
 //! substrings act as sixteen fixed vocabularies of 65 536 words that need no training, so the
 //! index works on any data from its first place.
 
-use rustc_hash::FxHashMap;
-
 use monocle_features::Descriptor;
 
 /// A place's number in its index: the order it was added in, from 0.
@@ -29,13 +27,26 @@ const MIN_SKIPPED_POSTING: usize = 16;
 /// apart in memory, and reading ahead lets the processor fetch several at once.
 const READ_AHEAD: usize = 8;
 
+/// The substring values per position: 16 bits.
+const VALUES: usize = 1 << 16;
+/// A (position, value) that no place holds yet.
+const NO_POSTING: u32 = u32::MAX;
+
 /// The places seen so far and their descriptors.
 #[derive(Debug, Clone, Default)]
 pub struct PlaceIndex {
-    /// Per substring position: value → the places holding it, ascending, each once.
-    postings: Vec<FxHashMap<u16, Vec<PlaceId>>>,
+    /// Per substring position and value (`position · 2¹⁶ + value`): its posting's slot in
+    /// `postings`, or [`NO_POSTING`]. A table, not a hash map: 4 MB for every posting a run
+    /// can have, and each lookup is one load at an address known in advance, so the
+    /// processor overlaps many lookups' cache misses (where a hash map's probe waits on its
+    /// bucket before it reaches the posting).
+    slots: Vec<u32>,
+    /// The places holding each (position, value) seen, ascending, each once.
+    postings: Vec<Vec<PlaceId>>,
     /// Each place's descriptors, as added.
     descriptors: Vec<Vec<Descriptor>>,
+    /// [`Self::add`]'s slots, kept for the next place.
+    scratch: Vec<u32>,
 }
 
 /// A place a query resembles.
@@ -69,8 +80,18 @@ impl PlaceIndex {
     /// An empty index.
     pub fn new() -> Self {
         Self {
-            postings: vec![FxHashMap::default(); CHUNKS],
+            slots: vec![NO_POSTING; CHUNKS * VALUES],
+            postings: Vec::new(),
             descriptors: Vec::new(),
+            scratch: Vec::new(),
+        }
+    }
+
+    /// The posting of substring `k`'s value `value`, if any place holds it.
+    fn posting(&self, k: usize, value: u16) -> Option<&[PlaceId]> {
+        match self.slots.get(k * VALUES + value as usize) {
+            Some(&slot) if slot != NO_POSTING => Some(&self.postings[slot as usize]),
+            _ => None,
         }
     }
 
@@ -86,18 +107,32 @@ impl PlaceIndex {
 
     /// Adds a place seen through `descriptors`; returns its id.
     pub fn add(&mut self, descriptors: &[Descriptor]) -> PlaceId {
-        if self.postings.len() != CHUNKS {
-            self.postings = vec![FxHashMap::default(); CHUNKS];
+        if self.slots.len() != CHUNKS * VALUES {
+            self.slots = vec![NO_POSTING; CHUNKS * VALUES];
         }
         let id = self.descriptors.len() as PlaceId;
+        // Every substring's slot first, then the appends in the same order: the slots'
+        // addresses depend on nothing before them, so their cache misses overlap, and so do
+        // the postings' once their slots are known.
+        let mut slots = std::mem::take(&mut self.scratch);
+        slots.clear();
         for d in descriptors {
-            for (k, postings) in self.postings.iter_mut().enumerate() {
-                let list = postings.entry(d.chunk(k)).or_default();
-                if list.last() != Some(&id) {
-                    list.push(id);
+            for k in 0..CHUNKS {
+                let slot = &mut self.slots[k * VALUES + d.chunk(k) as usize];
+                if *slot == NO_POSTING {
+                    *slot = self.postings.len() as u32;
+                    self.postings.push(Vec::new());
                 }
+                slots.push(*slot);
             }
         }
+        for &slot in &slots {
+            let list = &mut self.postings[slot as usize];
+            if list.last() != Some(&id) {
+                list.push(id);
+            }
+        }
+        self.scratch = slots;
         self.descriptors.push(descriptors.to_vec());
         id
     }
@@ -136,12 +171,7 @@ impl PlaceIndex {
         // a vote's walk between two lookups would keep it waiting on each.
         let lists: Vec<Option<&[PlaceId]>> = descriptors
             .iter()
-            .flat_map(|d| {
-                self.postings
-                    .iter()
-                    .enumerate()
-                    .map(|(k, postings)| postings.get(&d.chunk(k)).map(Vec::as_slice))
-            })
+            .flat_map(|d| (0..CHUNKS).map(|k| self.posting(k, d.chunk(k))))
             .collect();
         let mut potential = 0.0f32;
         let mut ahead = 0u32;
