@@ -248,6 +248,13 @@ impl Camera {
         }
     }
 
+    /// Pixels per radian at the image's centre: the mean focal length, which turns pixel
+    /// thresholds into thresholds on bearings.
+    pub fn mean_focal(&self) -> f64 {
+        let k = self.intrinsics();
+        0.5 * (k.fx + k.fy)
+    }
+
     /// The radial coefficient k1 of a pinhole (0) or radial-tangential camera, the models
     /// whose k1 a calibration may re-estimate alone; `None` for the others.
     pub fn radial_k1(&self) -> Option<f64> {

@@ -235,6 +235,7 @@ fn only_pinhole_and_radial_tangential_cameras_have_a_radial_k1_to_replace() {
     let k = Intrinsics::new(500.0, 500.0, 320.0, 240.0).unwrap();
     let pinhole = Camera::pinhole(640, 480, k).unwrap();
     assert_eq!(pinhole.radial_k1(), Some(0.0));
+    assert_eq!(pinhole.mean_focal(), 500.0);
     // A pinhole camera stays one at k1 = 0, and becomes radial-tangential otherwise.
     assert_eq!(pinhole.with_radial_k1(0.0), Some(pinhole.clone()));
     let bent = pinhole.with_radial_k1(0.02).unwrap();

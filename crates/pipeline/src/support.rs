@@ -14,13 +14,6 @@ pub(crate) fn bearing(camera: &Camera, px: &Point2<f64>) -> Option<Vector3<f64>>
     camera.unproject(px).map(|b| b.into_inner())
 }
 
-/// Pixels per radian: the mean focal length, which turns pixel thresholds into thresholds on
-/// bearings.
-pub(crate) fn focal(camera: &Camera) -> f64 {
-    let k = camera.intrinsics();
-    0.5 * (k.fx + k.fy)
-}
-
 /// Keeps `v[i]` where `keep[i]`.
 pub(crate) fn retain_by<T>(v: &mut Vec<T>, keep: &[bool]) {
     let mut i = 0;

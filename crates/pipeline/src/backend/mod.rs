@@ -25,7 +25,7 @@ pub(crate) use triangulation::{triangulate_checked, TriangulationLimits};
 
 use crate::config::{BaConfig, KeyframeConfig, PipelineConfig};
 use crate::frontend::{TrackChanges, Tracks, CANDIDATE};
-use crate::support::{focal, pixel, upper_median};
+use crate::support::{pixel, upper_median};
 
 /// The map, the poses and the keyframe window.
 #[derive(Debug)]
@@ -57,7 +57,7 @@ impl Backend {
     pub fn new(camera: &Camera, config: &PipelineConfig) -> Self {
         Self {
             camera: camera.clone(),
-            focal: focal(camera),
+            focal: camera.mean_focal(),
             poses: Vec::new(),
             map: Map::default(),
             window: Window::new(config.ba.window),
