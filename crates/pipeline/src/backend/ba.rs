@@ -5,9 +5,10 @@
 //!
 //! The adjustment runs on the keyframe and is applied at once (`ba.schedule = "keyframe"`),
 //! at the start of the next frame before it reads the map (`"next-frame"`: the same
-//! result), half on the keyframe and half there (`"split"`: the same result), or on a thread of its own and is applied at the next keyframe (`"background"`):
-//! the frames tracked meanwhile take their keyframe's correction, and no landmark is born in
-//! between (mapping happens on keyframes, after the result is applied).
+//! result), half on the keyframe and half there (`"split"`: the same result), or on a
+//! thread of its own and is applied at the next keyframe (`"background"`): the frames
+//! tracked meanwhile take their keyframe's correction, and no landmark is born in between
+//! (mapping happens on keyframes, after the result is applied).
 
 use monocle_geometry::{CameraFromWorld, Pose, World};
 use monocle_optim::{
