@@ -417,15 +417,20 @@ fn a_reused_workspace_changes_no_bit_of_any_adjustment() {
         let b = bundle_adjust_in(&mut reused, &K, &options, &mut workspace).unwrap();
         assert_eq!(a.final_cost.to_bits(), b.final_cost.to_bits());
         assert_eq!(a.outliers, b.outliers);
-        for (x, y) in fresh.points.iter().zip(&reused.points) {
-            assert_eq!(x.coords.map(f64::to_bits), y.coords.map(f64::to_bits));
-        }
-        for (x, y) in fresh.cameras.iter().zip(&reused.cameras) {
-            assert_eq!(
-                x.translation().map(f64::to_bits),
-                y.translation().map(f64::to_bits)
-            );
-        }
+        assert_same_bits(&fresh, &reused);
+    }
+}
+
+/// Every point and every camera's translation of `a` and `b`, bit for bit.
+fn assert_same_bits(a: &BundleProblem, b: &BundleProblem) {
+    for (x, y) in a.points.iter().zip(&b.points) {
+        assert_eq!(x.coords.map(f64::to_bits), y.coords.map(f64::to_bits));
+    }
+    for (x, y) in a.cameras.iter().zip(&b.cameras) {
+        assert_eq!(
+            x.translation().map(f64::to_bits),
+            y.translation().map(f64::to_bits)
+        );
     }
 }
 
@@ -439,17 +444,6 @@ fn a_run_spread_over_calls_gives_the_bits_of_one_call() {
         loss: RobustLoss::Huber(1.0),
         max_iterations: 4,
         ..BaOptions::default()
-    };
-    let same = |a: &BundleProblem, b: &BundleProblem| {
-        let bits = |p: &BundleProblem| -> Vec<u64> {
-            let points = p.points.iter().flat_map(|x| x.coords.iter().copied());
-            let cameras = p
-                .cameras
-                .iter()
-                .flat_map(|c| c.translation().iter().copied().collect::<Vec<_>>());
-            points.chain(cameras).map(f64::to_bits).collect()
-        };
-        bits(a) == bits(b)
     };
     for stop_after in [1, 2, 4] {
         let mut whole = start.clone();
@@ -470,7 +464,7 @@ fn a_run_spread_over_calls_gives_the_bits_of_one_call() {
             assert_eq!(left, i + 1 < options.max_iterations, "iteration {i}");
         }
         let got = run.finish(&spread, projectors, &options);
-        assert!(same(&whole, &spread), "after {stop_after} iterations");
+        assert_same_bits(&whole, &spread);
         assert_eq!(got.final_cost.to_bits(), expected.final_cost.to_bits());
         assert_eq!(
             (got.iterations, got.outliers),
