@@ -145,7 +145,9 @@ impl Structure {
                     let (Some(a), Some(b)) = (self.free[ck], self.free[cl]) else {
                         continue;
                     };
-                    if b <= a {
+                    // A block the prior leaves zero (cameras it does not relate) adds no
+                    // entry: a prior on many cameras keeps the system as sparse as it is.
+                    if b <= a || prior.block(k, l).iter().all(|&v| v == 0.0) {
                         continue;
                     }
                     let next = self.pairs.len();
