@@ -159,8 +159,10 @@ class VisualOdometry:
         `extend`: the map started from (`map=`), with this stream's keyframes where it had none."""
     def process(self, image: npt.NDArray[np.uint8]) -> FrameResult:
         """The next frame; releases the GIL while it is processed."""
-    def trajectory(self) -> npt.NDArray[np.float64]:
-        """(N, 4, 4) every pose so far, with the bundle-adjustment refinements."""
+    def trajectory(self, adjusted: bool = False) -> npt.NDArray[np.float64]:
+        """(N, 4, 4) every pose so far, with the bundle-adjustment refinements and the loops
+        closed so far. `adjusted`: with the global adjustment after the loops (seconds on a
+        long drive; once, at the end), as `trajectory.tum` has it."""
     def map_points(self) -> npt.NDArray[np.float64]:
         """(M, 3) landmarks."""
     reinitialisations: int

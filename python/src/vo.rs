@@ -132,7 +132,7 @@ impl VisualOdometry {
             ));
         }
         self.inner.finish();
-        let poses = self.inner.corrected_trajectory();
+        let poses = self.inner.final_trajectory();
         let saved = self
             .inner
             .saved_map(
@@ -192,10 +192,21 @@ impl VisualOdometry {
 
     /// Every frame's pose so far, (N, 4, 4) camera-to-world, with the refinements of bundle
     /// adjustment after each frame was reported (an adjustment still in the background is
-    /// applied first) and the loops closed so far.
-    fn trajectory<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f64>>> {
+    /// applied first) and the loops closed so far; `adjusted=True` (once, at the end) adds the
+    /// global adjustment after the loops, as the command line's `trajectory.tum` has it.
+    #[pyo3(signature = (adjusted = false))]
+    fn trajectory<'py>(
+        &mut self,
+        py: Python<'py>,
+        adjusted: bool,
+    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         self.inner.finish();
-        poses_array(py, &self.inner.corrected_trajectory())
+        let poses = if adjusted {
+            self.inner.final_trajectory()
+        } else {
+            self.inner.corrected_trajectory()
+        };
+        poses_array(py, &poses)
     }
 
     /// The map: (M, 3) world positions of every landmark that bundle adjustment kept.

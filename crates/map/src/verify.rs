@@ -56,7 +56,7 @@ impl Default for VerifyParams {
 }
 
 /// A verified similarity between two keyframes.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Verified {
     /// Maps the query keyframe's camera frame into the candidate's.
     pub candidate_from_query: Sim3<Camera, Camera>,
@@ -64,6 +64,8 @@ pub struct Verified {
     pub matches: usize,
     /// Of those, the similarity's inliers.
     pub inliers: usize,
+    /// The inliers: (the query's descriptor, the candidate's descriptor).
+    pub pairs: Vec<(usize, usize)>,
 }
 
 /// The index of the nearest descriptor of `to` with a point, if it passes the distance and
@@ -186,10 +188,13 @@ pub fn verify<R: RngExt + ?Sized>(
     depths.sort_by(f64::total_cmp);
     let median_depth = depths[depths.len() / 2];
     let apart = found.model.translation.norm();
-    (apart <= params.max_translation_ratio * median_depth).then_some(Verified {
+    (apart <= params.max_translation_ratio * median_depth).then(|| Verified {
         candidate_from_query: found.model,
         matches: matches.len(),
         inliers: found.num_inliers,
+        pairs: (matches.iter().zip(&found.inliers))
+            .filter_map(|(&m, &inlier)| inlier.then_some(m))
+            .collect(),
     })
 }
 

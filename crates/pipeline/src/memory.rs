@@ -90,7 +90,12 @@ impl Memory {
             observation
                 .points
                 .push(Some(camera_from_world.transform_point(&p)));
+            observation.landmarks.push(Some(tracks.landmark[i]));
         }
+        observation.seen = (0..tracks.len())
+            .filter(|&i| tracks.landmark[i] != CANDIDATE)
+            .map(|i| (tracks.landmark[i], crate::support::pixel(tracks.px[i])))
+            .collect();
         self.closer
             .add_keyframe(observation, backend.poses(), &mut self.rng)
     }

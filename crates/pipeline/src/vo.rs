@@ -256,10 +256,28 @@ impl VisualOdometry {
     /// Every frame's pose with the loops closed: the pose graph optimised once more over
     /// the odometry's current poses ([`Self::trajectory`]), each frame moved with the
     /// keyframe at or before it. Without a loop (or with loop closure off), the odometry's
-    /// poses as they are. Call it after [`Self::finish`] for the final trajectory.
+    /// poses as they are. Cheap enough to call after every frame; for the run's final
+    /// trajectory, call [`Self::final_trajectory`] after [`Self::finish`].
     pub fn corrected_trajectory(&mut self) -> Vec<WorldFromCamera> {
         match &mut self.memory {
             Some(memory) => memory.closer.corrected_trajectory(self.backend.poses()),
+            None => self.backend.poses().to_vec(),
+        }
+    }
+
+    /// [`Self::corrected_trajectory`], refined (with `[loop_closure] global_adjustment`,
+    /// once a loop was closed) by one bundle adjustment of every keyframe and landmark, the
+    /// landmarks the loops matched fused (`docs/map.md`). It takes seconds on a long drive:
+    /// call it once, after [`Self::finish`].
+    pub fn final_trajectory(&mut self) -> Vec<WorldFromCamera> {
+        match &mut self.memory {
+            Some(memory) => {
+                let landmarks: Vec<_> = (self.backend.landmarks().iter())
+                    .map(|l| (!l.bad).then_some(l.position))
+                    .collect();
+                let (poses, camera) = (self.backend.poses(), self.backend.camera());
+                memory.closer.adjusted_trajectory(poses, &landmarks, camera)
+            }
             None => self.backend.poses().to_vec(),
         }
     }
@@ -279,7 +297,7 @@ impl VisualOdometry {
     }
 
     /// The run's keyframes as a map to save, posed by `corrected` (the final trajectory:
-    /// [`Self::corrected_trajectory`]); `None` with loop closure off. `scope` says whether a
+    /// [`Self::final_trajectory`]); `None` with loop closure off. `scope` says whether a
     /// map loaded with [`Self::load_map`] is in it (extended by the run's keyframes).
     pub fn saved_map(
         &self,

@@ -130,7 +130,7 @@ pub struct KeyframeTimes {
 /// odometry's final poses), and the time that optimisation took (zero without a loop).
 pub(crate) fn final_trajectory(vo: &mut VisualOdometry) -> (Vec<WorldFromCamera>, Duration) {
     let t = std::time::Instant::now();
-    let corrected = vo.corrected_trajectory();
+    let corrected = vo.final_trajectory();
     let took = if vo.loops().is_empty() {
         Duration::ZERO
     } else {

@@ -45,7 +45,7 @@ fn run_frames(
         vo.process(&seq.frame(i).unwrap().image).unwrap();
     }
     vo.finish();
-    let poses = vo.corrected_trajectory();
+    let poses = vo.final_trajectory();
     let saved = vo.saved_map(&poses, scope).unwrap();
     (poses, saved, vo)
 }

@@ -10,7 +10,7 @@
 
 use monocle_features::Descriptor;
 use monocle_geometry::{Camera, Sim3, World, WorldFromCamera};
-use nalgebra::Point3;
+use nalgebra::{Point2, Point3};
 use rand::RngExt;
 use std::time::{Duration, Instant};
 
@@ -19,6 +19,7 @@ use crate::verify::{verify, KeyframeView, VerifyParams};
 
 mod agreement;
 mod correction;
+mod global;
 mod relocalise;
 mod saved_map;
 
@@ -62,6 +63,9 @@ pub struct LoopClosureParams {
     pub optimise_every: usize,
     /// Levenberg–Marquardt iterations of the pose graph.
     pub max_iterations: usize,
+    /// After the run, once a loop was closed: fuse the landmarks the loops matched and adjust
+    /// every keyframe and landmark together ([`LoopCloser::adjusted_trajectory`]).
+    pub global_adjustment: bool,
     /// The odometry's drift is taken to be at most this fraction of the path driven: a loop
     /// whose relative position departs from the odometry's by more (plus one typical
     /// keyframe step) is a place that only looks the same (a repeated texture, a twin
@@ -82,6 +86,7 @@ impl Default for LoopClosureParams {
             consistency_keyframes: 6,
             optimise_every: 20,
             max_iterations: 20,
+            global_adjustment: true,
             max_drift: 0.1,
             verify: VerifyParams::default(),
         }
@@ -98,6 +103,12 @@ pub struct KeyframeObservation {
     pub descriptors: Vec<Descriptor>,
     /// One per descriptor: the landmark in the camera frame, `None` for a corner without one.
     pub points: Vec<Option<Point3<f64>>>,
+    /// One per descriptor: the odometry's number of that landmark, if it has one (loops
+    /// fuse the landmarks they match).
+    pub landmarks: Vec<Option<u32>>,
+    /// Every landmark the keyframe observes, by number, and the pixel it is seen at (the
+    /// global adjustment after a loop).
+    pub seen: Vec<(u32, Point2<f64>)>,
 }
 
 /// A loop found: the query keyframe sees the place the matched keyframe saw.
@@ -185,6 +196,8 @@ struct MapStart {
 struct Keyframe {
     frame: usize,
     points: Vec<Option<Point3<f64>>>,
+    landmarks: Vec<Option<u32>>,
+    seen: Vec<(u32, Point2<f64>)>,
     /// The map (counted from 0, one more after each loss of tracking) it belongs to.
     map: usize,
     /// Its pose, for a keyframe of a saved map (held as it was saved).
@@ -224,6 +237,8 @@ pub struct LoopCloser {
     relocalisation_streak: Option<(usize, usize, WorldFromCamera)>,
     /// The relocalisation whose frame is to be the next keyframe.
     pending_relocalisation: Option<relocalise::PendingRelocalisation>,
+    /// Pairs of landmarks the accepted loops matched: one landmark seen twice.
+    fused: Vec<(u32, u32)>,
 }
 
 impl LoopCloser {
@@ -327,6 +342,8 @@ impl LoopCloser {
         self.keyframes.push(Keyframe {
             frame: observation.frame,
             points: observation.points,
+            landmarks: observation.landmarks,
+            seen: observation.seen,
             map: self.current_map(),
             saved: None,
         });
@@ -427,6 +444,11 @@ impl LoopCloser {
             };
             self.streak = Some((id, k, streak));
             if streak >= self.params.consistent {
+                let matched = &self.keyframes[k].landmarks;
+                let landmark = |l: &[Option<u32>], i: usize| l.get(i).copied().flatten();
+                self.fused.extend(v.pairs.iter().filter_map(|&(i, j)| {
+                    Some((landmark(&observation.landmarks, i)?, landmark(matched, j)?))
+                }));
                 accepted = Some(LoopEdge {
                     query_frame: frame,
                     match_frame: self.keyframes[k].frame,

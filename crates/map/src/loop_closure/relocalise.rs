@@ -296,6 +296,7 @@ mod tests {
                 frame,
                 descriptors: (0..120).map(|i| descriptor(offset + i)).collect(),
                 points: points.iter().map(|p| Some(*p)).collect(),
+                ..Default::default()
             };
             closer.add_keyframe(observation, &poses, &mut rng);
         }

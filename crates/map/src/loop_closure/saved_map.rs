@@ -40,6 +40,9 @@ impl LoopCloser {
             closer.keyframes.push(Keyframe {
                 frame: k.frame,
                 points: k.points.clone(),
+                // A saved map's landmarks are not the run's: nothing to fuse or adjust.
+                landmarks: vec![],
+                seen: vec![],
                 map: 0,
                 saved: Some(k.world_from_camera),
             });

@@ -29,6 +29,10 @@ pub struct LoopClosureConfig {
     /// After the first loop, the pose graph is optimised again when a loop is found at least
     /// this many keyframes after the last optimisation (and once at the end).
     pub optimise_every: usize,
+    /// At the end of a run with a loop: the landmarks the loops matched fused, and every
+    /// keyframe and landmark adjusted together, held near the pose graph's relative poses
+    /// (seconds on a long drive; `false` keeps the pose graph's trajectory).
+    pub global_adjustment: bool,
 }
 
 impl Default for LoopClosureConfig {
@@ -43,6 +47,7 @@ impl Default for LoopClosureConfig {
             min_inliers: 30,
             max_angle_deg: 0.6,
             optimise_every: 20,
+            global_adjustment: true,
         }
     }
 }
@@ -59,6 +64,7 @@ impl LoopClosureConfig {
             min_similarity_ratio: self.min_similarity_ratio as f32,
             consistent: self.consistent,
             optimise_every: self.optimise_every,
+            global_adjustment: self.global_adjustment,
             verify: monocle_map::VerifyParams {
                 max_hamming: self.max_hamming,
                 min_inliers: self.min_inliers,
