@@ -18,6 +18,7 @@
 //! Solvers take bearings (unit vectors in the camera frame), so they work with any camera
 //! model; thresholds are in pixels through a focal length.
 
+pub mod depth;
 mod error;
 pub mod estimators;
 pub mod five_point;

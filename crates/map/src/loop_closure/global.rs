@@ -9,6 +9,7 @@
 //! §VIII). The frames between keyframes move with the keyframe before them.
 
 use monocle_camera::CameraModel;
+use monocle_geometry::depth::upper_median;
 use monocle_geometry::lie::skew;
 use monocle_geometry::{Pose, World, WorldFromCamera};
 use monocle_optim::{bundle_adjust, BaOptions, BundleProblem, Observation, PosePrior, RobustLoss};
@@ -191,11 +192,7 @@ fn relative_pose_prior<P: CameraModel>(
         })
         .filter(|z| z.is_finite() && *z > 0.0)
         .collect();
-    if depths.is_empty() {
-        return None;
-    }
-    let mid = depths.len() / 2;
-    let depth = *depths.select_nth_unstable_by(mid, f64::total_cmp).1;
+    let depth = upper_median(&mut depths)?;
     let k = camera.intrinsics();
     let focal = 0.5 * (k.fx + k.fy);
     let (w_rotation, w_translation) = (weight * focal * focal, weight * (focal / depth).powi(2));

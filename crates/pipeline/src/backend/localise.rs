@@ -11,7 +11,8 @@ use rand_chacha::ChaCha8Rng;
 use super::Backend;
 use crate::config::LocalisationConfig;
 use crate::frontend::{TrackChanges, Tracks, CANDIDATE};
-use crate::support::{median_depth, pixel};
+use crate::support::pixel;
+use monocle_geometry::depth::median_depth;
 
 /// A localised frame.
 #[derive(Debug)]

@@ -25,7 +25,8 @@ pub(crate) use triangulation::{triangulate_checked, TriangulationLimits};
 
 use crate::config::{BaConfig, KeyframeConfig, PipelineConfig};
 use crate::frontend::{TrackChanges, Tracks, CANDIDATE};
-use crate::support::{pixel, upper_median};
+use crate::support::pixel;
+use monocle_geometry::depth::upper_median;
 
 /// The map, the poses and the keyframe window.
 #[derive(Debug)]

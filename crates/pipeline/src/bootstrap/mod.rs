@@ -23,7 +23,8 @@ use nalgebra::Vector3;
 use crate::context::Step;
 use crate::frame::{FrameResult, FrameStatus, Stage};
 use crate::frontend::Prediction;
-use crate::support::{retain_by, upper_median};
+use crate::support::retain_by;
+use monocle_geometry::depth::upper_median;
 
 /// What a bootstrap frame found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -10,7 +10,8 @@ use rand_chacha::ChaCha8Rng;
 use crate::backend::{triangulate_checked, TriangulationLimits};
 use crate::config::BootstrapConfig;
 use crate::frontend::Tracks;
-use crate::support::{median_depth, pixel};
+use crate::support::pixel;
+use monocle_geometry::depth::median_depth;
 
 /// A successful two-view initialisation, in the reference frame with unit baseline.
 #[derive(Debug)]
