@@ -251,8 +251,7 @@ impl Camera {
     /// Pixels per radian at the image's centre: the mean focal length, which turns pixel
     /// thresholds into thresholds on bearings.
     pub fn mean_focal(&self) -> f64 {
-        let k = self.intrinsics();
-        0.5 * (k.fx + k.fy)
+        self.intrinsics().mean_focal()
     }
 
     /// The radial coefficient k1 of a pinhole (0) or radial-tangential camera, the models
@@ -285,7 +284,7 @@ impl Camera {
         let (w, h) = (self.width as f64 - 1.0, self.height as f64 - 1.0);
         let x = k.cx.max(w - k.cx) / k.fx;
         let y = k.cy.max(h - k.cy) / k.fy;
-        0.5 * (k.fx + k.fy) * (x * x + y * y).powf(1.5)
+        k.mean_focal() * (x * x + y * y).powf(1.5)
     }
 
     /// Whether the model has any distortion.

@@ -35,6 +35,11 @@ impl Intrinsics {
         Ok(Self { fx, fy, cx, cy })
     }
 
+    /// The mean of the two focal lengths: pixels per radian at the principal point.
+    pub fn mean_focal(&self) -> f64 {
+        0.5 * (self.fx + self.fy)
+    }
+
     /// The calibration matrix `K`.
     pub fn matrix(&self) -> Matrix3<f64> {
         Matrix3::new(self.fx, 0.0, self.cx, 0.0, self.fy, self.cy, 0.0, 0.0, 1.0)

@@ -193,8 +193,7 @@ fn relative_pose_prior<P: CameraModel>(
         .filter(|z| z.is_finite() && *z > 0.0)
         .collect();
     let depth = upper_median(&mut depths)?;
-    let k = camera.intrinsics();
-    let focal = 0.5 * (k.fx + k.fy);
+    let focal = camera.intrinsics().mean_focal();
     let (w_rotation, w_translation) = (weight * focal * focal, weight * (focal / depth).powi(2));
     let w = Matrix6::from_diagonal(&Vector6::new(
         w_rotation,
