@@ -240,6 +240,16 @@ mod tests {
     use monocle_geometry::{Camera as CameraFrame, CameraFromWorld, Sim3};
     use nalgebra::{Point2, Rotation3, Vector3};
 
+    /// A 640x480 pinhole camera of focal length 400 px.
+    fn vga_camera() -> Camera {
+        Camera::pinhole(
+            640,
+            480,
+            Intrinsics::new(400.0, 400.0, 320.0, 240.0).unwrap(),
+        )
+        .unwrap()
+    }
+
     /// A camera `z` along a straight road, looking along it (+z).
     fn on_road(z: f64) -> WorldFromCamera {
         Pose::from_parts(Rotation3::identity(), Vector3::new(0.0, 0.0, z))
@@ -250,12 +260,7 @@ mod tests {
     /// matched pulls the second visit onto the first; without them it stays where it drifted.
     #[test]
     fn fused_landmarks_pull_a_drifted_revisit_onto_the_first_visit() {
-        let camera = Camera::pinhole(
-            640,
-            480,
-            Intrinsics::new(400.0, 400.0, 320.0, 240.0).unwrap(),
-        )
-        .unwrap();
+        let camera = vga_camera();
         let truth: Vec<Point3<f64>> = (0..300)
             .map(|i| {
                 let f = i as f64;
@@ -330,12 +335,7 @@ mod tests {
     /// and costs moving one keyframe alone.
     #[test]
     fn the_relative_pose_prior_holds_relative_poses_only() {
-        let camera = Camera::pinhole(
-            640,
-            480,
-            Intrinsics::new(400.0, 400.0, 320.0, 240.0).unwrap(),
-        )
-        .unwrap();
+        let camera = vga_camera();
         let cameras: Vec<CameraFromWorld> = (0..6)
             .map(|k| {
                 let yaw = Rotation3::from_axis_angle(&Vector3::y_axis(), 0.3 * k as f64);

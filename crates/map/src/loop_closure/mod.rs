@@ -107,7 +107,7 @@ pub struct KeyframeObservation {
     /// fuse the landmarks they match).
     pub landmarks: Vec<Option<u32>>,
     /// Every landmark the keyframe observes, by number, and the pixel it is seen at (the
-    /// global adjustment after a loop).
+    /// global adjustment after a loop; dropped without it).
     pub seen: Vec<(u32, Point2<f64>)>,
 }
 
@@ -343,7 +343,11 @@ impl LoopCloser {
             frame: observation.frame,
             points: observation.points,
             landmarks: observation.landmarks,
-            seen: observation.seen,
+            // Kept only for the adjustment that reads it.
+            seen: match self.params.global_adjustment {
+                true => observation.seen,
+                false => Vec::new(),
+            },
             map: self.current_map(),
             saved: None,
         });
