@@ -11,4 +11,4 @@ mod klt_params;
 mod pyramid;
 
 pub use klt::{track, track_into, KltParams, Track, TrackError, TrackStatus};
-pub use pyramid::{Level, Pyramid};
+pub use pyramid::{remaining_sigma, Level, Pyramid};

@@ -18,6 +18,17 @@ fn rows_per_task(pixels: usize) -> usize {
     }
 }
 
+/// The σ, in level `level`'s pixels, of the Gaussian that brings that level to a blur of
+/// `sigma` full-image pixels: each downsampling's [1 4 6 4 1]/16 has variance 1 in its
+/// source's pixels, so level L is already blurred by (4^L − 1)/3 full-image pixels².
+pub fn remaining_sigma(sigma: f32, level: usize) -> f32 {
+    if level == 0 {
+        return sigma;
+    }
+    let blurred = ((1u64 << (2 * level)) - 1) as f32 / 3.0;
+    (sigma * sigma - blurred).max(0.0).sqrt() / (1u32 << level) as f32
+}
+
 /// One level of a [`Pyramid`]: the image as f32, stored with a replicated border of `PAD`
 /// (28) pixels. (The tracker takes each template's gradients from the template itself.)
 #[derive(Debug, Clone, Default)]
@@ -37,6 +48,21 @@ impl Level {
     #[inline]
     pub fn index(&self, x: isize, y: isize) -> usize {
         (y + PAD as isize) as usize * self.stride + (x + PAD as isize) as usize
+    }
+
+    /// The level as 8-bit grey (rounded), into `out` (resized only when its size changes).
+    pub fn to_gray_into(&self, out: &mut GrayImage) {
+        let (w, h) = (self.width, self.height);
+        if (out.width() as usize, out.height() as usize) != (w, h) {
+            *out = GrayImage::new(w as u32, h as u32);
+        }
+        let dst: &mut [u8] = out;
+        for (y, row) in dst.chunks_exact_mut(w).enumerate() {
+            let start = self.index(0, y as isize);
+            for (d, &v) in row.iter_mut().zip(&self.image[start..start + w]) {
+                *d = (v + 0.5).clamp(0.0, 255.0) as u8;
+            }
+        }
     }
 
     /// The intensity at pixel (x, y), inside the level.
@@ -181,4 +207,30 @@ fn downsample(src: &Level, dst: &mut Level, scratch: &mut Vec<f32>, nw: usize, n
             }
         });
     replicate_border(&mut dst.image, nw, nh);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_coarser_level_needs_only_the_blur_it_lacks() {
+        assert_eq!(remaining_sigma(1.4, 0), 1.4);
+        // Level 1 carries a variance of 1 px² already: √(1.4² − 1) / 2.
+        assert!((remaining_sigma(1.4, 1) - 0.4899).abs() < 1e-4);
+        assert_eq!(remaining_sigma(0.8, 1), 0.0);
+        // Level 2: 1 + 4 = 5 px².
+        assert!((remaining_sigma(3.0, 2) - 0.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_full_level_as_grey_is_the_image() {
+        let img = GrayImage::from_fn(37, 21, |x, y| image::Luma([(x * 7 + y * 13) as u8]));
+        let pyramid = Pyramid::new(&img, 2);
+        let mut out = GrayImage::new(1, 1);
+        pyramid.levels()[0].to_gray_into(&mut out);
+        assert_eq!(out, img);
+        pyramid.levels()[1].to_gray_into(&mut out);
+        assert_eq!(out.dimensions(), (19, 11));
+    }
 }

@@ -91,7 +91,7 @@ impl Frontend {
             min_distance: f.min_distance / scale,
             response: ResponseParams {
                 response: Response::Harris { kappa: f.kappa },
-                smoothing: level_smoothing(f.smoothing, level),
+                smoothing: monocle_tracking::remaining_sigma(f.smoothing, level),
                 ..ResponseParams::default()
             },
             ..GridParams::default()
@@ -165,7 +165,7 @@ impl Frontend {
     pub fn level_gray(&self, level: usize, out: &mut GrayImage) -> bool {
         match self.current.levels().get(level) {
             Some(l) => {
-                level_to_gray(l, out);
+                l.to_gray_into(out);
                 true
             }
             None => false,
@@ -348,7 +348,7 @@ impl Frontend {
         let level = self.detection_level;
         match self.current.levels().get(level) {
             Some(pyramid_level) if level > 0 => {
-                level_to_gray(pyramid_level, &mut self.detection_image);
+                pyramid_level.to_gray_into(&mut self.detection_image);
                 let scale = 1.0 / (1u32 << level) as f32;
                 self.detection_existing.clear();
                 self.detection_existing
@@ -422,38 +422,12 @@ impl Frontend {
     }
 }
 
-/// The σ of the detector's Gaussian at pyramid level `level`, in its pixels, for `sigma` in
-/// full-image pixels: each pyrDown's [1 4 6 4 1]/16 has variance 1 in its source's pixels,
-/// so level L has already been blurred by a variance of (4^L − 1)/3 full-image pixels².
-fn level_smoothing(sigma: f32, level: usize) -> f32 {
-    if level == 0 {
-        return sigma;
-    }
-    let blurred = ((1u64 << (2 * level)) - 1) as f32 / 3.0;
-    (sigma * sigma - blurred).max(0.0).sqrt() / (1u32 << level) as f32
-}
-
 /// The mask at pyramid level `level`: a level pixel is usable where the full-image pixel
 /// it is centred on is.
 fn subsample_mask(mask: &GrayImage, level: usize) -> GrayImage {
     let step = 1u32 << level;
     let (w, h) = (mask.width().div_ceil(step), mask.height().div_ceil(step));
     GrayImage::from_fn(w, h, |x, y| *mask.get_pixel(x * step, y * step))
-}
-
-/// A pyramid level as 8-bit grey (rounded), into `out` (resized only when its size changes).
-fn level_to_gray(level: &Level, out: &mut GrayImage) {
-    let (w, h) = (level.width, level.height);
-    if (out.width() as usize, out.height() as usize) != (w, h) {
-        *out = GrayImage::new(w as u32, h as u32);
-    }
-    let dst: &mut [u8] = out;
-    for (y, row) in dst.chunks_exact_mut(w).enumerate() {
-        let start = level.index(0, y as isize);
-        for (d, &v) in row.iter_mut().zip(&level.image[start..start + w]) {
-            *d = (v + 0.5).clamp(0.0, 255.0) as u8;
-        }
-    }
 }
 
 /// A track's re-aligned observation, as [`Frontend::realign`] proposes it.
@@ -515,16 +489,6 @@ fn take_patches(level: &Level, tracks: &mut Tracks, settings: &RealignSettings) 
 mod tests {
     use super::*;
     use monocle_camera::Intrinsics;
-
-    #[test]
-    fn the_detector_keeps_its_full_image_scale_on_a_coarser_level() {
-        assert_eq!(level_smoothing(1.4, 0), 1.4);
-        // Level 1 carries a variance of 1 px² already: √(1.4² − 1) / 2.
-        assert!((level_smoothing(1.4, 1) - 0.4899).abs() < 1e-4);
-        assert_eq!(level_smoothing(0.8, 1), 0.0);
-        // Level 2: 1 + 4 = 5 px².
-        assert!((level_smoothing(3.0, 2) - 0.5).abs() < 1e-6);
-    }
 
     /// A checkerboard of 16-pixel squares: corners detected on the half-size level land on
     /// its corners in full-image pixels (x = 15.5 + 16 k between pixels 15 and 16) and
