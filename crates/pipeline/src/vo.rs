@@ -10,14 +10,14 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::backend::{Backend, MapPoint};
-use crate::bootstrap::Outcome;
 use crate::config::PipelineConfig;
 use crate::context::Step;
 use crate::error::PipelineError;
 use crate::frame::{FrameResult, StageTimes};
 use crate::frontend::{binary_mask, Frontend, CANDIDATE};
 use crate::memory::Memory;
-use crate::state::{Event, State};
+use crate::relocalise::bootstrap_or_resume;
+use crate::state::State;
 use crate::support::pixel;
 use crate::WorldFromCamera;
 
@@ -167,19 +167,10 @@ impl VisualOdometry {
         };
         let (mut result, event) = match &mut self.state {
             State::Bootstrapping(bootstrap) => {
-                let (result, outcome) = bootstrap.step(&mut step, None);
-                (result, outcome.into())
+                bootstrap_or_resume(bootstrap, None, &mut step, self.memory.as_mut())
             }
             State::Reinitialising { bootstrap, speed } => {
-                let (mut result, outcome) = bootstrap.step(&mut step, Some(*speed));
-                let resumed = outcome != Outcome::Initialised
-                    && self.memory.as_mut().is_some_and(|memory| {
-                        crate::relocalise::try_resume(&mut step, memory, &mut result)
-                    });
-                match resumed {
-                    true => (result, Event::Initialised),
-                    false => (result, outcome.into()),
-                }
+                bootstrap_or_resume(bootstrap, Some(*speed), &mut step, self.memory.as_mut())
             }
             State::Tracking => crate::tracking::step(&mut step),
         };

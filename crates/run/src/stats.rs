@@ -129,7 +129,8 @@ pub struct LoopStats {
     pub rotation_deg: f64,
     /// Its translation's length.
     pub translation: f64,
-    /// Whether it relocalised a map begun after a loss of tracking into an earlier one.
+    /// Whether it relocalised a map begun after a loss of tracking, or a run started from a
+    /// saved map, into an earlier one.
     #[serde(default)]
     pub relocalises: bool,
     /// Whether the keyframe it found is a saved map's (`--map`): `match_frame` is then a

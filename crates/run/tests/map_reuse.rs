@@ -1,6 +1,6 @@
 //! A saved map reused: the loop drive is run once and its map saved (as bytes, read back),
 //! then the same frames are run again from that map. The second run relocalises into the
-//! saved map at its first keyframes, and every pose comes out in the saved map's frame, with
+//! saved map on its first frames, and every pose comes out in the saved map's frame, with
 //! no alignment: within 0.1 % of the path of the first run's final poses, every frame. A
 //! map extended by a run that drove further covers the new stretch too.
 
@@ -60,18 +60,20 @@ fn a_saved_map_gives_the_same_poses_in_its_frame() {
 
     let (second, _, vo) = run(&seq, Some(&map));
     let relocalised = vo.loops().iter().find(|l| l.relocalises);
-    let worst = first
+    let (worst, at) = first
         .iter()
         .zip(&second)
         .map(|(a, b)| (a.centre() - b.centre()).norm())
-        .fold(0.0, f64::max);
+        .zip(0..)
+        .fold((0.0, 0), |w, d| if d.0 > w.0 { d } else { w });
     eprintln!(
-        "map of {} keyframes ({} bytes); the second run relocalised at {:?}; worst pose {worst:.4} over {length:.0} m",
+        "map of {} keyframes ({} bytes); the second run relocalised at {:?}; worst pose {worst:.4} (frame {at}) over {length:.0} m",
         map.keyframes.len(),
         bytes.len(),
         relocalised.map(|l| (l.query_frame, l.match_frame))
     );
-    assert!(relocalised.is_some_and(|l| l.query_frame <= 30));
+    // On its first frames, before any bootstrap (two frames must agree).
+    assert!(relocalised.is_some_and(|l| l.query_frame <= 2));
     assert_eq!(vo.maps(), 1);
     assert!(worst <= 0.001 * length, "{worst} over {length} m");
 }
@@ -91,7 +93,13 @@ fn an_extended_map_covers_the_stretch_it_was_extended_by() {
     assert_eq!(extended.keyframes[..n], first_half.keyframes[..]);
     let added = &extended.keyframes[n..];
     let own = vo.saved_map(&whole, MapScope::Run).unwrap();
-    let first_new = added.iter().map(|k| k.frame).min().unwrap();
+    // The saved map holds nothing before its first keyframe: the run's keyframes there (it
+    // relocalises on its first frames) are new ground too.
+    let mapped_from = first_half.keyframes[0].frame;
+    let first_new = (added.iter().map(|k| k.frame))
+        .filter(|&f| f > mapped_from)
+        .min()
+        .unwrap();
     eprintln!(
         "the run's {} keyframes, {} added from frame {first_new}",
         own.keyframes.len(),

@@ -2,7 +2,8 @@
 //! the run's places; a place's landmarks matched to them pose the frame by P3P RANSAC, so
 //! that the odometry resumes on the old map (its world and scale) instead of bootstrapping
 //! a new one. The keyframe the odometry then makes of the frame is linked to the place by
-//! that pose at once: a relocalisation, which merges the maps.
+//! that pose at once: a relocalisation, which merges the maps. A run started from a saved
+//! map is relocalised into it the same way from its first frames, before any bootstrap.
 
 use monocle_features::Descriptor;
 use monocle_geometry::estimators::solve_pnp_ransac;
@@ -73,6 +74,9 @@ impl LoopCloser {
     /// where the extrapolation puts it; and, as for a loop, the frame before must have found
     /// the same stretch of the map. `None` otherwise, and always outside a loss.
     ///
+    /// Started from a saved map ([`Self::with_map`]), before the run's first keyframe: the
+    /// same against the saved map's places, in its world, with no extrapolation to be near.
+    ///
     /// The keyframe added next is linked to the place by the pose found.
     pub fn relocalise<R: RngExt + ?Sized>(
         &mut self,
@@ -82,12 +86,14 @@ impl LoopCloser {
         rng: &mut R,
     ) -> Option<Relocalisation> {
         let (frame, descriptors) = (corners.frame, corners.descriptors);
-        if self.pending_loss.is_none() || descriptors.len() != corners.bearings.len() {
+        if !self.may_relocalise() || descriptors.len() != corners.bearings.len() {
             return None;
         }
+        // Before the run's first keyframe, a saved map's places; after a loss, the run's.
+        let at_start = self.starts_on_saved_map();
         let t = Instant::now();
         let keyframes = &self.keyframes;
-        let eligible = |q: u32| keyframes[q as usize].saved.is_none();
+        let eligible = |q: u32| keyframes[q as usize].saved.is_some() == at_start;
         self.index.query(
             descriptors,
             eligible,
@@ -124,7 +130,7 @@ impl LoopCloser {
             previous,
             ..relocalisation
         };
-        let place = poses[relocalisation.match_frame];
+        let place = self.place_pose(k, poses)?;
         self.pending_relocalisation = Some(PendingRelocalisation {
             frame,
             match_keyframe: k,
@@ -136,6 +142,17 @@ impl LoopCloser {
             similarity,
         });
         Some(relocalisation)
+    }
+
+    /// Whether [`Self::relocalise`] may pose a frame now: after a loss, or before the run's
+    /// first keyframe on a saved map.
+    pub fn may_relocalise(&self) -> bool {
+        self.starts_on_saved_map() || self.pending_loss.is_some()
+    }
+
+    /// Started from a saved map, the run has no keyframe yet.
+    fn starts_on_saved_map(&self) -> bool {
+        self.saved > 0 && self.keyframes.len() == self.saved
     }
 
     /// The frame of `corners` (seen as `query`) posed against keyframe `k`'s landmarks, with
@@ -160,10 +177,10 @@ impl LoopCloser {
             let Some(neighbour) = self.keyframes.get(n) else {
                 continue;
             };
-            let Some(place) = poses.get(neighbour.frame) else {
+            let Some(place) = self.place_pose(n, poses) else {
                 continue;
             };
-            if neighbour.map != keyframe.map || neighbour.saved.is_some() {
+            if neighbour.map != keyframe.map {
                 continue;
             }
             let view = KeyframeView {
@@ -189,7 +206,11 @@ impl LoopCloser {
             return None;
         }
         let world_from_camera = found.camera_from_world.inverse();
-        if !self.near_the_loss(k, corners.frame, &world_from_camera, poses) {
+        // A saved map's place has no extrapolated pose to be near: its inliers and the frame
+        // before agreeing must do.
+        if keyframe.saved.is_none()
+            && !self.near_the_loss(k, corners.frame, &world_from_camera, poses)
+        {
             return None;
         }
         let landmarks = matches
@@ -210,6 +231,14 @@ impl LoopCloser {
             },
             found.num_inliers,
         ))
+    }
+
+    /// Keyframe `k`'s pose: as saved for a saved map's, the odometry's otherwise.
+    fn place_pose(&self, k: usize, poses: &[WorldFromCamera]) -> Option<WorldFromCamera> {
+        let keyframe = &self.keyframes[k];
+        keyframe
+            .saved
+            .or_else(|| poses.get(keyframe.frame).copied())
     }
 
     /// Whether `pose` (frame `frame`'s, posed against keyframe `matched`) lies where the
@@ -259,7 +288,7 @@ impl LoopCloser {
             inliers: r.inliers,
             similarity: r.similarity,
             relocalises: true,
-            match_saved: false,
+            match_saved: self.keyframes[r.match_keyframe].saved.is_some(),
         })
     }
 }
@@ -345,5 +374,102 @@ mod tests {
         for &(i, p) in &found.landmarks {
             assert!((p - points[i]).norm() < 1e-9);
         }
+    }
+
+    /// A run started from a saved map is posed against its places from its first frames
+    /// (two must agree), in the saved map's world, before its first keyframe and never after;
+    /// that keyframe is then linked to the saved one, which merges the run into its map.
+    #[test]
+    fn a_run_on_a_saved_map_is_posed_in_it_before_its_first_keyframe() {
+        let place = WorldFromCamera::from_parts(
+            Rotation3::from_euler_angles(0.0, 0.4, 0.0),
+            Vector3::new(5.0, 0.0, 2.0),
+        );
+        let world: Vec<Point3<f64>> = (0..120)
+            .map(|i| {
+                let f = i as f64;
+                let p = Point3::new(
+                    (f * 0.37).sin() * 4.0,
+                    (f * 0.11).cos(),
+                    8.0 + (f * 0.7).sin() * 3.0,
+                );
+                place.transform_point(&p)
+            })
+            .collect();
+        let in_place = place.inverse();
+        // Two places (one would weigh every descriptor by log 1 = 0): the first is seen.
+        let keyframe = |frame, offset: u64| crate::SavedKeyframe {
+            frame,
+            world_from_camera: place,
+            descriptors: (0..120).map(|i| descriptor(offset + i)).collect(),
+            points: world
+                .iter()
+                .map(|p| Some(in_place.transform_point(p)))
+                .collect(),
+        };
+        let map = crate::SavedMap {
+            keyframes: vec![keyframe(40, 0), keyframe(41, 1000)],
+            ..Default::default()
+        };
+        let mut closer = LoopCloser::with_map(LoopClosureParams::default(), &map);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let truth = WorldFromCamera::from_parts(
+            Rotation3::from_euler_angles(0.0, 0.45, 0.0),
+            Vector3::new(5.2, 0.0, 2.3),
+        );
+        let bearings: Vec<Vector3<f64>> = world
+            .iter()
+            .map(|p| truth.inverse().transform_point(p).coords.normalize())
+            .collect();
+        let seen: Vec<Descriptor> = (0..120).map(descriptor).collect();
+        let strangers: Vec<Descriptor> = (5000..5120).map(descriptor).collect();
+        let pnp = RansacParams {
+            threshold: 2.0,
+            confidence: 0.999,
+            max_iterations: 500,
+            min_iterations: 20,
+            local_optimisation: false,
+        };
+        // The odometry has posed nothing yet: its poses say nothing of the saved world.
+        let mut poses = vec![WorldFromCamera::identity(); 4];
+        let relocalise =
+            |closer: &mut LoopCloser, frame, d: &[Descriptor], poses: &[_], rng: &mut _| {
+                let corners = FrameCorners {
+                    frame,
+                    descriptors: d,
+                    bearings: &bearings,
+                    focal: 500.0,
+                };
+                closer.relocalise(&corners, &pnp, poses, rng)
+            };
+        assert!(closer.may_relocalise());
+        assert!(relocalise(&mut closer, 0, &strangers, &poses, &mut rng).is_none());
+        assert!(
+            relocalise(&mut closer, 1, &seen, &poses, &mut rng).is_none(),
+            "one frame alone"
+        );
+        let found = relocalise(&mut closer, 2, &seen, &poses, &mut rng).expect("relocalised");
+        assert_eq!((found.match_keyframe, found.match_frame), (0, 40));
+        let error = (found.world_from_camera.translation() - truth.translation()).norm();
+        assert!(error < 1e-6, "{error}");
+        assert!((found.previous.translation() - truth.translation()).norm() < 1e-6);
+        assert!(found.landmarks.len() >= 100, "{}", found.landmarks.len());
+        poses[2] = found.world_from_camera;
+        let keyframe = KeyframeObservation {
+            frame: 2,
+            descriptors: seen.clone(),
+            points: world
+                .iter()
+                .map(|p| Some(truth.inverse().transform_point(p)))
+                .collect(),
+            ..Default::default()
+        };
+        let event = closer
+            .add_keyframe(keyframe, &poses, &mut rng)
+            .expect("linked");
+        assert!(event.edge.relocalises && event.edge.match_saved);
+        assert!(closer.in_saved_map());
+        assert!(!closer.may_relocalise(), "the run has a keyframe now");
+        assert!(relocalise(&mut closer, 3, &seen, &poses, &mut rng).is_none());
     }
 }
