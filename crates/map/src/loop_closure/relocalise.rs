@@ -302,14 +302,9 @@ mod tests {
     use nalgebra::Rotation3;
     use rand::SeedableRng;
 
-    /// A place of 120 landmarks and a stranger; after a loss, a frame that sees the place
-    /// from 0.3 m aside is posed there on the second frame that agrees, never outside a loss,
-    /// and never from descriptors the map has not seen.
-    #[test]
-    fn a_frame_after_a_loss_is_posed_against_the_place_it_sees() {
-        let mut closer = LoopCloser::new(LoopClosureParams::default());
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let points: Vec<Point3<f64>> = (0..120)
+    /// 120 landmarks 5–11 m ahead of a camera at the origin, looking along +z.
+    fn place_points() -> Vec<Point3<f64>> {
+        (0..120)
             .map(|i| {
                 let f = i as f64;
                 Point3::new(
@@ -318,7 +313,28 @@ mod tests {
                     8.0 + (f * 0.7).sin() * 3.0,
                 )
             })
-            .collect();
+            .collect()
+    }
+
+    /// P3P RANSAC at the localisation's 2 px.
+    fn pnp() -> RansacParams {
+        RansacParams {
+            threshold: 2.0,
+            confidence: 0.999,
+            max_iterations: 500,
+            min_iterations: 20,
+            local_optimisation: false,
+        }
+    }
+
+    /// A place of 120 landmarks and a stranger; after a loss, a frame that sees the place
+    /// from 0.3 m aside is posed there on the second frame that agrees, never outside a loss,
+    /// and never from descriptors the map has not seen.
+    #[test]
+    fn a_frame_after_a_loss_is_posed_against_the_place_it_sees() {
+        let mut closer = LoopCloser::new(LoopClosureParams::default());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let points = place_points();
         let mut poses = vec![WorldFromCamera::identity(); 3];
         for (frame, offset) in [(0, 0u64), (1, 1000)] {
             let observation = KeyframeObservation {
@@ -340,13 +356,7 @@ mod tests {
             .collect();
         let seen: Vec<Descriptor> = (0..120).map(descriptor).collect();
         let strangers: Vec<Descriptor> = (5000..5120).map(descriptor).collect();
-        let pnp = RansacParams {
-            threshold: 2.0,
-            confidence: 0.999,
-            max_iterations: 500,
-            min_iterations: 20,
-            local_optimisation: false,
-        };
+        let pnp = pnp();
         poses.extend([truth; 3]);
         let mut relocalise = |closer: &mut LoopCloser, frame, d: &[Descriptor]| {
             let corners = FrameCorners {
@@ -385,16 +395,8 @@ mod tests {
             Rotation3::from_euler_angles(0.0, 0.4, 0.0),
             Vector3::new(5.0, 0.0, 2.0),
         );
-        let world: Vec<Point3<f64>> = (0..120)
-            .map(|i| {
-                let f = i as f64;
-                let p = Point3::new(
-                    (f * 0.37).sin() * 4.0,
-                    (f * 0.11).cos(),
-                    8.0 + (f * 0.7).sin() * 3.0,
-                );
-                place.transform_point(&p)
-            })
+        let world: Vec<Point3<f64>> = (place_points().iter())
+            .map(|p| place.transform_point(p))
             .collect();
         let in_place = place.inverse();
         // Two places (one would weigh every descriptor by log 1 = 0): the first is seen.
@@ -423,13 +425,7 @@ mod tests {
             .collect();
         let seen: Vec<Descriptor> = (0..120).map(descriptor).collect();
         let strangers: Vec<Descriptor> = (5000..5120).map(descriptor).collect();
-        let pnp = RansacParams {
-            threshold: 2.0,
-            confidence: 0.999,
-            max_iterations: 500,
-            min_iterations: 20,
-            local_optimisation: false,
-        };
+        let pnp = pnp();
         // The odometry has posed nothing yet: its poses say nothing of the saved world.
         let mut poses = vec![WorldFromCamera::identity(); 4];
         let relocalise =
